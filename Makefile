@@ -1,0 +1,26 @@
+# Each target builds its own virtual environment from a fresh clone.
+PYTHON ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+OUT ?= out
+
+.PHONY: demo test lint bench clean
+
+$(VENV)/.installed: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test]'
+	touch $@
+
+demo: $(VENV)/.installed
+	$(BIN)/ompl-social demo --out $(OUT)
+
+test: $(VENV)/.installed
+	$(BIN)/ruff check ompl_social objectives hardware tests
+	$(BIN)/python -m pytest -q
+
+lint: $(VENV)/.installed
+	$(BIN)/ruff check ompl_social objectives hardware tests
+
+clean:
+	rm -rf $(VENV) $(OUT) build *.egg-info

@@ -1,0 +1,1 @@
+"""Hardware bridge: pose sources and MAVLink setpoints (installed as ``ompl_social.hardware``)."""

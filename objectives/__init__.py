@@ -1,0 +1,1 @@
+"""Optimisation objectives for OMPL planners (installed as ``ompl_social.objectives``)."""
