@@ -1,0 +1,216 @@
+"""Reading labelled recordings and scoring group detection (GCFF criterion).
+
+References
+----------
+Setti et al., "F-formation detection: individuating free-standing conversational groups in
+images", PLoS ONE 2015 (the tolerant match |D & G| / max(|D|, |G|) >= T, T = 2/3 or 1).
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import DataError
+
+__all__ = ["Frame", "read_frames", "write_predictions", "GroupScore", "score_frames",
+           "match_groups"]
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One labelled frame: people's ids, poses (n, 3), velocities (n, 2) or None, groups."""
+
+    frame: str
+    ids: tuple[str, ...]
+    poses: NDArray[np.float64]
+    velocities: NDArray[np.float64] | None
+    groups: NDArray[np.int64] | None
+    rows: tuple[int, ...]  # row indices (0-based, data rows) in the source file
+
+
+_REQUIRED = ("frame", "person", "x", "y", "theta")
+
+
+def read_frames(path: str | Path) -> tuple[list[Frame], list[dict[str, str]], list[str]]:
+    """Read a CSV in the layout of ``shared/data`` (frame, person, x, y, theta[, vx, vy][, group]).
+
+    Returns
+    -------
+    frames : list of Frame
+        In order of first appearance.
+    rows : list of dict
+        The raw rows, for writing predictions back.
+    columns : list of str
+        The header.
+
+    Raises
+    ------
+    DataError
+        Naming the file, line and column of the first bad value.
+    """
+    path = Path(path)
+    try:
+        fh = path.open(newline="", encoding="utf-8")
+    except FileNotFoundError:
+        raise DataError(f"{path}: file not found") from None
+    with fh:
+        reader = csv.DictReader(fh)
+        columns = list(reader.fieldnames or [])
+        missing = [c for c in _REQUIRED if c not in columns]
+        if missing:
+            raise DataError(f"{path}:1: missing column(s) {', '.join(missing)}; expected "
+                            "frame, person, x, y, theta[, vx, vy][, group]")
+        rows = list(reader)
+    has_v = "vx" in columns and "vy" in columns
+    has_g = "group" in columns
+    order: dict[str, list[int]] = {}
+    for i, r in enumerate(rows):
+        order.setdefault(r["frame"], []).append(i)
+    num_cols = ["x", "y", "theta"] + (["vx", "vy"] if has_v else [])
+    frames = []
+    for fid, idx in order.items():
+        vals = np.empty((len(idx), len(num_cols)))
+        groups = np.empty(len(idx), dtype=np.int64) if has_g else None
+        for k, i in enumerate(idx):
+            for c, col in enumerate(num_cols):
+                try:
+                    vals[k, c] = float(rows[i][col])
+                except (TypeError, ValueError):
+                    raise DataError(f"{path}:{i + 2}: column {col!r}: expected a number, got "
+                                    f"{rows[i][col]!r}") from None
+                if not np.isfinite(vals[k, c]):
+                    raise DataError(f"{path}:{i + 2}: column {col!r}: value is not finite")
+            if groups is not None:
+                try:
+                    groups[k] = int(rows[i]["group"])
+                except (TypeError, ValueError):
+                    raise DataError(f"{path}:{i + 2}: column 'group': expected an integer, got "
+                                    f"{rows[i]['group']!r}") from None
+        ids = tuple(rows[i]["person"] for i in idx)
+        if len(set(ids)) != len(ids):
+            raise DataError(f"{path}: frame {fid}: duplicate person id")
+        frames.append(Frame(fid, ids, vals[:, :3], vals[:, 3:5] if has_v else None, groups,
+                            tuple(idx)))
+    return frames, rows, columns
+
+
+def write_predictions(path: str | Path, rows: list[dict[str, str]], columns: list[str],
+                      frames: Sequence[Frame], predicted: Sequence[NDArray[np.int64]]) -> None:
+    """Write the rows back with a ``predicted`` column (group label within the frame)."""
+    out_cols = [c for c in columns if c != "predicted"] + ["predicted"]
+    pred_by_row: dict[int, int] = {}
+    for fr, lab in zip(frames, predicted, strict=True):
+        for i, g in zip(fr.rows, lab, strict=True):
+            pred_by_row[i] = int(g)
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    with tmp.open("w", newline="", encoding="utf-8") as fh:
+        w = csv.DictWriter(fh, fieldnames=out_cols, extrasaction="ignore")
+        w.writeheader()
+        for i, r in enumerate(rows):
+            w.writerow({**r, "predicted": pred_by_row[i]})
+    tmp.replace(path)
+
+
+def _groups_of(labels: NDArray[np.int64]) -> list[frozenset[int]]:
+    """Non-singleton groups as sets of member indices."""
+    out = []
+    for g in np.unique(labels):
+        members = frozenset(np.flatnonzero(labels == g).tolist())
+        if len(members) > 1:
+            out.append(members)
+    return out
+
+
+def match_groups(
+    detected: Iterable[frozenset[int]], truth: Iterable[frozenset[int]], t: float
+) -> tuple[int, int, int]:
+    """Count (TP, FP, FN) with the tolerant match |D & G| / max(|D|, |G|) >= t.
+
+    For t > 1/2 a detected group can match at most one true group, so greedy matching is
+    exact.
+    """
+    det = list(detected)
+    tru = list(truth)
+    used = [False] * len(tru)
+    tp = 0
+    for d in det:
+        for k, g in enumerate(tru):
+            if not used[k] and len(d & g) / max(len(d), len(g)) >= t - 1e-12:
+                used[k] = True
+                tp += 1
+                break
+    return tp, len(det) - tp, len(tru) - tp
+
+
+@dataclass(frozen=True)
+class GroupScore:
+    """Group detection scores at one tolerance T.
+
+    ``precision``, ``recall``, ``f1`` are the GCFF frame-averaged figures; ``micro_*``
+    sum TP, FP and FN over frames first.
+    """
+
+    t: float
+    precision: float
+    recall: float
+    f1: float
+    micro_precision: float
+    micro_recall: float
+    micro_f1: float
+    tp: int
+    fp: int
+    fn: int
+    frames: int
+
+
+def _f1(p: float, r: float) -> float:
+    return 0.0 if p + r == 0 else 2 * p * r / (p + r)
+
+
+def score_frames(
+    truth: Sequence[NDArray[np.int64]],
+    predicted: Sequence[NDArray[np.int64]],
+    t: float = 2 / 3,
+    *,
+    size_filter: Callable[[int], bool] | None = None,
+) -> GroupScore:
+    """Score predicted against true labels over frames (GCFF conventions, data/README.md).
+
+    Per frame: P = TP / detections, R = TP / true groups; no detections and no truth gives
+    P = R = 1; none detected gives P = 1, R = 0; nothing true gives P = 0, R = 1.
+    ``size_filter`` keeps only groups whose size passes it (for per-size breakdowns; the
+    filter applies to true groups, and detections are matched against those only).
+    """
+    ps, rs = [], []
+    tp_s = fp_s = fn_s = 0
+    for tl, pl in zip(truth, predicted, strict=True):
+        tg = _groups_of(np.asarray(tl))
+        dg = _groups_of(np.asarray(pl))
+        if size_filter is not None:
+            tg = [g for g in tg if size_filter(len(g))]
+            dg = [d for d in dg if size_filter(len(d))]
+        tp, fp, fn = match_groups(dg, tg, t)
+        tp_s, fp_s, fn_s = tp_s + tp, fp_s + fp, fn_s + fn
+        if not dg and not tg:
+            p, r = 1.0, 1.0
+        elif not dg:
+            p, r = 1.0, 0.0
+        elif not tg:
+            p, r = 0.0, 1.0
+        else:
+            p, r = tp / len(dg), tp / len(tg)
+        ps.append(p)
+        rs.append(r)
+    p_avg = float(np.mean(ps)) if ps else 0.0
+    r_avg = float(np.mean(rs)) if rs else 0.0
+    mp = tp_s / (tp_s + fp_s) if tp_s + fp_s else 0.0
+    mr = tp_s / (tp_s + fn_s) if tp_s + fn_s else 0.0
+    return GroupScore(t, p_avg, r_avg, _f1(p_avg, r_avg), mp, mr, _f1(mp, mr), tp_s, fp_s,
+                      fn_s, len(ps))
