@@ -140,7 +140,7 @@ def _pose_at(
 ) -> tuple[tuple[float, float, float], tuple[float, float]]:
     if p.waypoints:
         wps = p.waypoints
-        if t <= wps[0].t:
+        if t < wps[0].t or len(wps) == 1:
             h = wps[0].heading if wps[0].heading is not None else p.heading
             return (wps[0].x, wps[0].y, h), (0.0, 0.0)
         heading = p.heading

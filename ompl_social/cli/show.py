@@ -1,0 +1,59 @@
+"""``ompl-social show``: groups, OOPs and the field of a scenario, as a table and a figure."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from ..errors import OmplSocialError
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("show", help="print a scenario's groups and OOPs and draw its field",
+                       description="Cluster the people of SCENARIO, build the proxemics field, "
+                       "find each group's observation positions and draw them (paper Fig. 7).")
+    p.add_argument("scenario", help="a scenario file or built-in name (e.g. default)")
+    p.add_argument("--time", type=float, default=0.0, help="scene time in s (moving people)")
+    p.add_argument("--out", metavar="FIG.png", help="write the figure here")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..analysis import analyse_scene
+    from ..scenario import load_scenario
+
+    sc = load_scenario(args.scenario)
+    scene = analyse_scene(sc, t=args.time)
+    print(format_scene(scene))
+    if args.out:
+        from .. import plotting
+
+        fig = plotting.scene_figure(sc, scene.poses, scene.labels, scene.field, scene.oops,
+                                    title=f"{sc.name} at t = {args.time:g} s")
+        try:
+            plotting.save(fig, args.out)
+        except OSError as exc:
+            raise OmplSocialError(f"cannot write {args.out}: {exc.strerror}") from None
+        print(f"wrote {args.out}")
+    return 0
+
+
+def format_scene(scene) -> str:  # noqa: ANN001 - SceneAnalysis
+    sc = scene.scenario
+    lines = [f"scenario {sc.name}: {len(sc.people)} people, {scene.n_groups} groups, "
+             f"{len(sc.obstacles)} obstacles, map {sc.size[0]:g} m x {sc.size[1]:g} m"]
+    lines.append(f"{'group':<6}{'kind':<20}{'members':<22}{'OOP x':>7}{'OOP y':>7}"
+                 f"{'heading':>9}{'gaze R':>8}{'residual':>10}{'cands':>6}")
+    for k in range(scene.n_groups):
+        members = ",".join(sc.people[i].id for i in np.flatnonzero(scene.labels == k))
+        kind = scene.kinds[k].value
+        cands = scene.oops[k]
+        if cands:
+            c = cands[0]
+            lines.append(f"G{k + 1:<5}{kind:<20}{members:<22}{c.position[0]:7.2f}"
+                         f"{c.position[1]:7.2f}{np.degrees(c.heading):8.1f}d{c.gaze_radius:8.2f}"
+                         f"{c.residual:10.1e}{len(cands):6d}")
+        else:
+            lines.append(f"G{k + 1:<5}{kind:<20}{members:<22}{'(no admissible OOP)':>41}")
+    return "\n".join(lines)

@@ -1,0 +1,197 @@
+"""Figures. Only the CLI and the notebooks import this module; matplotlib is imported here.
+
+Every function draws on a given Axes (or makes a figure) and returns it; nothing here
+computes model quantities that the library does not already provide.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+    from .observation import OOP
+    from .proxemics import ProxemicsField
+    from .scenario import Scenario
+
+__all__ = ["draw_scene", "draw_field_direction", "draw_field_magnitude", "draw_oops",
+           "draw_path", "scene_figure", "save"]
+
+_GROUP_COLOURS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b",
+                  "#e377c2", "#17becf", "#bcbd22", "#7f7f7f"]
+
+
+def _mpl() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def group_colour(k: int) -> str:
+    return _GROUP_COLOURS[k % len(_GROUP_COLOURS)]
+
+
+def draw_scene(ax: Axes, scenario: Scenario, poses: np.ndarray | None = None,
+               labels: Sequence[int] | None = None, *, robot: np.ndarray | None = None,
+               show_ids: bool = True) -> Axes:
+    """Map bounds, obstacles with reactive margins, people with headings, groups, robot."""
+    from matplotlib.patches import Circle as CirclePatch
+    from matplotlib.patches import Polygon as PolygonPatch
+
+    from .geometry import Circle
+
+    xmin, ymin, xmax, ymax = scenario.bounds
+    ax.set_xlim(xmin, xmax)
+    ax.set_ylim(ymin, ymax)
+    ax.set_aspect("equal")
+    for ob in scenario.obstacles:
+        if isinstance(ob, Circle):
+            if ob.margin:
+                ax.add_patch(CirclePatch((ob.x, ob.y), ob.radius + ob.margin, fill=False,
+                                         ls="--", lw=0.8, ec="0.35", zorder=3))
+            ax.add_patch(CirclePatch((ob.x, ob.y), ob.radius, fc="0.55", ec="0.3", zorder=3))
+        else:
+            v = ob.array
+            if ob.margin:
+                _draw_margin(ax, v, ob.margin)
+            ax.add_patch(PolygonPatch(v, closed=True, fc="0.55", ec="0.3", zorder=3))
+    p = scenario.poses() if poses is None else np.asarray(poses)
+    lab = np.zeros(len(p), dtype=int) if labels is None else np.asarray(labels)
+    for i, (x, y, th) in enumerate(p):
+        col = group_colour(int(lab[i]))
+        ax.add_patch(CirclePatch((x, y), 0.18, fc="white", ec=col, lw=1.6, zorder=6))
+        ax.annotate("", xy=(x + 0.45 * np.cos(th), y + 0.45 * np.sin(th)), xytext=(x, y),
+                    arrowprops={"arrowstyle": "-|>", "color": col, "lw": 1.4}, zorder=7)
+        if show_ids:
+            ax.text(x, y - 0.42, scenario.people[i].id if i < len(scenario.people) else str(i),
+                    ha="center", va="top", fontsize=6, color="0.2", zorder=7)
+    if labels is not None:
+        for g in np.unique(lab):
+            m = p[lab == g, :2]
+            c = m.mean(axis=0)
+            ax.text(c[0], c[1] + 0.55, f"G{int(g) + 1}", ha="center", fontsize=8,
+                    fontweight="bold", color=group_colour(int(g)), zorder=8)
+    r = scenario.robot_pose if robot is None else np.asarray(robot)
+    ax.add_patch(CirclePatch((r[0], r[1]), scenario.robot.radius, fc="#6baed6", ec="#08519c",
+                             lw=1.5, zorder=8))
+    ax.annotate("", xy=(r[0] + 0.5 * np.cos(r[2]), r[1] + 0.5 * np.sin(r[2])),
+                xytext=(r[0], r[1]), arrowprops={"arrowstyle": "-|>", "color": "#08519c"},
+                zorder=9)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    return ax
+
+
+def _draw_margin(ax: Axes, v: np.ndarray, margin: float) -> None:
+    """Outline of a polygon grown by ``margin`` (its reactive boundary)."""
+    from matplotlib.path import Path
+
+    from .geometry import Polygon
+
+    poly = Polygon(tuple(map(tuple, v)), 0.0)
+    lo = v.min(axis=0) - margin - 0.1
+    hi = v.max(axis=0) + margin + 0.1
+    xs = np.linspace(lo[0], hi[0], 120)
+    ys = np.linspace(lo[1], hi[1], 120)
+    gx, gy = np.meshgrid(xs, ys)
+    d = poly.signed_distance(np.stack([gx.ravel(), gy.ravel()], 1)).reshape(gx.shape)
+    ax.contour(gx, gy, d, levels=[margin], colors="0.35", linestyles="--", linewidths=0.8,
+               zorder=3)
+    del Path
+
+
+def draw_field_direction(ax: Axes, field: ProxemicsField,
+                         bounds: tuple[float, float, float, float], step: float = 0.5) -> Axes:
+    """Unit arrows of the scene field's direction (the paper's Fig. 7 (a))."""
+    xs, ys, v = field.grid(bounds, step)
+    gx, gy = np.meshgrid(xs, ys)
+    mag = np.hypot(v[..., 0], v[..., 1])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        u = np.where(mag > 0, v[..., 0] / mag, 0)
+        w = np.where(mag > 0, v[..., 1] / mag, 0)
+    ax.quiver(gx, gy, u, w, color="#4a90d9", alpha=0.7, scale=1 / (0.42 * step),
+              scale_units="xy", width=0.0025, headwidth=4, zorder=2)
+    return ax
+
+
+def draw_field_magnitude(ax: Axes, field: ProxemicsField,
+                         bounds: tuple[float, float, float, float],
+                         resolution: float = 0.05) -> Any:
+    """|V_gC| on a log colour scale (the paper's Fig. 7 (b)); returns the image."""
+    from matplotlib.colors import LogNorm
+
+    xs, ys, v = field.grid(bounds, resolution)
+    mag = np.hypot(v[..., 0], v[..., 1])
+    lo = max(float(np.percentile(mag, 2)), 1e-6)
+    im = ax.imshow(mag, origin="lower", extent=(xs[0], xs[-1], ys[0], ys[-1]), cmap="Reds",
+                   norm=LogNorm(vmin=lo, vmax=float(mag.max())), zorder=1, alpha=0.9)
+    return im
+
+
+def draw_oops(ax: Axes, oops: Sequence[Sequence[OOP]], *, all_candidates: bool = True) -> Axes:
+    """OOPs (stars) with required headings, and each group's gaze circle."""
+    from matplotlib.patches import Circle as CirclePatch
+
+    for group in oops:
+        for rank, c in enumerate(group):
+            if rank > 0 and not all_candidates:
+                break
+            col = group_colour(c.group)
+            x, y = c.position
+            ax.plot(x, y, marker="*", ms=13 if rank == 0 else 8, mfc="#ffd700" if rank == 0
+                    else "#fff3a0", mec="k", mew=0.7, zorder=9, ls="none")
+            ax.annotate("", xy=(x + 0.4 * np.cos(c.heading), y + 0.4 * np.sin(c.heading)),
+                        xytext=(x, y), arrowprops={"arrowstyle": "->", "color": "k", "lw": 0.9},
+                        zorder=9)
+            if rank == 0:
+                ax.add_patch(CirclePatch(tuple(c.gaze_centre), c.gaze_radius, fill=False,
+                                         ec=col, ls=":", lw=1.3, zorder=5))
+                ax.plot(*c.gaze_centre, marker="o", ms=3, color=col, zorder=6)
+    return ax
+
+
+def draw_path(ax: Axes, path: np.ndarray, *, colour: str = "k", lw: float = 1.6,
+              label: str | None = None, **kw: Any) -> Axes:
+    p = np.asarray(path)
+    ax.plot(p[:, 0], p[:, 1], color=colour, lw=lw, label=label, zorder=10, **kw)
+    return ax
+
+
+def scene_figure(scenario: Scenario, poses: np.ndarray, labels: np.ndarray,
+                 field: ProxemicsField, oops: Sequence[Sequence[OOP]],
+                 title: str | None = None) -> Figure:
+    """Two panels like the paper's Fig. 7: (a) field direction, (b) field magnitude."""
+    plt = _mpl()
+    fig, axes = plt.subplots(1, 2, figsize=(13, 6.4), constrained_layout=True)
+    a, b = axes
+    draw_field_direction(a, field, scenario.bounds)
+    draw_scene(a, scenario, poses, labels)
+    draw_oops(a, oops)
+    a.set_title("(a) scene field direction, OOPs and gaze spaces")
+    im = draw_field_magnitude(b, field, scenario.bounds)
+    draw_scene(b, scenario, poses, labels, show_ids=False)
+    draw_oops(b, oops, all_candidates=False)
+    b.set_title("(b) scene field magnitude |V_gC|")
+    fig.colorbar(im, ax=b, shrink=0.8, label="|V_gC| (log scale)")
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def save(fig: Figure, path: str) -> None:
+    """Write ``fig`` to ``path`` and close it."""
+    import os
+
+    plt = _mpl()
+    d = os.path.dirname(os.path.abspath(path))
+    os.makedirs(d, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
