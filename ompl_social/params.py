@@ -33,6 +33,15 @@ class SocialParams:
     a_thres: float = 0.7
     #: speed (m/s) below which a person counts as static (the four cluster kinds)
     static_speed: float = 0.2
+    # --- motion-aware clustering (issue 6; not in the paper) -----------------------------
+    #: sigma_d, distance scale (m) of the coherent-motion score of two walking people,
+    #: exp(-|Delta|^2 / 2 sigma_d^2 - |v_i - v_j|^2 / 2 sigma_v^2) (grouping.motion_coherence)
+    motion_distance: float = 1.5
+    #: sigma_v, relative-velocity scale (m/s) of the coherent-motion score
+    motion_speed: float = 0.5
+    #: w_h in [0, 1], weight of the paper's eta for a pair that both walk (a walker's heading
+    #: is its walking direction, weak evidence of attention); static pairs always use 1
+    motion_heading_weight: float = 0.5
 
     # --- proxemics field, eqs 7-12 ------------------------------------------------------
     alpha: float = -615.0  #: alpha, dipole coefficient of eqs 7-8 (Table I)
@@ -69,7 +78,8 @@ class SocialParams:
             if not math.isfinite(v):
                 raise ValueError(f"SocialParams.{f.name} must be finite, got {v!r}")
             object.__setattr__(self, f.name, float(v))
-        positive = ("a", "b", "length_scale", "personal_radius", "field_ref", "r_rob")
+        positive = ("a", "b", "length_scale", "personal_radius", "field_ref", "r_rob",
+                    "motion_distance", "motion_speed")
         for name in positive:
             if getattr(self, name) <= 0:
                 raise ValueError(f"SocialParams.{name} must be > 0, got {getattr(self, name)}")
@@ -80,6 +90,9 @@ class SocialParams:
                 raise ValueError(f"SocialParams.{name} must be >= 0, got {getattr(self, name)}")
         if not 0.0 < self.a_thres < 1.0:
             raise ValueError(f"SocialParams.a_thres must be in (0, 1), got {self.a_thres}")
+        if not 0.0 <= self.motion_heading_weight <= 1.0:
+            raise ValueError("SocialParams.motion_heading_weight must be in [0, 1], got "
+                             f"{self.motion_heading_weight}")
         if not 0.0 < self.arrive_threshold <= 1.0:
             raise ValueError(
                 f"SocialParams.arrive_threshold must be in (0, 1], got {self.arrive_threshold}"
