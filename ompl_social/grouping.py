@@ -4,6 +4,14 @@ References
 ----------
 Mu et al., Section II.A, eqs 1-6; groups are the connected components of the graph whose
 edges are the pairs with spatial confidence at least ``a_thres`` (Section II.A.3, Fig. 3).
+
+The motion-aware pair score (``method="motion"``, not in the paper) follows the
+walking-group literature: Ge, Collins & Ruback, "Vision-based analysis of small groups in
+pedestrian crowds", IEEE TPAMI 34(5), 2012 (pairwise proximity and velocity similarity);
+Sochman & Hogg, "Who knows who - inverting the social force model for finding groups",
+ICCV Workshops 2011; Solera, Calderara & Cucchiara, "Socially constrained structural
+learning for groups detection in crowd", IEEE TPAMI 38(5), 2016 (proximity and motion
+cues).
 """
 
 from __future__ import annotations
@@ -20,7 +28,10 @@ from .params import SocialParams
 __all__ = [
     "social_relevance",
     "spatial_confidence",
+    "motion_coherence",
+    "pair_confidence",
     "cluster_groups",
+    "METHODS",
     "ClusterKind",
     "cluster_kinds",
     "canonical_labels",
@@ -35,6 +46,16 @@ def _as_poses(poses: ArrayLike) -> NDArray[np.float64]:
         bad = int(np.argwhere(~np.isfinite(p))[0, 0])
         raise ValueError(f"poses must be finite; row {bad} is {p[bad].tolist()}")
     return p
+
+
+def _as_velocities(velocities: ArrayLike, n: int) -> NDArray[np.float64]:
+    v = np.asarray(velocities, dtype=float)
+    if v.ndim != 2 or v.shape != (n, 2):
+        raise ValueError(f"velocities must have shape ({n}, 2) of vx, vy; got {v.shape}")
+    if not np.all(np.isfinite(v)):
+        bad = int(np.argwhere(~np.isfinite(v))[0, 0])
+        raise ValueError(f"velocities must be finite; row {bad} is {v[bad].tolist()}")
+    return v
 
 
 def social_relevance(poses: ArrayLike, params: SocialParams | None = None) -> NDArray[np.float64]:
@@ -96,6 +117,114 @@ def spatial_confidence(poses: ArrayLike, params: SocialParams | None = None) -> 
         return 1.0 - np.exp(-params.a * np.power(sr, params.b))
 
 
+#: Clustering methods accepted by :func:`cluster_groups` and :func:`pair_confidence`.
+METHODS = ("paper", "motion")
+
+
+def _moving(v: NDArray[np.float64], params: SocialParams) -> NDArray[np.bool_]:
+    """(n, n) mask of the pairs whose two members both walk (speed >= static_speed)."""
+    walking = np.hypot(v[:, 0], v[:, 1]) >= params.static_speed
+    return walking[:, None] & walking[None, :]
+
+
+def motion_coherence(
+    poses: ArrayLike, velocities: ArrayLike, params: SocialParams | None = None
+) -> NDArray[np.float64]:
+    """Coherent-motion score of every pair of walking people (not in the paper).
+
+    ``m_ij = exp(-|p_i - p_j|^2 / (2 sigma_d^2) - |v_i - v_j|^2 / (2 sigma_v^2))`` when both
+    i and j move at least ``params.static_speed``, else 0: two people walking close
+    together at the same velocity are likely a group (proximity and velocity similarity,
+    Ge, Collins & Ruback 2012; Sochman & Hogg 2011). ``sigma_d = params.motion_distance``
+    (m), ``sigma_v = params.motion_speed`` (m/s).
+
+    Parameters
+    ----------
+    poses : array_like of shape (n, 3)
+        x, y (m) and heading (rad); the heading is not used.
+    velocities : array_like of shape (n, 2)
+        vx, vy in m/s.
+    params : SocialParams, optional
+
+    Returns
+    -------
+    ndarray of shape (n, n)
+        Symmetric, in [0, 1]; 1 on the diagonal of walking people.
+
+    Examples
+    --------
+    Two people walking side by side 1 m apart at the same velocity:
+
+    >>> import numpy as np
+    >>> m = motion_coherence([[0, 0, 0], [0, 1, 0]], [[1, 0], [1, 0]])
+    >>> round(float(m[0, 1]), 4)  # exp(-1 / (2 * 1.5**2))
+    0.8007
+    """
+    params = params or SocialParams()
+    p = _as_poses(poses)
+    v = _as_velocities(velocities, len(p))
+    dp = p[None, :, :2] - p[:, None, :2]
+    dv = v[None, :, :] - v[:, None, :]
+    r2 = (np.einsum("ijk,ijk->ij", dp, dp) / (2 * params.motion_distance**2)
+          + np.einsum("ijk,ijk->ij", dv, dv) / (2 * params.motion_speed**2))
+    return np.where(_moving(v, params), np.exp(-r2), 0.0)
+
+
+def _resolve_method(method: str | None, velocities: ArrayLike | None) -> str:
+    if method is None:
+        return "paper" if velocities is None else "motion"
+    if method not in METHODS:
+        raise ValueError(f"unknown clustering method {method!r}; accepted: {', '.join(METHODS)}")
+    if method == "motion" and velocities is None:
+        raise ValueError("method 'motion' needs velocities (vx, vy)")
+    return method
+
+
+def pair_confidence(
+    poses: ArrayLike,
+    params: SocialParams | None = None,
+    *,
+    velocities: ArrayLike | None = None,
+    method: str | None = None,
+) -> NDArray[np.float64]:
+    """Pair confidence that the clusterer thresholds, for either method.
+
+    ``method="paper"``: eta of eq 5 (:func:`spatial_confidence`), velocities ignored.
+
+    ``method="motion"``: for a pair whose two members both walk (speed at least
+    ``params.static_speed``) a probabilistic OR of the coherent-motion score
+    (:func:`motion_coherence`) and the paper's eta down-weighted by
+    ``w_h = params.motion_heading_weight``,
+    ``1 - (1 - w_h * eta_ij) (1 - m_ij)``. A walker's heading is its walking direction,
+    not where it looks, so eqs 1-6 alone would join a pedestrian to the stranger walking
+    just ahead and never join two friends walking abreast. Every pair with a static member
+    keeps the paper's eta exactly.
+
+    Parameters
+    ----------
+    poses : array_like of shape (n, 3)
+    params : SocialParams, optional
+    velocities : array_like of shape (n, 2), optional
+        m/s; required by ``method="motion"``.
+    method : {"paper", "motion"}, optional
+        Default: "motion" when velocities are given, else "paper".
+
+    Returns
+    -------
+    ndarray of shape (n, n)
+        Symmetric, in [0, 1], ones on the diagonal.
+    """
+    params = params or SocialParams()
+    method = _resolve_method(method, velocities)
+    eta = spatial_confidence(poses, params)
+    if method == "paper":
+        return eta
+    v = _as_velocities(velocities, eta.shape[0])
+    m = motion_coherence(poses, v, params)
+    combined = 1.0 - (1.0 - params.motion_heading_weight * eta) * (1.0 - m)
+    return np.where(_moving(v, params), combined, eta)
+
+
 def canonical_labels(labels: ArrayLike) -> NDArray[np.int64]:
     """Relabel so groups are numbered 0, 1, ... in order of their first member."""
     lab = np.asarray(labels)
@@ -117,12 +246,15 @@ def cluster_groups(
     params: SocialParams | None = None,
     *,
     threshold: float | None = None,
+    velocities: ArrayLike | None = None,
+    method: str | None = None,
 ) -> NDArray[np.int64]:
     """Cluster people into groups, Section II.A.3.
 
     Edges with ``eta_ij < a_thres`` are cut (the cut set C); the groups are the connected
     components of what remains (scipy.sparse.csgraph, equivalent to the paper's DFS).
-    Singletons are groups of one.
+    Singletons are groups of one. With ``method="motion"`` eta is replaced by
+    :func:`pair_confidence`, which adds a coherent-motion term for pairs that both walk.
 
     Parameters
     ----------
@@ -131,6 +263,11 @@ def cluster_groups(
     params : SocialParams, optional
     threshold : float, optional
         Overrides ``params.a_thres``. The comparison is inclusive: ``eta == a_thres`` joins.
+    velocities : array_like of shape (n, 2), optional
+        vx, vy in m/s.
+    method : {"paper", "motion"}, optional
+        "paper" is eqs 1-6 alone; "motion" needs velocities. Default: "motion" when
+        velocities are given, else "paper".
 
     Returns
     -------
@@ -145,7 +282,7 @@ def cluster_groups(
     """
     params = params or SocialParams()
     thr = params.a_thres if threshold is None else float(threshold)
-    eta = spatial_confidence(poses, params)
+    eta = pair_confidence(poses, params, velocities=velocities, method=method)
     return _components(eta >= thr)
 
 
@@ -188,7 +325,8 @@ def cluster_kinds(
         moving = speed[members].mean() >= params.static_speed
         single = members.sum() == 1
         if single:
-            out[int(g)] = ClusterKind.DYNAMIC_INDIVIDUAL if moving else ClusterKind.STATIC_INDIVIDUAL
+            out[int(g)] = (ClusterKind.DYNAMIC_INDIVIDUAL if moving
+                           else ClusterKind.STATIC_INDIVIDUAL)
         else:
             out[int(g)] = ClusterKind.DYNAMIC_GROUP if moving else ClusterKind.STATIC_GROUP
     return out
