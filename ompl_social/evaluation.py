@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from .errors import DataError
 
 __all__ = ["Frame", "read_frames", "write_predictions", "GroupScore", "score_frames",
-           "match_groups"]
+           "match_groups", "SizeScore", "score_by_size", "SIZE_BINS", "estimate_velocities"]
 
 
 @dataclass(frozen=True)
@@ -138,15 +138,22 @@ def match_groups(
     """
     det = list(detected)
     tru = list(truth)
+    tp = len(_matches(det, tru, t))
+    return tp, len(det) - tp, len(tru) - tp
+
+
+def _matches(det: Sequence[frozenset[int]], tru: Sequence[frozenset[int]],
+             t: float) -> list[tuple[int, int]]:
+    """Matched (detected index, true index) pairs, greedy (exact for t > 1/2)."""
     used = [False] * len(tru)
-    tp = 0
-    for d in det:
+    out = []
+    for i, d in enumerate(det):
         for k, g in enumerate(tru):
             if not used[k] and len(d & g) / max(len(d), len(g)) >= t - 1e-12:
                 used[k] = True
-                tp += 1
+                out.append((i, k))
                 break
-    return tp, len(det) - tp, len(tru) - tp
+    return out
 
 
 @dataclass(frozen=True)
@@ -214,3 +221,104 @@ def score_frames(
     mr = tp_s / (tp_s + fn_s) if tp_s + fn_s else 0.0
     return GroupScore(t, p_avg, r_avg, _f1(p_avg, r_avg), mp, mr, _f1(mp, mr), tp_s, fp_s,
                       fn_s, len(ps))
+
+
+#: Group-size bins of :func:`score_by_size`: (label, smallest size, largest size or None).
+SIZE_BINS: tuple[tuple[str, int, int | None], ...] = (("2", 2, 2), ("3", 3, 3), ("4+", 4, None))
+
+
+@dataclass(frozen=True)
+class SizeScore:
+    """Scores of one group-size bin (micro: summed over frames).
+
+    ``recall`` = matched true groups of this size / true groups of this size;
+    ``precision`` = matched detections of this size / detections of this size. Matching is
+    done once per frame over all groups, so a detected trio that matches a true pair at
+    T = 2/3 counts for the pair's recall and the trio's precision.
+    """
+
+    label: str
+    n_true: int
+    n_detected: int
+    recall: float
+    precision: float
+
+
+def score_by_size(
+    truth: Sequence[NDArray[np.int64]],
+    predicted: Sequence[NDArray[np.int64]],
+    t: float = 2 / 3,
+    bins: Sequence[tuple[str, int, int | None]] = SIZE_BINS,
+) -> list[SizeScore]:
+    """Per-group-size recall and precision (see :class:`SizeScore`), one entry per bin.
+
+    A bin with no groups reports ``nan`` for the undefined ratio.
+    """
+    def bin_of(size: int) -> int | None:
+        for k, (_, lo, hi) in enumerate(bins):
+            if size >= lo and (hi is None or size <= hi):
+                return k
+        return None
+
+    n_true = [0] * len(bins)
+    n_det = [0] * len(bins)
+    hit_true = [0] * len(bins)
+    hit_det = [0] * len(bins)
+    for tl, pl in zip(truth, predicted, strict=True):
+        tg = _groups_of(np.asarray(tl))
+        dg = _groups_of(np.asarray(pl))
+        for g in tg:
+            if (b := bin_of(len(g))) is not None:
+                n_true[b] += 1
+        for d in dg:
+            if (b := bin_of(len(d))) is not None:
+                n_det[b] += 1
+        for i, k in _matches(dg, tg, t):
+            if (b := bin_of(len(tg[k]))) is not None:
+                hit_true[b] += 1
+            if (b := bin_of(len(dg[i]))) is not None:
+                hit_det[b] += 1
+    return [SizeScore(label, n_true[k], n_det[k],
+                      hit_true[k] / n_true[k] if n_true[k] else float("nan"),
+                      hit_det[k] / n_det[k] if n_det[k] else float("nan"))
+            for k, (label, _, _) in enumerate(bins)]
+
+
+def estimate_velocities(frames: Sequence[Frame], seconds_per_unit: float) -> list[Frame]:
+    """Frames with velocities estimated by finite differences of consecutive frames.
+
+    Person ids link the frames; frame ids must be numbers, ``seconds_per_unit`` converts
+    their differences to seconds (e.g. 1e-6 for microsecond time stamps, 0.04 for frame
+    numbers at 25 Hz). Each person's velocity is the central difference between the
+    previous and next frame they appear in (one-sided at either end); a person seen in one
+    frame only gets zero velocity (static). Frames are taken in order of their time stamp.
+
+    Raises
+    ------
+    DataError
+        When a frame id is not a number or two frames share a time stamp.
+    """
+    if not (seconds_per_unit > 0 and np.isfinite(seconds_per_unit)):
+        raise ValueError(f"seconds_per_unit must be > 0, got {seconds_per_unit}")
+    try:
+        stamps = np.array([float(f.frame) for f in frames])
+    except ValueError:
+        raise DataError("frame ids must be numbers to estimate velocities") from None
+    times = stamps * seconds_per_unit
+    track: dict[str, list[tuple[float, int, int]]] = {}
+    for fi in np.argsort(stamps, kind="stable"):
+        for k, pid in enumerate(frames[fi].ids):
+            track.setdefault(pid, []).append((float(times[fi]), int(fi), k))
+    vel = [np.zeros((len(f.ids), 2)) for f in frames]
+    for obs in track.values():
+        if len(obs) < 2:
+            continue
+        tt = np.array([o[0] for o in obs])
+        if np.any(np.diff(tt) <= 0):
+            raise DataError("two frames share a time stamp; cannot estimate velocities")
+        xy = np.array([frames[fi].poses[k, :2] for _, fi, k in obs])
+        v = np.gradient(xy, tt, axis=0, edge_order=1)
+        for (_, fi, k), vk in zip(obs, v, strict=True):
+            vel[fi][k] = vk
+    return [Frame(f.frame, f.ids, f.poses, v, f.groups, f.rows)
+            for f, v in zip(frames, vel, strict=True)]
