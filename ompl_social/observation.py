@@ -161,31 +161,75 @@ def _start_points(poses: FloatArray, params: SocialParams) -> FloatArray:
     return c + np.stack([rr.ravel() * np.cos(aa.ravel()), rr.ravel() * np.sin(aa.ravel())], 1)
 
 
+def _residuals(field: ProxemicsField, xy: FloatArray, params: SocialParams,
+               o: FloatArray) -> FloatArray:
+    """Eq 13's left side at many points ``o`` (m, 2) at once: shape (m, 2)."""
+    n = len(xy)
+    amp = params.beta * np.exp(-n) / n
+    d = o[:, None, :] - xy[None, :, :]  # (m, n, 2)
+    theta = np.arctan2(d[..., 1], d[..., 0])
+    ang = np.arctan2(np.sin(theta).sum(axis=1), np.cos(theta).sum(axis=1)) + np.pi
+    return field.at(o) + amp * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+
+
 def _group_roots(poses: FloatArray, params: SocialParams) -> list[tuple[FloatArray, float]]:
-    """Distinct roots of eq 13 for one group, with their residual norms."""
+    """Distinct roots of eq 13 for one group, with their residual norms.
+
+    All starting points are advanced together by a damped Newton iteration (vectorised,
+    central-difference Jacobian); the distinct points it converges to are then polished
+    one by one with MINPACK's hybrid method (scipy.optimize.root).
+    """
     field = ProxemicsField(poses, params)
     xy = poses[:, :2]
     n = len(poses)
     amp = abs(params.beta * np.exp(-n) / n)
 
-    def fun(o: FloatArray) -> FloatArray:
-        return field.at(o) + damping(o, xy, params)
+    def fun_many(o: FloatArray) -> FloatArray:
+        return _residuals(field, xy, params, o)
 
+    def fun(o: FloatArray) -> FloatArray:
+        return fun_many(o[None, :])[0]
+
+    o = _start_points(poses, params)
+    h = 1e-5 * max(params.length_scale, 0.05)
+    max_step = 0.5 * max(params.length_scale, 0.05) * 4
+    for _ in range(40):
+        f = fun_many(o)
+        jx = (fun_many(o + [h, 0.0]) - fun_many(o - [h, 0.0])) / (2 * h)
+        jy = (fun_many(o + [0.0, h]) - fun_many(o - [0.0, h])) / (2 * h)
+        det = jx[:, 0] * jy[:, 1] - jy[:, 0] * jx[:, 1]
+        ok = np.abs(det) > 1e-300
+        det = np.where(ok, det, 1.0)
+        # Newton step -J^-1 f for the 2x2 Jacobian [jx jy]
+        sx = -(jy[:, 1] * f[:, 0] - jy[:, 0] * f[:, 1]) / det
+        sy = -(-jx[:, 1] * f[:, 0] + jx[:, 0] * f[:, 1]) / det
+        step = np.where(ok[:, None], np.stack([sx, sy], axis=1), 0.0)
+        norm = np.hypot(step[:, 0], step[:, 1])
+        step *= np.minimum(1.0, max_step / np.maximum(norm, 1e-300))[:, None]
+        o = o + step
+        if np.all(norm < 1e-10):
+            break
+    f = np.hypot(*fun_many(o).T)
     tol = 1e-6 * amp
     dedup = 1e-3 * max(params.length_scale, 0.05)
     roots: list[tuple[FloatArray, float]] = []
-    for x0 in _start_points(poses, params):
-        sol = root(fun, x0, method="hybr", options={"xtol": 1e-12})
-        o = sol.x
-        res = float(np.linalg.norm(fun(o)))
-        if not np.all(np.isfinite(o)) or res > tol:
+    order = np.argsort(f)
+    for i in order:
+        if not np.all(np.isfinite(o[i])) or f[i] > 1e-2 * amp:
+            continue
+        if any(np.linalg.norm(o[i] - r) < 10 * dedup for r, _ in roots):
+            continue
+        sol = root(fun, o[i], method="hybr", options={"xtol": 1e-12})
+        x = sol.x
+        res = float(np.linalg.norm(fun(x)))
+        if not np.all(np.isfinite(x)) or res > tol:
             continue
         # inside the clipped personal disc the field is not the model's; no root there
-        if np.min(np.hypot(*(xy - o).T)) <= params.personal_radius:
+        if np.min(np.hypot(*(xy - x).T)) <= params.personal_radius:
             continue
-        if any(np.linalg.norm(o - r) < dedup for r, _ in roots):
+        if any(np.linalg.norm(x - r) < dedup for r, _ in roots):
             continue
-        roots.append((o, res))
+        roots.append((x, res))
     return roots
 
 

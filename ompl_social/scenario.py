@@ -50,8 +50,9 @@ class Waypoint:
 class Person:
     """A person at (x, y) facing ``heading`` (rad), optionally moving.
 
-    A person moves with constant ``velocity`` (m/s, world frame) or along timed
-    ``waypoints`` (piecewise linear, holding the last one); not both.
+    A person moves with constant ``velocity`` (m/s, world frame, stopping at the map's
+    edge) or along timed ``waypoints``: piecewise linear from (x, y) at t = 0 through each
+    waypoint, then standing at the last one; not both.
     """
 
     id: str
@@ -417,13 +418,6 @@ def _parse_person(ctx: _Ctx, item: Any, path: str, line: int | None) -> Person:
         raise ctx.fail(f"expected a string or integer id, got {pid!r}", f"{path}.id",
                        _line_of(pm, "id"))
     velocity = _pair(ctx, pm, "velocity", f"{path}.velocity") if "velocity" in pm else None
-    if "heading" in pm:
-        heading = _angle(ctx, pm, "heading", f"{path}.heading")
-    elif velocity is not None and (velocity[0] or velocity[1]):
-        heading = math.atan2(velocity[1], velocity[0])
-    else:
-        raise ctx.fail("missing required key 'heading' (it may be left out only for a person "
-                       "with a non-zero velocity)", path, line)
     waypoints: list[Waypoint] = []
     if "waypoints" in pm:
         if velocity is not None:
@@ -444,8 +438,27 @@ def _parse_person(ctx: _Ctx, item: Any, path: str, line: int | None) -> Person:
                 raise ctx.fail(f"waypoint times must increase (t={wp.t} after "
                                f"t={waypoints[-1].t})", f"{wpath}.t", _line_of(wm, "t"))
             waypoints.append(wp)
+    if "heading" in pm:
+        heading = _angle(ctx, pm, "heading", f"{path}.heading")
+    elif velocity is not None and (velocity[0] or velocity[1]):
+        heading = math.atan2(velocity[1], velocity[0])
+    elif waypoints and waypoints[0].heading is not None:
+        heading = waypoints[0].heading
+    elif len(waypoints) > 1:
+        heading = math.atan2(waypoints[1].y - waypoints[0].y, waypoints[1].x - waypoints[0].x)
+    else:
+        raise ctx.fail("missing required key 'heading' (it may be left out only for a person "
+                       "who moves)", path, line)
     x = _number(ctx, pm, "x", f"{path}.x")
     y = _number(ctx, pm, "y", f"{path}.y")
+    if waypoints:
+        w0 = waypoints[0]
+        if w0.t > 0:
+            waypoints.insert(0, Waypoint(0.0, x, y, heading))
+        elif math.hypot(w0.x - x, w0.y - y) > 1e-9:
+            raise ctx.fail(f"the waypoint at t=0 ({w0.x:g}, {w0.y:g}) must be the person's "
+                           f"position ({x:g}, {y:g}); leave it out or start later",
+                           f"{path}.waypoints[0]", _line_of(pm["waypoints"], 0))
     return Person(id=str(pid), x=x, y=y, heading=heading, velocity=velocity,
                   waypoints=tuple(waypoints))
 

@@ -1,0 +1,167 @@
+"""Scenario loading: built-ins, schema, moving people and every kind of bad input."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ompl_social import Circle, Polygon, ScenarioError, builtin_scenarios, load_scenario
+
+GOOD = """\
+name: tiny
+angle_unit: deg
+map:
+  bounds: [0, 0, 10, 8]
+obstacles:
+  - circle: {x: 5, y: 4, radius: 0.5}
+    margin: 0.2
+  - polygon: [[1, 1], [2, 1], [2, 2]]
+  - rectangle: {x: 7, y: 6, width: 1, height: 1}
+robot: {x: 1, y: 6, heading: 90, radius: 0.3}
+people:
+  - {id: a, x: 3, y: 3, heading: 0}
+  - {id: b, x: 4, y: 3, heading: 180}
+  - id: w
+    x: 8
+    y: 2
+    waypoints:
+      - {t: 0, x: 8, y: 2}
+      - {t: 10, x: 8, y: 4}
+      - {t: 20, x: 6, y: 4, heading: -90}
+  - {id: v, x: 1, y: 4, velocity: [0.5, 0]}
+params:
+  a_thres: 0.5
+"""
+
+
+def write(tmp_path: Path, text: str, name: str = "s.yaml") -> Path:
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def test_builtins_load_and_match_table_ii():
+    names = builtin_scenarios()
+    for n in ("default", "sta6_dyn0", "sta10_dyn0", "sta6_dyn1", "sta6_dyn2"):
+        assert n in names
+    counts = {"sta6_dyn0": (6, 0), "sta10_dyn0": (10, 0), "sta6_dyn1": (6, 1),
+              "sta6_dyn2": (6, 2), "default": (8, 2)}
+    for n, (n_static, n_moving) in counts.items():
+        sc = load_scenario(n)
+        moving = sum(p.moving for p in sc.people)
+        assert (len(sc.people) - moving, moving) == (n_static, n_moving), n
+        assert sc.size == (14.0, 14.0)
+        assert sc.obstacles
+
+
+def test_good_file_parses(tmp_path):
+    sc = load_scenario(write(tmp_path, GOOD))
+    assert sc.name == "tiny"
+    assert sc.bounds == (0, 0, 10, 8)
+    assert isinstance(sc.obstacles[0], Circle) and sc.obstacles[0].margin == 0.2
+    assert isinstance(sc.obstacles[1], Polygon) and isinstance(sc.obstacles[2], Polygon)
+    assert sc.robot.heading == pytest.approx(math.pi / 2)
+    assert sc.robot.radius == 0.3
+    assert sc.people[1].heading == pytest.approx(math.pi)
+    assert sc.params.a_thres == 0.5
+    assert sc.ids == ("a", "b", "w", "v")
+
+
+def test_waypoints_and_velocity_move_people(tmp_path):
+    sc = load_scenario(write(tmp_path, GOOD))
+    p0 = sc.poses(0.0)
+    assert p0[2, :2].tolist() == [8, 2]
+    p5 = sc.poses(5.0)
+    assert p5[2, :2] == pytest.approx([8, 3])
+    assert p5[2, 2] == pytest.approx(math.pi / 2)  # faces along the motion
+    assert sc.velocities(5.0)[2] == pytest.approx([0, 0.2])
+    p30 = sc.poses(30.0)
+    assert p30[2].tolist() == pytest.approx([6, 4, -math.pi / 2])  # stands at the end
+    assert sc.velocities(30.0)[2].tolist() == [0, 0]
+    # constant velocity, stopped by the map wall
+    assert sc.poses(2.0)[3, :2] == pytest.approx([2, 4])
+    assert sc.poses(100.0)[3, 0] == pytest.approx(10.0)
+    # static people never move
+    assert np.array_equal(sc.poses(7.0)[:2], p0[:2])
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "field", "needle"),
+    [
+        ("  bounds: [0, 0, 10, 8]", "  bounds: [0, 0, 10, 8]\n  colour: red", "map.colour",
+         "unknown key 'colour'"),
+        ("{id: a, x: 3, y: 3, heading: 0}", "{id: a, x: three, y: 3, heading: 0}",
+         "people[0].x", "expected a number"),
+        ("{id: a, x: 3, y: 3, heading: 0}", "{id: a, x: .nan, y: 3, heading: 0}",
+         "people[0].x", "finite"),
+        ("{id: b, x: 4, y: 3, heading: 180}", "{id: a, x: 4, y: 3, heading: 180}",
+         "people[1].id", "duplicate person id 'a'"),
+        ("{id: a, x: 3, y: 3, heading: 0}", "{id: a, x: 5, y: 4.2, heading: 0}",
+         "people[0]", "inside an obstacle"),
+        ("{id: a, x: 3, y: 3, heading: 0}", "{id: a, x: 30, y: 3, heading: 0}",
+         "people[0]", "outside the map"),
+        ("angle_unit: deg", "angle_unit: gradians", "angle_unit", "'rad' or 'deg'"),
+        ("  a_thres: 0.5", "  a_thresh: 0.5", "params.a_thresh", "unknown key"),
+        ("  a_thres: 0.5", "  a_thres: 1.5", "params", "a_thres must be in (0, 1)"),
+        ("radius: 0.5}", "radius: -1}", "obstacles[0].circle.radius", "> 0"),
+        ("      - {t: 10, x: 8, y: 4}", "      - {t: 0, x: 8, y: 4}",
+         "people[2].waypoints[1].t", "must increase"),
+        ("robot: {x: 1, y: 6, heading: 90, radius: 0.3}", "robot: {x: 5, y: 4}", "robot",
+         "overlaps an obstacle"),
+        ("robot: {x: 1, y: 6, heading: 90, radius: 0.3}", "robot: [1, 6]", "robot",
+         "expected a mapping"),
+    ],
+)
+def test_bad_input_names_file_field_and_line(tmp_path, old, new, field, needle):
+    assert old in GOOD
+    text = GOOD.replace(old, new, 1)
+    path = write(tmp_path, text)
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    err = info.value
+    msg = str(err)
+    assert needle in msg
+    assert str(path) in msg
+    assert err.field == field
+    assert "\n" not in msg
+    # the line number points at the changed text
+    changed = [i + 1 for i, line in enumerate(text.splitlines())
+               if line not in GOOD.splitlines()]
+    if changed and err.line is not None and needle not in ("overlaps an obstacle",):
+        assert err.line in range(changed[0] - 3, changed[-1] + 1), (err.line, changed)
+
+
+def test_missing_file_and_bad_yaml(tmp_path):
+    with pytest.raises(ScenarioError, match="file not found"):
+        load_scenario(tmp_path / "nope.yaml")
+    with pytest.raises(ScenarioError, match="not a built-in scenario"):
+        load_scenario("no_such_builtin")
+    p = write(tmp_path, "map: [unclosed\n")
+    with pytest.raises(ScenarioError, match="not valid YAML") as info:
+        load_scenario(p)
+    assert info.value.line is not None
+
+
+def test_params_file_is_included(tmp_path):
+    write(tmp_path, "a_thres: 0.42\nr_rob: 2.3\n", "params.yaml")
+    text = GOOD.replace("params:\n  a_thres: 0.5\n", "params_file: params.yaml\n")
+    sc = load_scenario(write(tmp_path, text))
+    assert sc.params.a_thres == 0.42 and sc.params.r_rob == 2.3
+    write(tmp_path, "a_thres: 0.42\nnot_a_param: 1\n", "params.yaml")
+    with pytest.raises(ScenarioError, match="not_a_param"):
+        load_scenario(tmp_path / "s.yaml")
+
+
+def test_cli_bad_scenario_exits_2_with_one_line(tmp_path, cli):
+    path = write(tmp_path, GOOD.replace("{id: b,", "{id: a,"))
+    r = cli("show", str(path))
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1, r.stderr
+    assert "duplicate person id" in lines[0] and str(path) in lines[0]
+    assert "Traceback" not in r.stderr
+    r = cli("show", str(tmp_path / "missing.yaml"))
+    assert r.returncode == 2 and "file not found" in r.stderr
