@@ -1,0 +1,532 @@
+"""The bridge loop: live poses -> planner (worker thread) -> tracker -> safety -> MAVLink.
+
+Three threads with one job each:
+
+* the **setpoint loop** (the caller's thread, fixed rate, default 10 Hz) reads the latest
+  poses and the latest sub-path, tracks it, applies clamps, geofence and watchdogs, and
+  sends exactly one setpoint per tick plus the companion heartbeat;
+* the **planner worker** calls the planner with the newest poses whenever it is free;
+  the loop never waits for it, and its answer's age feeds the stale-planner watchdog;
+* the **commander** sends mode and arming commands (which wait for ACKs) so that the
+  setpoint stream never pauses, as PX4's OFFBOARD switch requires.
+
+The planner is any callable ``planner(robot, people) -> path``, with ``robot`` a
+:class:`~ompl_social.hardware.poses.PoseSample`, ``people`` an ndarray of shape (n, 3)
+(x, y, heading in the world frame) and ``path`` an ndarray of shape (k, 2) of waypoints,
+or None when there is nothing (left) to do. :class:`CruisePlanner` adapts the online
+cruise (``ompl_social.cruise``).
+"""
+
+from __future__ import annotations
+
+import importlib
+import logging
+import math
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import BridgeError
+from .mavlink_link import PX4_HOLD, PX4_OFFBOARD, ROVER_MODES, MavlinkLink, mavlink
+from .poses import PoseSample, PoseSnapshot, PoseSource
+from .safety import EStop, SafetyConfig
+from .tracker import STOP, Geofence, Setpoint, SetpointShaper, TrackerConfig, pure_pursuit
+
+__all__ = [
+    "Planner",
+    "CruisePlanner",
+    "BridgeConfig",
+    "BridgeStatus",
+    "Bridge",
+    "format_status",
+]
+
+log = logging.getLogger(__name__)
+
+
+class Planner(Protocol):
+    """What the bridge calls for sub-paths (see the module docstring)."""
+
+    def __call__(self, robot: PoseSample, people: NDArray[np.float64]
+                 ) -> NDArray[np.float64] | None: ...
+
+
+class CruisePlanner:
+    """Adapter from the online cruise (``ompl_social.cruise``) to the :class:`Planner` protocol.
+
+    Expects ``ompl_social.cruise`` to provide ``OnlineCruise(scenario)`` with a method
+    ``step(robot, people, t) -> ndarray of shape (k, 2) or None``: ``robot`` an ndarray
+    (3,) = (x, y, heading), ``people`` an ndarray (n, 3), ``t`` seconds since the start;
+    it returns the next sub-path to follow (world frame) or None when the tour is done.
+    The module is imported on first use so the bridge works without it (e.g. in tests).
+
+    Parameters
+    ----------
+    scenario : object
+        The Scenario (``ompl_social.load_scenario``) the cruise plans in.
+    """
+
+    def __init__(self, scenario: Any) -> None:
+        self.scenario = scenario
+        self._cruise: Any = None
+        self._t0 = time.monotonic()
+
+    def _load(self) -> Any:
+        try:
+            cruise = importlib.import_module("ompl_social.cruise")
+            factory = cruise.OnlineCruise
+        except (ImportError, AttributeError) as exc:
+            raise BridgeError(
+                "the online cruise (ompl_social.cruise.OnlineCruise) is not available in "
+                f"this installation: {exc}") from exc
+        return factory(self.scenario)
+
+    def __call__(self, robot: PoseSample, people: NDArray[np.float64]
+                 ) -> NDArray[np.float64] | None:
+        if self._cruise is None:
+            self._cruise = self._load()
+        pose = np.array([robot.x, robot.y, robot.heading])
+        return self._cruise.step(pose, people, time.monotonic() - self._t0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class BridgeConfig:
+    """How the bridge runs.
+
+    Parameters
+    ----------
+    rate_hz : float
+        Setpoint rate (ArduPilot and PX4 want >= 2 Hz; 10 by default).
+    autopilot : {"auto", "ardupilot", "px4"}
+        Mode protocol; ``auto`` decides from the heartbeat (ArduPilot 3, PX4 12).
+    dry_run : bool
+        Compute everything, send nothing (no MAVLink link is needed).
+    arm : bool
+        Arm the vehicle after the mode change.
+    forward_pose : bool
+        Send the robot's mocap pose as VISION_POSITION_ESTIMATE every tick.
+    connect_timeout, pose_timeout : float
+        Seconds to wait for the vehicle's heartbeat / the first robot pose.
+    px4_prestream : float
+        Seconds of setpoints streamed before the PX4 OFFBOARD switch (PX4 needs > 1).
+    exit_when_done : bool
+        End the run (HOLD) when the planner answers None.
+    command_timeout : float
+        Seconds to wait for each COMMAND_ACK (three retries).
+    """
+
+    rate_hz: float = 10.0
+    autopilot: str = "auto"
+    dry_run: bool = False
+    arm: bool = True
+    forward_pose: bool = False
+    connect_timeout: float = 10.0
+    pose_timeout: float = 5.0
+    px4_prestream: float = 1.5
+    exit_when_done: bool = True
+    command_timeout: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.rate_hz) and 2.0 < self.rate_hz <= 100.0):
+            raise BridgeError(f"bridge rate {self.rate_hz!r} Hz: expected 2 < rate <= 100")
+        if self.autopilot not in ("auto", "ardupilot", "px4"):
+            raise BridgeError(f"autopilot {self.autopilot!r}: expected auto, ardupilot or px4")
+        for name in ("connect_timeout", "pose_timeout", "command_timeout"):
+            if not getattr(self, name) > 0:
+                raise BridgeError(f"{name} must be positive")
+        if not self.px4_prestream > 1.0:
+            raise BridgeError("px4_prestream must exceed 1 s (PX4 rejects OFFBOARD otherwise)")
+
+
+@dataclass(frozen=True)
+class BridgeStatus:
+    """One tick's state, for the status line and for tests."""
+
+    t: float
+    state: str  # starting | driving | stopped | done
+    reason: str | None
+    pose: tuple[float, float, float] | None
+    setpoint: Setpoint
+    vehicle_age: float
+    mocap_age: float
+    planner_age: float
+    accepted: int
+    rejected: dict[str, int] = field(default_factory=dict)
+    fence_stops: int = 0
+    armed: bool | None = None
+
+
+def format_status(s: BridgeStatus) -> str:
+    """One status line: state, pose, setpoint, ages and rejection counts."""
+    pose = "-" if s.pose is None else f"({s.pose[0]:6.2f},{s.pose[1]:6.2f},{s.pose[2]:+5.2f})"
+    rej = sum(s.rejected.values())
+
+    def age(a: float) -> str:
+        return "  -  " if not math.isfinite(a) else f"{a:4.1f}s"
+
+    reason = f" [{s.reason}]" if s.reason else ""
+    return (f"{s.state:8s}{reason} pose {pose} v {s.setpoint.forward:4.2f} "
+            f"w {s.setpoint.yaw_rate:+5.2f} | vehicle {age(s.vehicle_age)} mocap "
+            f"{age(s.mocap_age)} planner {age(s.planner_age)} | poses {s.accepted} "
+            f"rejected {rej} fence {s.fence_stops}")
+
+
+class _PlannerWorker:
+    """Calls the planner with the newest poses, one call at a time, in its own thread."""
+
+    def __init__(self, planner: Planner) -> None:
+        self.planner = planner
+        self._cond = threading.Condition()
+        self._pending: tuple[PoseSample, NDArray[np.float64]] | None = None
+        self.answer: NDArray[np.float64] | None = None
+        self.answered_at: float | None = None
+        self.answered = False
+        self.errors = 0
+        self.last_error: str | None = None
+        self._stop = False
+        self._thread = threading.Thread(target=self._run, name="planner", daemon=True)
+        self._thread.start()
+
+    def submit(self, robot: PoseSample, people: NDArray[np.float64]) -> None:
+        with self._cond:
+            self._pending = (robot, people)
+            self._cond.notify()
+
+    def _run(self) -> None:
+        while True:
+            with self._cond:
+                while self._pending is None and not self._stop:
+                    self._cond.wait()
+                if self._stop:
+                    return
+                robot, people = self._pending  # type: ignore[misc]
+                self._pending = None
+            try:
+                path = self.planner(robot, people)
+                if path is not None:
+                    path = np.asarray(path, dtype=float)
+                    if path.ndim != 2 or path.shape[1] != 2 or path.shape[0] == 0 \
+                            or not np.all(np.isfinite(path)):
+                        raise ValueError(f"planner returned an array of shape {path.shape} "
+                                         "(expected finite (k, 2)) ")
+            except Exception as exc:  # noqa: BLE001 - no answer: the stale watchdog acts
+                self.errors += 1
+                self.last_error = f"{type(exc).__name__}: {exc}"
+                log.warning("planner failed: %s", self.last_error)
+                continue
+            with self._cond:
+                self.answer, self.answered_at, self.answered = path, time.monotonic(), True
+
+    def close(self) -> None:
+        with self._cond:
+            self._stop = True
+            self._cond.notify()
+
+
+class Bridge:
+    """Run the online cruise on live poses and stream setpoints to the vehicle.
+
+    Parameters
+    ----------
+    link : MavlinkLink or None
+        The vehicle link (None only with ``config.dry_run``). The caller closes it.
+    source : PoseSource
+        Started pose source.
+    planner : Planner
+        Sub-path provider.
+    bounds : tuple of float
+        Map bounds (xmin, ymin, xmax, ymax) for the geofence.
+    tracker, safety, config : TrackerConfig, SafetyConfig, BridgeConfig
+        Settings.
+    estop : EStop, optional
+        Shared latched e-stop (signal / key / UDP listeners trip it).
+    geofence_margin : float
+        Distance kept from the bounds, metres.
+    on_status : callable, optional
+        Called with a :class:`BridgeStatus` every tick (from the loop thread).
+    """
+
+    def __init__(self, link: MavlinkLink | None, source: PoseSource, planner: Planner, *,
+                 bounds: tuple[float, float, float, float],
+                 tracker: TrackerConfig | None = None, safety: SafetyConfig | None = None,
+                 config: BridgeConfig | None = None, estop: EStop | None = None,
+                 geofence_margin: float = 0.2,
+                 on_status: Callable[[BridgeStatus], None] | None = None) -> None:
+        self.config = config or BridgeConfig()
+        if link is None and not self.config.dry_run:
+            raise BridgeError("a MAVLink connection is needed unless --dry-run is given")
+        self.link = None if self.config.dry_run else link
+        self.source = source
+        self.planner = planner
+        self.tracker = tracker or TrackerConfig()
+        self.safety = safety or SafetyConfig()
+        self.fence = Geofence(bounds=tuple(bounds), margin=geofence_margin)  # type: ignore[arg-type]
+        self.estop = estop or EStop()
+        self.on_status = on_status
+        self.shaper = SetpointShaper(self.tracker)
+        self.state = "starting"
+        self.reason: str | None = None
+        self.fence_stops = 0
+        self.autopilot: str | None = None
+        self.status: BridgeStatus | None = None
+        self.stopped_at: float | None = None
+        self._stop_requested = threading.Event()
+        self._commander: threading.Thread | None = None
+        self._command_error: str | None = None
+        self._engaged = threading.Event()
+        self._hold_sent = False
+        self._stream_started: float | None = None
+        self._worker: _PlannerWorker | None = None
+        self._t_engage = time.monotonic()
+
+    # setup ------------------------------------------------------------------------------
+    def _wait_for_pose(self) -> PoseSnapshot:
+        deadline = time.monotonic() + self.config.pose_timeout
+        while True:
+            snap = self.source.snapshot()
+            if snap.robot_age() < self.safety.mocap_timeout:
+                return snap
+            if self.link is not None:
+                self.link.heartbeat_if_due()
+            err = getattr(self.source, "error", None)
+            if time.monotonic() > deadline or err:
+                raise BridgeError(
+                    f"no pose of the robot body {self.source.robot_name!r} within "
+                    f"{self.config.pose_timeout:g} s (accepted {snap.accepted} samples, "
+                    f"rejected {snap.rejected or 0}{'; ' + err if err else ''})")
+            time.sleep(0.05)
+
+    def _detect_autopilot(self) -> str:
+        if self.config.autopilot != "auto":
+            return self.config.autopilot
+        assert self.link is not None and self.link.vehicle is not None
+        ap = self.link.vehicle.autopilot
+        if ap == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA:
+            return "ardupilot"
+        if ap == mavlink.MAV_AUTOPILOT_PX4:
+            return "px4"
+        raise BridgeError(f"vehicle autopilot type {ap} is neither ArduPilot (3) nor PX4 (12):"
+                          " pass --autopilot ardupilot|px4")
+
+    def _command_sequence(self) -> None:
+        """Commander thread: mode change and arming, while the loop keeps streaming."""
+        assert self.link is not None
+        kw = {"timeout": self.config.command_timeout}
+        try:
+            if self.autopilot == "px4":
+                # PX4 accepts OFFBOARD only after > 1 s of setpoints at > 2 Hz.
+                while (self._stream_started is None or time.monotonic() - self._stream_started
+                       < self.config.px4_prestream):
+                    if self._stop_requested.wait(0.05) or self.state == "stopped":
+                        return
+                res = self.link.set_mode(*PX4_OFFBOARD, **kw)
+                what = "OFFBOARD mode"
+            else:
+                res = self.link.set_mode(ROVER_MODES["GUIDED"], **kw)
+                what = "GUIDED mode"
+            if res.accepted and self.config.arm:
+                if self.state == "stopped":
+                    return
+                res, what = self.link.arm(True, **kw), "arming"
+            if not res.accepted:
+                outcome = ("no COMMAND_ACK" if res.result is None else
+                           f"{mavlink.enums['MAV_RESULT'][res.result].name}")
+                self._command_error = f"vehicle refused {what}: {outcome} after " \
+                                      f"{res.attempts} attempt(s)"
+                return
+            self._engaged.set()
+        except BridgeError as exc:
+            self._command_error = str(exc)
+
+    def _request_hold(self, blocking: bool = False) -> None:
+        if self.link is None or self._hold_sent:
+            return
+        self._hold_sent = True
+        link = self.link
+        mode = PX4_HOLD if self.autopilot == "px4" else (ROVER_MODES["HOLD"], 0)
+
+        def hold() -> None:
+            try:
+                res = link.set_mode(*mode, timeout=0.5, retries=2)
+                log.info("HOLD requested: %s", "accepted" if res.accepted else res.result)
+            except BridgeError as exc:
+                log.warning("HOLD not sent: %s", exc)
+
+        if blocking:
+            hold()
+        else:
+            threading.Thread(target=hold, name="hold", daemon=True).start()
+
+    # loop -------------------------------------------------------------------------------
+    def _fault(self, now: float, snap: PoseSnapshot, worker: _PlannerWorker) -> str | None:
+        if self.estop.tripped:
+            return f"e-stop ({self.estop.reason})"
+        if self.link is not None:
+            if self.link.error:
+                return self.link.error
+            if self.link.vehicle_age() > self.safety.vehicle_timeout:
+                return f"vehicle silent for > {self.safety.vehicle_timeout:g} s"
+        if snap.robot_age(now) > self.safety.mocap_timeout:
+            return f"mocap stale (robot pose > {self.safety.mocap_timeout:g} s old)"
+        since = worker.answered_at if worker.answered_at is not None else self._t_engage
+        if now - since > self.safety.planner_timeout:
+            return f"planner silent for > {self.safety.planner_timeout:g} s"
+        if self._command_error:
+            return self._command_error
+        return None
+
+    def _enter_stop(self, reason: str, now: float) -> None:
+        if self.state != "stopped":
+            log.warning("stopping the base: %s", reason)
+            self.state, self.reason, self.stopped_at = "stopped", reason, now
+
+    def _send(self, sp: Setpoint) -> None:
+        if self.link is None:
+            return
+        try:
+            self.link.send_velocity(sp.forward, sp.yaw_rate)
+        except ValueError:  # non-finite: never on the wire
+            self.link.send_velocity(0.0, 0.0)
+
+    def request_stop(self) -> None:
+        """Ask :meth:`run` to stop the base and return (thread-safe)."""
+        self._stop_requested.set()
+
+    def run(self, duration: float | None = None) -> BridgeStatus:
+        """Engage the vehicle and run the loop until done, stopped, or ``duration`` s.
+
+        The base is left stopped (zero velocity, then HOLD) whatever ends the run,
+        including Ctrl-C.
+
+        Returns
+        -------
+        BridgeStatus
+            The last status (``state`` and ``reason`` say how the run ended).
+
+        Raises
+        ------
+        BridgeError
+            No vehicle, no robot pose, or the vehicle refused the mode or arming.
+        """
+        cfg = self.config
+        if self.link is not None:
+            self.link.wait_vehicle(cfg.connect_timeout)
+            self.autopilot = self._detect_autopilot()
+        self._wait_for_pose()
+        worker = self._worker = _PlannerWorker(self.planner)
+        self._t_engage = time.monotonic()
+        if self.link is not None:
+            self._commander = threading.Thread(target=self._command_sequence,
+                                               name="commander", daemon=True)
+            self._commander.start()
+        else:
+            self._engaged.set()
+        period = 1.0 / cfg.rate_hz
+        t_end = None if duration is None else time.monotonic() + duration
+        next_tick = time.monotonic()
+        last_tick = next_tick - period
+        interrupted = False
+        error: str | None = None
+        try:
+            while not self._stop_requested.is_set():
+                now = time.monotonic()
+                if t_end is not None and now >= t_end:
+                    break
+                self._tick(now, now - last_tick, worker)
+                last_tick = now
+                if self.state == "done" or (self.state == "stopped" and self._command_error):
+                    error = self._command_error
+                    break
+                next_tick += period
+                delay = next_tick - time.monotonic()
+                if delay > 0:
+                    time.sleep(delay)
+                else:
+                    next_tick = time.monotonic()
+        except KeyboardInterrupt:
+            interrupted = True
+        finally:
+            self._shutdown(interrupted, worker)
+        if error:
+            raise BridgeError(error)
+        assert self.status is not None
+        return self.status
+
+    def _tick(self, now: float, dt: float, worker: _PlannerWorker) -> None:
+        link = self.link
+        if link is not None:
+            link.heartbeat_if_due()
+        snap = self.source.snapshot()
+        robot = snap.robot
+        fresh = snap.robot_age(now) <= self.safety.mocap_timeout
+        if robot is not None and fresh:
+            worker.submit(robot, snap.people_array())
+        fault = self._fault(now, snap, worker)
+        if fault is not None:
+            self._enter_stop(fault, now)
+        if self.state == "starting" and self._engaged.is_set():
+            self.state = "driving"
+        sp = STOP
+        if self.state == "driving" and robot is not None:
+            if worker.answered and worker.answer is None:
+                self.state, self.reason = ("done", "planner: nothing left to do") \
+                    if self.config.exit_when_done else ("driving", "waiting for a target")
+                sp = self.shaper.stop()
+            elif worker.answer is not None:
+                pose = (robot.x, robot.y, robot.heading)
+                raw = pure_pursuit(worker.answer, pose, self.tracker)
+                sp = self.shaper.shape(raw, dt)
+                if not self.fence.allows(pose, sp):
+                    self.fence_stops += 1
+                    if self.fence_stops == 1 or self.fence_stops % 50 == 0:
+                        log.warning("geofence: setpoint %s would leave %s, stopping", sp,
+                                    self.fence.bounds)
+                    sp = self.shaper.stop()
+        else:
+            sp = self.shaper.stop()
+        if self.state == "stopped" and now - (self.stopped_at or now) >= self.safety.hold_after:
+            self._request_hold()
+        if self._stream_started is None:
+            self._stream_started = now
+        self._send(sp)
+        if link is not None and self.config.forward_pose and robot is not None and fresh:
+            link.send_vision_pose(robot.x, robot.y, robot.heading)
+        since = worker.answered_at if worker.answered_at is not None else self._t_engage
+        v = link.vehicle if link is not None else None
+        self.status = BridgeStatus(
+            t=now, state=self.state, reason=self.reason,
+            pose=None if robot is None else (robot.x, robot.y, robot.heading), setpoint=sp,
+            vehicle_age=link.vehicle_age() if link is not None else math.nan,
+            mocap_age=snap.robot_age(now), planner_age=now - since, accepted=snap.accepted,
+            rejected=snap.rejected, fence_stops=self.fence_stops,
+            armed=None if v is None else v.armed)
+        if self.on_status is not None:
+            self.on_status(self.status)
+
+    def _shutdown(self, interrupted: bool, worker: _PlannerWorker) -> None:
+        """Leave the base stopped: zero setpoints for ``hold_after``, then HOLD."""
+        if interrupted:
+            self._enter_stop("interrupted", time.monotonic())
+        elif self.state in ("starting", "driving"):
+            self._enter_stop("run ended", time.monotonic())
+        worker.close()
+        if self.link is not None:
+            t_end = time.monotonic() + self.safety.hold_after
+            while True:
+                self.shaper.stop()
+                self._send(STOP)
+                if time.monotonic() >= t_end:
+                    break
+                time.sleep(1.0 / self.config.rate_hz)
+            self._request_hold(blocking=True)
+            self._send(STOP)
+            if self.link.tlog is not None:
+                self.link.tlog.flush()
+        if self.status is not None:
+            self.status = BridgeStatus(**{**self.status.__dict__, "state": self.state,
+                                          "reason": self.reason, "setpoint": STOP})
