@@ -1,0 +1,283 @@
+"""Fitting the group clusterer's parameters to labelled frames.
+
+The objective is F1 of the GCFF criterion (Setti et al. 2015) at tolerance T (2/3 by
+default): the frame-averaged F1 for data without velocities (conversational groups,
+nearly every frame has groups) and the micro F1 (TP, FP, FN summed over frames) for street
+data with velocities, where the many frames without any group inflate the frame average
+(shared/data/README.md). Frames are split into train and test sets by contiguous blocks
+of time (seeded choice of blocks), because neighbouring frames of a recording are nearly
+identical and a random split by frame would leak the test set into training.
+
+References
+----------
+Mu et al., Section II.A (eqs 1-6, the threshold a_thres); :mod:`ompl_social.grouping` for
+the motion-aware pair score.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+from numpy.typing import NDArray
+from scipy.optimize import differential_evolution, minimize_scalar
+
+from .errors import DataError
+from .evaluation import Frame, GroupScore, score_frames
+from .grouping import METHODS, _components, cluster_groups, pair_confidence
+from .params import SocialParams
+
+__all__ = [
+    "CalibrationResult",
+    "calibrate",
+    "split_frames",
+    "predict_frames",
+    "FIT_BOUNDS",
+    "read_params_file",
+    "write_params_file",
+]
+
+#: Search bounds of every parameter :func:`calibrate` can fit.
+FIT_BOUNDS: dict[str, tuple[float, float]] = {
+    "a_thres": (0.05, 0.95),
+    "a": (1.0, 20.0),
+    "b": (0.3, 1.5),
+    "c": (0.0, 0.5),
+    "motion_distance": (0.5, 3.0),
+    "motion_speed": (0.1, 1.0),
+    "motion_heading_weight": (0.0, 1.0),
+}
+
+_MOTION_FIELDS = ("motion_distance", "motion_speed", "motion_heading_weight")
+
+
+@dataclass(frozen=True)
+class CalibrationResult:
+    """What :func:`calibrate` found.
+
+    ``overrides`` holds only the fitted fields (write them with :func:`write_params_file`);
+    ``params`` is the full parameter set. Scores are at tolerance ``t``, on the train and
+    the test frames, with the fitted and with the starting parameters.
+    """
+
+    method: str
+    objective: str
+    t: float
+    overrides: dict[str, float]
+    params: SocialParams
+    train: GroupScore
+    test: GroupScore | None
+    default_train: GroupScore
+    default_test: GroupScore | None
+    n_train: int
+    n_test: int
+
+
+def split_frames(n: int, test_fraction: float, seed: int = 0,
+                 blocks: int = 10) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Split frame indices 0..n-1 into train and test sets by contiguous blocks.
+
+    The frames are cut into ``blocks`` contiguous blocks of (nearly) equal length and
+    ``round(test_fraction * blocks)`` of them, chosen with ``numpy.random.default_rng(seed)``,
+    form the test set. ``test_fraction = 0`` gives no test set.
+
+    Returns
+    -------
+    train, test : ndarray of int
+        Sorted frame indices.
+    """
+    if not 0.0 <= test_fraction < 1.0:
+        raise ValueError(f"test fraction must be in [0, 1), got {test_fraction}")
+    blocks = max(1, min(blocks, n))
+    n_test = round(test_fraction * blocks)
+    if test_fraction > 0 and n_test == 0:
+        n_test = 1
+    if n_test >= blocks:
+        raise ValueError(f"{n} frames are too few for a test fraction of {test_fraction}")
+    edges = np.linspace(0, n, blocks + 1).round().astype(int)
+    chosen = np.random.default_rng(seed).choice(blocks, size=n_test, replace=False)
+    is_test = np.zeros(n, dtype=bool)
+    for b in chosen:
+        is_test[edges[b]:edges[b + 1]] = True
+    idx = np.arange(n)
+    return idx[~is_test], idx[is_test]
+
+
+def predict_frames(frames: Sequence[Frame], params: SocialParams,
+                   method: str | None = None) -> list[NDArray[np.int64]]:
+    """Cluster every frame; ``method=None`` picks "motion" for frames with velocities."""
+    return [cluster_groups(f.poses, params, velocities=f.velocities, method=method)
+            for f in frames]
+
+
+def _objective_value(score: GroupScore, objective: str) -> float:
+    return score.micro_f1 if objective == "micro" else score.f1
+
+
+def calibrate(
+    frames: Sequence[Frame],
+    method: str | None = None,
+    *,
+    fit: Sequence[str] = ("a_thres",),
+    params: SocialParams | None = None,
+    objective: str | None = None,
+    t: float = 2 / 3,
+    test_fraction: float = 0.3,
+    seed: int = 0,
+    blocks: int = 10,
+    maxiter: int = 20,
+) -> CalibrationResult:
+    """Fit clustering parameters to labelled frames by maximising F1 on the train frames.
+
+    Parameters
+    ----------
+    frames : sequence of Frame
+        With ground truth (``groups``); in time order.
+    method : {"paper", "motion"}, optional
+        Default: "motion" when every frame has velocities, else "paper".
+    fit : sequence of str
+        SocialParams fields to fit, from :data:`FIT_BOUNDS`. ``("a_thres",)`` alone is a 1-D
+        search: a grid of 19 thresholds on pair confidences computed once, then
+        ``scipy.optimize.minimize_scalar`` (bounded) around the best grid point. More fields
+        use ``scipy.optimize.differential_evolution`` (seeded, started from ``params``).
+    params : SocialParams, optional
+        Starting values and every field not fitted.
+    objective : {"gcff", "micro"}, optional
+        Frame-averaged (GCFF) or micro F1. Default: "micro" for data with velocities,
+        else "gcff".
+    t : float
+        Match tolerance T.
+    test_fraction, seed, blocks
+        See :func:`split_frames`.
+    maxiter : int
+        Generations of differential evolution.
+
+    Returns
+    -------
+    CalibrationResult
+
+    Raises
+    ------
+    ValueError
+        No frames, frames without ground truth, an unknown field or objective.
+    """
+    params = params or SocialParams()
+    frames = list(frames)
+    if not frames:
+        raise ValueError("no frames to calibrate on")
+    if any(f.groups is None for f in frames):
+        raise DataError("calibration needs a 'group' column (ground truth)")
+    has_v = all(f.velocities is not None for f in frames)
+    if method is None:
+        method = "motion" if has_v else "paper"
+    elif method not in METHODS:
+        raise ValueError(f"unknown clustering method {method!r}; accepted: {', '.join(METHODS)}")
+    if method == "motion" and not has_v:
+        raise DataError("method 'motion' needs velocities (vx, vy columns, or estimate them "
+                        "from consecutive frames)")
+    objective = objective or ("micro" if has_v else "gcff")
+    if objective not in ("gcff", "micro"):
+        raise ValueError(f"unknown objective {objective!r}; accepted: gcff, micro")
+    fit = tuple(dict.fromkeys(fit))
+    unknown = [k for k in fit if k not in FIT_BOUNDS]
+    if unknown or not fit:
+        raise ValueError(f"cannot fit {', '.join(unknown) or 'nothing'}; "
+                         f"accepted: {', '.join(FIT_BOUNDS)}")
+    if method == "paper" and any(k in _MOTION_FIELDS for k in fit):
+        raise ValueError("motion_* parameters do not affect method 'paper'")
+
+    train_idx, test_idx = split_frames(len(frames), test_fraction, seed, blocks)
+    train = [frames[i] for i in train_idx]
+    test = [frames[i] for i in test_idx]
+    truth = [f.groups for f in train]
+
+    def score(p: SocialParams, fr: list[Frame]) -> GroupScore:
+        return score_frames([f.groups for f in fr], predict_frames(fr, p, method), t)
+
+    if fit == ("a_thres",):
+        etas = [pair_confidence(f.poses, params, velocities=f.velocities, method=method)
+                for f in train]
+
+        def loss_thr(thr: float) -> float:
+            s = score_frames(truth, [_components(e >= thr) for e in etas], t)
+            return -_objective_value(s, objective)
+
+        lo, hi = FIT_BOUNDS["a_thres"]
+        grid = np.linspace(lo, hi, 19)
+        losses = [loss_thr(g) for g in grid]
+        k = int(np.argmin(losses))
+        best_x, best_loss = float(grid[k]), losses[k]
+        step = grid[1] - grid[0]
+        res = minimize_scalar(loss_thr, bounds=(max(lo, best_x - step), min(hi, best_x + step)),
+                              method="bounded", options={"xatol": 1e-3})
+        if res.fun < best_loss:
+            best_x = float(res.x)
+        overrides = {"a_thres": round(best_x, 3)}
+    else:
+        bounds = [FIT_BOUNDS[k] for k in fit]
+        x0 = [min(max(getattr(params, k), lo), hi) for k, (lo, hi) in zip(fit, bounds,
+                                                                            strict=True)]
+
+        def loss(x: NDArray[np.float64]) -> float:
+            p = params.with_overrides(dict(zip(fit, map(float, x), strict=True)))
+            return -_objective_value(score(p, train), objective)
+
+        res = differential_evolution(loss, bounds, x0=x0, seed=seed, maxiter=maxiter,
+                                     popsize=6, polish=False, init="sobol", tol=1e-6)
+        best = res.x if res.fun <= loss(np.asarray(x0)) else np.asarray(x0)
+        overrides = {k: round(float(v), 3) for k, v in zip(fit, best, strict=True)}
+
+    fitted = params.with_overrides(overrides)
+    return CalibrationResult(
+        method=method, objective=objective, t=t, overrides=overrides, params=fitted,
+        train=score(fitted, train), test=score(fitted, test) if test else None,
+        default_train=score(params, train), default_test=score(params, test) if test else None,
+        n_train=len(train), n_test=len(test),
+    )
+
+
+def read_params_file(path: str | Path, base: SocialParams | None = None) -> SocialParams:
+    """Read a SocialParams override YAML (a mapping of field names to numbers).
+
+    Raises
+    ------
+    DataError
+        Naming the file and what is wrong (not found, not YAML, not a mapping, unknown
+        field, not a number, out of range).
+    """
+    path = Path(path)
+    base = base or SocialParams()
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise DataError(f"{path}: file not found") from None
+    except OSError as exc:
+        raise DataError(f"{path}: cannot read ({exc.strerror})") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"{path}:{mark.line + 1}" if mark is not None else str(path)
+        raise DataError(f"{where}: not valid YAML") from None
+    if data is None:
+        return base
+    if not isinstance(data, dict):
+        raise DataError(f"{path}: expected a mapping of SocialParams field names to numbers")
+    for k, v in data.items():
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise DataError(f"{path}: {k}: expected a number, got {v!r}")
+    try:
+        return base.with_overrides({str(k): float(v) for k, v in data.items()})
+    except ValueError as exc:
+        raise DataError(f"{path}: {exc}") from None
+
+
+def write_params_file(path: str | Path, overrides: dict[str, float], comment: str = "") -> None:
+    """Write a SocialParams override YAML that :func:`read_params_file` (and a scenario's
+    ``params_file:`` key) reads back."""
+    SocialParams().with_overrides(overrides)  # validate names and values
+    lines = [f"# {c}" for c in comment.splitlines()] if comment else []
+    body = yaml.safe_dump({k: float(v) for k, v in overrides.items()}, sort_keys=False)
+    Path(path).write_text("\n".join(lines + [body.rstrip("\n")]) + "\n", encoding="utf-8")
+
