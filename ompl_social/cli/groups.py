@@ -1,0 +1,241 @@
+"""``ompl-social groups``: cluster the people of labelled (or unlabelled) frames, score, draw."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import DataError, OmplSocialError
+from ..evaluation import (
+    Frame,
+    GroupScore,
+    estimate_velocities,
+    match_groups,
+    read_frames,
+    score_by_size,
+    score_frames,
+    write_predictions,
+)
+from ..grouping import METHODS
+from ..params import SocialParams
+
+
+def add_data_arguments(p: argparse.ArgumentParser) -> None:
+    """Options shared by ``groups`` and ``calibrate``."""
+    p.add_argument("file", metavar="FILE.csv",
+                   help="frames in the layout of shared/data: frame, person, x, y, theta"
+                   "[, vx, vy][, group]")
+    p.add_argument("--method", choices=METHODS, default=None,
+                   help="paper: eqs 1-6 only; motion: adds coherent motion for walking pairs "
+                   "(default: motion when the file has vx, vy, else paper)")
+    p.add_argument("--params", metavar="PARAMS.yaml",
+                   help="SocialParams overrides (a mapping of field names to numbers, as "
+                   "written by calibrate)")
+    p.add_argument("--frame-time", type=float, metavar="SECONDS",
+                   help="estimate velocities from consecutive frames when the file has no "
+                   "vx, vy: seconds per unit of the frame column (e.g. 1e-6 for microsecond "
+                   "stamps, 0.04 for frame numbers at 25 Hz)")
+
+
+def load(args: argparse.Namespace) -> tuple[list[Frame], list[dict[str, str]], list[str],
+                                           SocialParams]:
+    """Read the frames (estimating velocities if asked) and the parameters."""
+    from ..calibration import read_params_file
+
+    params = read_params_file(args.params) if args.params else SocialParams()
+    frames, rows, columns = read_frames(args.file)
+    if not frames:
+        raise DataError(f"{args.file}: no data rows")
+    if args.frame_time is not None:
+        if frames[0].velocities is not None:
+            raise DataError(f"{args.file}: has vx, vy columns already; drop --frame-time")
+        frames = estimate_velocities(frames, args.frame_time)
+    if args.method == "motion" and frames[0].velocities is None:
+        raise DataError(f"{args.file}: method 'motion' needs velocities: add vx, vy columns "
+                        "or pass --frame-time")
+    return frames, rows, columns, params
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("groups", help="cluster labelled frames into groups and score them",
+                       description="Cluster every frame of FILE.csv into groups, write the rows "
+                       "back with a 'predicted' column and, when the file has a 'group' "
+                       "column, print precision, recall and F1 (GCFF criterion).")
+    add_data_arguments(p)
+    p.add_argument("--out", metavar="PRED.csv",
+                   help="where to write the rows with the predicted column "
+                   "(default: <stem>.predicted.csv in the current directory)")
+    p.add_argument("--png", metavar="FIG.png",
+                   help="draw a few frames, true and predicted groups side by side")
+    p.add_argument("--png-frames", type=int, default=4, metavar="N",
+                   help="how many frames to draw (default 4)")
+    p.set_defaults(func=run)
+
+
+def _out_path(args: argparse.Namespace) -> Path:
+    src = Path(args.file)
+    out = Path(args.out) if args.out else Path.cwd() / f"{src.stem}.predicted.csv"
+    if out.resolve() == src.resolve():
+        raise OmplSocialError(f"refusing to overwrite the input {src}; choose another --out")
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..calibration import predict_frames
+
+    out = _out_path(args)
+    frames, rows, columns, params = load(args)
+    method = args.method or ("motion" if frames[0].velocities is not None else "paper")
+    predicted = predict_frames(frames, params, method)
+    try:
+        write_predictions(out, rows, columns, frames, predicted)
+    except OSError as exc:
+        raise OmplSocialError(f"cannot write {out}: {exc.strerror}") from None
+    n_groups = sum(len(np.unique(p)) for p in predicted)
+    print(f"{args.file}: {len(frames)} frames, {len(rows)} rows; method {method}, "
+          f"a_thres {params.a_thres:g}; {n_groups} clusters (singletons included)")
+    print(f"wrote {out}")
+    truth = [f.groups for f in frames]
+    if truth[0] is not None:
+        scores = [score_frames(truth, predicted, t) for t in (2 / 3, 1.0)]
+        print(format_scores(scores))
+        print(format_sizes(truth, predicted))
+    if args.png:
+        fig = groups_figure(frames, predicted, params, method, n=args.png_frames)
+        from .. import plotting
+
+        try:
+            plotting.save(fig, args.png)
+        except OSError as exc:
+            raise OmplSocialError(f"cannot write {args.png}: {exc.strerror}") from None
+        print(f"wrote {args.png}")
+    return 0
+
+
+def format_scores(scores: Sequence[GroupScore]) -> str:
+    """Table of P, R, F1 (frame-averaged GCFF and micro) per tolerance T."""
+    lines = ["         frame-averaged (GCFF)     micro (summed over frames)",
+             "  T       P      R      F1         P      R      F1      TP    FP    FN"]
+    for s in scores:
+        t = "2/3" if abs(s.t - 2 / 3) < 1e-9 else f"{s.t:g}"
+        lines.append(f"  {t:<4}  {s.precision:.3f}  {s.recall:.3f}  {s.f1:.3f}      "
+                     f"{s.micro_precision:.3f}  {s.micro_recall:.3f}  {s.micro_f1:.3f}  "
+                     f"{s.tp:6d}{s.fp:6d}{s.fn:6d}")
+    return "\n".join(lines)
+
+
+def format_sizes(truth: Sequence[NDArray[np.int64]], predicted: Sequence[NDArray[np.int64]],
+                 t: float = 2 / 3) -> str:
+    """Per-group-size breakdown (recall by true size, precision by detected size)."""
+    lines = ["  by group size (T = 2/3; recall over true groups of that size, precision over",
+             "  detections of that size)",
+             "    size   true groups  recall   detections  precision"]
+    for s in score_by_size(truth, predicted, t):
+        r = "  -  " if s.n_true == 0 else f"{s.recall:.3f}"
+        p = "  -  " if s.n_detected == 0 else f"{s.precision:.3f}"
+        lines.append(f"    {s.label:<4}  {s.n_true:12d}   {r}  {s.n_detected:11d}   {p}")
+    return "\n".join(lines)
+
+
+def _pick_frames(frames: Sequence[Frame], n: int) -> list[int]:
+    """n frames spread over the recording: cut the frames with true groups (all frames if
+    unlabelled) into n chunks and take the most crowded frame of each."""
+    def has_group(f: Frame) -> bool:
+        return f.groups is not None and len(np.unique(f.groups)) < len(f.groups)
+
+    pool = [i for i, f in enumerate(frames) if has_group(f)] or list(range(len(frames)))
+    n = max(1, min(n, len(pool)))
+    chunks = np.array_split(np.asarray(pool), n)
+    return [int(c[np.argmax([len(frames[i].ids) for i in c])]) for c in chunks]
+
+
+def _colours(labels: NDArray[np.int64], ref: NDArray[np.int64] | None) -> list[Any]:
+    """Colour per person: members of a group share a colour, singletons are grey. With
+    ``ref`` (true labels), a predicted group takes the colour of the true group most of
+    its members belong to, so matching groups look alike side by side."""
+    from ..plotting import group_colour
+
+    out: list[Any] = []
+    for g in labels:
+        members = labels == g
+        if members.sum() == 1:
+            out.append("0.6")
+        elif ref is None:
+            out.append(group_colour(int(g)))
+        else:
+            vals, counts = np.unique(ref[members], return_counts=True)
+            out.append(group_colour(int(vals[np.argmax(counts)])))
+    return out
+
+
+def groups_figure(frames: Sequence[Frame], predicted: Sequence[NDArray[np.int64]],
+                  params: SocialParams, method: str, n: int = 4) -> Any:
+    """Figure: one row per chosen frame, true groups left, predicted groups right."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    picks = _pick_frames(frames, n)
+    labelled = frames[0].groups is not None
+    ncol = 2 if labelled else 1
+    fig, axes = plt.subplots(len(picks), ncol, figsize=(4.6 * ncol, 4.2 * len(picks)),
+                             squeeze=False)
+    for row, fi in enumerate(picks):
+        f = frames[fi]
+        panels = ([("true groups", f.groups, None)] if labelled else []) + [
+            (f"predicted ({method})", predicted[fi], f.groups)]
+        xy = f.poses[:, :2]
+        pad = 1.0
+        lo, hi = xy.min(axis=0) - pad, xy.max(axis=0) + pad
+        span = max(hi - lo)
+        mid = (lo + hi) / 2
+        for col, (title, lab, ref) in enumerate(panels):
+            ax = axes[row, col]
+            colours = _colours(np.asarray(lab), None if ref is None else np.asarray(ref))
+            _draw_frame(ax, f, np.asarray(lab), colours, arrow=0.08 * span)
+            ax.set_xlim(mid[0] - span / 2, mid[0] + span / 2)
+            ax.set_ylim(mid[1] - span / 2, mid[1] + span / 2)
+            ax.set_aspect("equal")
+            ax.grid(alpha=0.3)
+            extra = ""
+            if ref is not None:
+                from ..evaluation import _groups_of
+
+                tp, fp, fn = match_groups(_groups_of(np.asarray(lab)), _groups_of(ref), 2 / 3)
+                extra = f"  TP {tp} FP {fp} FN {fn}"
+            ax.set_title(f"frame {f.frame}: {title}{extra}", fontsize=9)
+            if col == 0:
+                ax.set_ylabel("y (m)")
+            if row == len(picks) - 1:
+                ax.set_xlabel("x (m)")
+    fig.suptitle(f"grey = alone, one colour per group, arrows = heading; "
+                 f"a_thres {params.a_thres:g}",
+                 fontsize=10, y=0.995)
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.3 / fig.get_figheight()))
+    return fig
+
+
+def _draw_frame(ax: Any, f: Frame, labels: NDArray[np.int64], colours: list[Any],
+                arrow: float) -> None:
+    """People as dots with heading arrows of length ``arrow`` (m), members joined to their
+    group's centre."""
+    xy = f.poses[:, :2]
+    th = f.poses[:, 2]
+    for g in np.unique(labels):
+        members = np.flatnonzero(labels == g)
+        if len(members) < 2:
+            continue
+        # a line from each member to the group's centre shows membership at a glance
+        c = xy[members].mean(axis=0)
+        for k in members:
+            ax.plot([xy[k, 0], c[0]], [xy[k, 1], c[1]], "-", color=colours[k], lw=1.2,
+                    alpha=0.6, zorder=1)
+    ax.scatter(xy[:, 0], xy[:, 1], s=60, c=colours, edgecolors="k", linewidths=0.6, zorder=3)
+    ax.quiver(xy[:, 0], xy[:, 1], np.cos(th), np.sin(th), color=colours, angles="xy",
+              scale_units="xy", scale=1.0 / arrow, width=0.006, zorder=2)
