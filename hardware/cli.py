@@ -1,0 +1,281 @@
+"""The ``bridge`` and ``sim-vehicle`` subcommands.
+
+``add_bridge_parser(subparsers)`` and ``add_sim_vehicle_parser(subparsers)`` add them to
+any argparse CLI (``ompl-social``; ``python -m ompl_social.hardware`` also works). Each
+sets ``func``, which takes the parsed arguments and returns an exit status. User errors
+raise :class:`~ompl_social.hardware.errors.BridgeError` (an ``OmplSocialError``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import logging
+import math
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+from .errors import BridgeError
+
+__all__ = ["add_bridge_parser", "add_sim_vehicle_parser", "main"]
+
+log = logging.getLogger(__name__)
+
+
+def _host_port(text: str) -> tuple[str, int]:
+    host, _, port = text.rpartition(":")
+    try:
+        p = int(port)
+    except ValueError:
+        p = -1
+    if not 0 < p < 65536:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected HOST:PORT")
+    return host or "127.0.0.1", p
+
+
+def _triple(text: str) -> tuple[float, float, float]:
+    try:
+        vals = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        vals = ()
+    if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected X,Y,HEADING (m, m, rad)")
+    return vals  # type: ignore[return-value]
+
+
+def add_bridge_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Add ``bridge``: run the online cruise on live poses and stream setpoints."""
+    p = subparsers.add_parser(
+        "bridge", help="drive a real (or emulated) robot: live poses -> cruise -> MAVLink",
+        description="Run the online cruise on live poses and send velocity setpoints over "
+        "MAVLink. E-stop: SIGUSR1, a line starting with 'e' on the console, or a UDP "
+        "datagram 'ESTOP' to --estop-port. Ctrl-C leaves the base stopped (HOLD).")
+    p.add_argument("--connect", metavar="URL",
+                   help="pymavlink connection: udpin:HOST:PORT, udpout:HOST:PORT, "
+                   "tcp:HOST:PORT or /dev/ttyUSB0,57600 (not needed with --dry-run)")
+    p.add_argument("--mocap", metavar="SOURCE", required=True,
+                   help="udp:HOST:PORT, replay:FILE.csv|.jsonl, or BACKEND:HOST with BACKEND "
+                   "vicon, optitrack, qualisys, vrpn, mock")
+    p.add_argument("--scenario", metavar="SCENARIO", required=True,
+                   help="scenario file or built-in name (map bounds = geofence)")
+    p.add_argument("--dry-run", action="store_true", help="compute setpoints, send nothing")
+    p.add_argument("--autopilot", choices=("auto", "ardupilot", "px4"), default="auto")
+    p.add_argument("--robot-body", default="robot", help="mocap name of the robot's body")
+    p.add_argument("--frame", choices=("enu", "flu", "ned", "yup"), default="enu",
+                   help="axes of the mocap source (default enu)")
+    p.add_argument("--units", choices=("m", "mm"), default="m", help="mocap length unit")
+    p.add_argument("--rate", type=float, default=10.0, help="setpoint rate, Hz (default 10)")
+    p.add_argument("--max-speed", type=float, default=0.5, help="m/s (default 0.5)")
+    p.add_argument("--max-yaw-rate", type=float, default=1.0, help="rad/s (default 1.0)")
+    p.add_argument("--max-accel", type=float, default=0.5, help="m/s^2 (default 0.5)")
+    p.add_argument("--mocap-timeout", type=float, default=0.5, help="s (default 0.5)")
+    p.add_argument("--planner-timeout", type=float, default=2.0, help="s (default 2)")
+    p.add_argument("--vehicle-timeout", type=float, default=2.5, help="s (default 2.5)")
+    p.add_argument("--fence-margin", type=float, default=0.2, help="m from the map bounds")
+    p.add_argument("--estop-port", type=int, default=None,
+                   help="listen for a UDP 'ESTOP' datagram on 127.0.0.1:PORT")
+    p.add_argument("--tlog", type=Path, default=None,
+                   help="telemetry log (default runs/bridge-<time>.tlog)")
+    p.add_argument("--forward-pose", action="store_true",
+                   help="send the mocap pose to the vehicle (VISION_POSITION_ESTIMATE)")
+    p.add_argument("--planner", metavar="FILE.py:FACTORY", default=None,
+                   help="planner plug-in: FACTORY(scenario) returns planner(robot, people); "
+                   "default: the online cruise (ompl_social.cruise)")
+    p.add_argument("--no-arm", action="store_true", help="do not arm (vehicle armed by hand)")
+    p.add_argument("--duration", type=float, default=None, help="stop after this many s")
+    p.add_argument("--quiet", action="store_true", help="no live status line")
+    p.set_defaults(func=run_bridge)
+    return p
+
+
+def add_sim_vehicle_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Add ``sim-vehicle``: an ArduPilot-Rover-like MAVLink emulator with a mocap stream."""
+    p = subparsers.add_parser(
+        "sim-vehicle", help="MAVLink rover emulator that publishes its pose as mocap",
+        description="Emulate an ArduPilot Rover over MAVLink (modes, arming, GUID_TIMEOUT, "
+        "unicycle model, telemetry) and publish its true pose as a UDP JSON mocap stream.")
+    p.add_argument("--listen", metavar="URL", default="udpin:127.0.0.1:14550",
+                   help="MAVLink connection to serve (default udpin:127.0.0.1:14550)")
+    p.add_argument("--mocap-to", metavar="HOST:PORT", type=_host_port, action="append",
+                   default=None, help="send the mocap stream here (repeatable; default "
+                   "127.0.0.1:5005)")
+    p.add_argument("--scenario", default=None,
+                   help="start at the scenario's robot pose and publish its people")
+    p.add_argument("--start", type=_triple, default=None, metavar="X,Y,HEADING")
+    p.add_argument("--guid-timeout", type=float, default=3.0, help="s (default 3)")
+    p.add_argument("--robot-body", default="robot")
+    p.add_argument("--mocap-rate", type=float, default=30.0, help="Hz (default 30)")
+    p.add_argument("--prearm-fail", action="store_true", help="refuse to arm")
+    p.add_argument("--duration", type=float, default=None, help="exit after this many s")
+    p.set_defaults(func=run_sim_vehicle)
+    return p
+
+
+def _load_scenario(name: str) -> Any:
+    try:
+        from ompl_social.scenario import load_scenario
+    except ImportError as exc:  # pragma: no cover - the lead's module
+        raise BridgeError(f"cannot load scenarios: {exc}") from exc
+    return load_scenario(name)
+
+
+def _load_planner(spec: str | None, scenario: Any) -> Any:
+    from .bridge import CruisePlanner
+
+    if spec is None:
+        return CruisePlanner(scenario)
+    path, _, factory = spec.rpartition(":")
+    if not path or not factory or not Path(path).is_file():
+        raise BridgeError(f"--planner {spec!r}: expected FILE.py:FACTORY with an existing file")
+    mod_spec = importlib.util.spec_from_file_location(f"_planner_{Path(path).stem}", path)
+    if mod_spec is None or mod_spec.loader is None:
+        raise BridgeError(f"--planner {spec!r}: cannot import {path}")
+    module = importlib.util.module_from_spec(mod_spec)
+    try:
+        mod_spec.loader.exec_module(module)
+        return getattr(module, factory)(scenario)
+    except (AttributeError, ImportError, SyntaxError) as exc:
+        raise BridgeError(f"--planner {spec!r}: {exc}") from exc
+
+
+def run_bridge(args: argparse.Namespace) -> int:
+    """``bridge`` entry point: 0 done / duration over, 1 stopped by a fault, 130 Ctrl-C."""
+    from .bridge import Bridge, BridgeConfig, format_status
+    from .mavlink_link import MavlinkLink
+    from .poses import FrameConvention, open_pose_source
+    from .safety import EStop, KeyEStopListener, SafetyConfig, UdpEStopListener
+    from .tracker import TrackerConfig
+
+    if not args.dry_run and not args.connect:
+        raise BridgeError("--connect URL is required (or give --dry-run)")
+    scenario = _load_scenario(args.scenario)
+    planner = _load_planner(args.planner, scenario)
+    tracker = TrackerConfig(max_speed=args.max_speed, max_yaw_rate=args.max_yaw_rate,
+                            max_accel=args.max_accel)
+    safety = SafetyConfig(mocap_timeout=args.mocap_timeout,
+                          planner_timeout=args.planner_timeout,
+                          vehicle_timeout=args.vehicle_timeout)
+    config = BridgeConfig(rate_hz=args.rate, autopilot=args.autopilot, dry_run=args.dry_run,
+                          arm=not args.no_arm, forward_pose=args.forward_pose)
+    frame = FrameConvention(axes=args.frame, units=args.units)
+    estop = EStop()
+    closers: list[Any] = []
+    stop_now = threading.Event()
+    bridge_box: list[Bridge] = []
+
+    def on_term(signum: int, _frame: Any) -> None:
+        stop_now.set()
+        if bridge_box:
+            bridge_box[0].request_stop()
+
+    old = []
+    if threading.current_thread() is threading.main_thread():
+        old.append((signal.SIGUSR1, estop.install_signal(signal.SIGUSR1)))
+        old.append((signal.SIGTERM, signal.signal(signal.SIGTERM, on_term)))
+    try:
+        source = open_pose_source(args.mocap, robot=args.robot_body, frame=frame)
+        closers.append(source)
+        source.start()
+        link = None
+        if not args.dry_run:
+            tlog = args.tlog or Path("runs") / time.strftime("bridge-%Y%m%d-%H%M%S.tlog")
+            link = MavlinkLink(args.connect, tlog=tlog)
+            closers.append(link)
+            print(f"tlog: {tlog}", file=sys.stderr)
+        if args.estop_port is not None:
+            closers.append(UdpEStopListener(estop, "127.0.0.1", args.estop_port))
+        if sys.stdin is not None and sys.stdin.isatty():
+            KeyEStopListener(estop)
+        last_print = [0.0]
+        tty = sys.stderr.isatty()
+
+        def show(st: Any) -> None:
+            if args.quiet or st.t - last_print[0] < (0.2 if tty else 1.0):
+                return
+            last_print[0] = st.t
+            line = format_status(st)
+            if args.dry_run:
+                line = "[dry-run] " + line
+            print(("\r" + line + "\x1b[K") if tty else line, end="" if tty else "\n",
+                  file=sys.stderr, flush=True)
+
+        bridge = Bridge(link, source, planner, bounds=tuple(scenario.bounds), tracker=tracker,
+                        safety=safety, config=config, estop=estop,
+                        geofence_margin=args.fence_margin, on_status=show)
+        bridge_box.append(bridge)
+        if stop_now.is_set():
+            bridge.request_stop()
+        final = bridge.run(duration=args.duration)
+        if tty and not args.quiet:
+            print(file=sys.stderr)
+        print(f"bridge: {final.state}" + (f" ({final.reason})" if final.reason else ""),
+              file=sys.stderr)
+        if final.reason == "interrupted":
+            return 130
+        return 1 if estop.tripped or (final.state == "stopped" and final.reason not in (
+            "run ended", None)) else 0
+    finally:
+        for c in reversed(closers):
+            c.close()
+        for signum, handler in old:
+            signal.signal(signum, handler)
+
+
+def run_sim_vehicle(args: argparse.Namespace) -> int:
+    """``sim-vehicle`` entry point: serves until Ctrl-C / SIGTERM / --duration, returns 0."""
+    from .sim_vehicle import SimVehicle, SimVehicleConfig
+
+    start = args.start
+    people = None
+    if args.scenario is not None:
+        sc = _load_scenario(args.scenario)
+        if start is None:
+            start = (sc.robot.x, sc.robot.y, sc.robot.heading)
+        ids = sc.ids
+
+        def people(t: float) -> list[tuple[str, float, float, float]]:
+            return [(i, float(p[0]), float(p[1]), float(p[2])) for i, p in zip(ids, sc.poses(t),
+                                                                                strict=True)]
+    cfg = SimVehicleConfig(listen=args.listen, start=start or (0.0, 0.0, 0.0),
+                           guid_timeout=args.guid_timeout, robot_name=args.robot_body,
+                           mocap_hz=args.mocap_rate, prearm_ok=not args.prearm_fail,
+                           mocap_to=tuple(args.mocap_to or [("127.0.0.1", 5005)]))
+    sim = SimVehicle(cfg, people=people)
+    done = threading.Event()
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, lambda *_: done.set())
+    sim.start()
+    print(f"sim-vehicle: MAVLink on {cfg.listen}, mocap to "
+          f"{', '.join(f'{h}:{p}' for h, p in cfg.mocap_to)}", file=sys.stderr, flush=True)
+    try:
+        done.wait(args.duration)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        sim.stop()
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m ompl_social.hardware {bridge,sim-vehicle} ...`` (same as ompl-social's)."""
+    from ompl_social.errors import OmplSocialError
+
+    parser = argparse.ArgumentParser(prog="python -m ompl_social.hardware")
+    parser.add_argument("-v", "--verbose", action="store_true")
+    sub = parser.add_subparsers(dest="command", required=True)
+    add_bridge_parser(sub)
+    add_sim_vehicle_parser(sub)
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                        format="%(asctime)s %(name)s %(levelname)s %(message)s")
+    try:
+        return int(args.func(args))
+    except OmplSocialError as exc:
+        print(f"ompl-social: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
