@@ -20,7 +20,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-
 from ompl_social.hardware.mavlink_link import mavutil
 
 
@@ -83,7 +82,7 @@ class PoseObserver:
         while not self._stop.is_set():
             try:
                 data = self.sock.recv(65536)
-            except (socket.timeout, OSError):
+            except (TimeoutError, OSError):
                 continue
             frame = json.loads(data)
             for b in frame["bodies"]:
@@ -145,7 +144,7 @@ class MocapRelay:
         while not self._stop.is_set():
             try:
                 data = self.sock.recv(65536)
-            except (socket.timeout, OSError):
+            except (TimeoutError, OSError):
                 continue
             if not self.paused.is_set():
                 self.out.sendto(data, self.to)

@@ -1,0 +1,196 @@
+"""Pose sources: frame conventions, sample rejection, UDP / replay / motioncapture inputs."""
+
+from __future__ import annotations
+
+import json
+import math
+import socket
+import time
+
+import numpy as np
+import pytest
+from hw_helpers import wait_until
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from ompl_social.hardware.errors import BridgeError
+from ompl_social.hardware.poses import (
+    FrameConvention,
+    MotionCapturePoseSource,
+    ReplayPoseSource,
+    SampleValidator,
+    UdpPoseSource,
+    open_pose_source,
+)
+
+from ompl_social.errors import OmplSocialError
+
+
+def test_bridge_error_is_the_projects_base_error():
+    assert issubclass(BridgeError, OmplSocialError)
+
+
+@pytest.mark.parametrize(("axes", "pos", "yaw", "expected"), [
+    ("enu", (1.0, 2.0, 0.5), 0.3, (1.0, 2.0, 0.3)),
+    ("flu", (1.0, 2.0), 0.3, (1.0, 2.0, 0.3)),
+    # NED: x north, y east, yaw clockwise from north -> ENU heading pi/2 - yaw
+    ("ned", (2.0, 1.0, -0.5), 0.3, (1.0, 2.0, math.pi / 2 - 0.3)),
+    # Y-up (Motive): ground is x-z, world north = -z; yaw about +y turns x towards -z
+    ("yup", (1.0, 0.4, -2.0), 0.3, (1.0, 2.0, 0.3)),
+])
+def test_frame_conventions_with_yaw(axes, pos, yaw, expected):
+    got = FrameConvention(axes=axes).to_world(pos, yaw=yaw)
+    assert np.allclose(got, expected, atol=1e-9)
+
+
+def test_millimetres_offset_and_yaw_offset():
+    fc = FrameConvention(units="mm", offset=(10.0, -1.0), yaw_offset=math.pi / 2)
+    x, y, h = fc.to_world((1500.0, 250.0, 0.0), yaw=0.0)
+    assert (x, y) == pytest.approx((11.5, -0.75))
+    assert h == pytest.approx(math.pi / 2)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(-math.pi, math.pi), st.sampled_from(["enu", "ned", "yup"]))
+def test_quaternion_and_yaw_agree(yaw, axes):
+    """A rotation by yaw about the source's up axis, as a quaternion, gives the same heading."""
+    fc = FrameConvention(axes=axes)
+    up = {"enu": (0, 0, 1), "ned": (0, 0, 1), "yup": (0, 1, 0)}[axes]
+    q = [math.cos(yaw / 2)] + [math.sin(yaw / 2) * u for u in up]
+    a = fc.to_world((1.0, 2.0, 3.0), yaw=yaw)
+    b = fc.to_world((1.0, 2.0, 3.0), quaternion=q)
+    assert np.allclose(a[:2], b[:2])
+    assert math.cos(a[2] - b[2]) == pytest.approx(1.0)
+
+
+def test_bad_frame_settings_raise_bridge_error():
+    with pytest.raises(BridgeError, match="axes"):
+        FrameConvention(axes="xyz")
+    with pytest.raises(BridgeError, match="units"):
+        FrameConvention(units="cm")
+
+
+def _send(port: int, payload: bytes | dict) -> None:
+    data = payload if isinstance(payload, bytes) else json.dumps(payload).encode()
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.sendto(data, ("127.0.0.1", port))
+
+
+def _frame(t, bodies):
+    return {"t": t, "bodies": bodies}
+
+
+def test_udp_source_accepts_good_and_counts_every_bad_sample():
+    with UdpPoseSource("127.0.0.1", 0, validator=SampleValidator(max_age=0.5)) as src:
+        now = time.time()
+        good = _frame(now, [{"name": "robot", "x": 1.0, "y": 2.0, "yaw": 0.1},
+                            {"name": "p1", "x": 3.0, "y": 4.0, "q": [1, 0, 0, 0]}])
+        _send(src.port, good)
+        assert wait_until(lambda: src.snapshot().accepted == 2, 2.0)
+        _send(src.port, b"not json {")                                             # malformed
+        _send(src.port, _frame(now + 0.01, [{"name": "robot", "x": "1", "y": 2, "yaw": 0}]))
+        _send(src.port, b'{"t": %f, "bodies": [{"name": "robot", "x": NaN, "y": 2, "yaw": 0}]}'
+              % (now + 0.02))                                                      # NaN
+        _send(src.port, _frame(now - 0.2, [{"name": "p1", "x": 3.5, "y": 4, "yaw": 0}]))
+        _send(src.port, _frame(now - 5.0, [{"name": "p2", "x": 3.5, "y": 4, "yaw": 0}]))
+        _send(src.port, _frame(now + 0.03, [{"name": "robot", "x": 1e9, "y": 2, "yaw": 0}]))
+        _send(src.port, _frame(now + 0.04, [{"name": "robot", "x": 1.0, "y": 2.0}]))  # no yaw
+        expected = {"malformed": 3, "nan": 1, "out_of_order": 1, "stale": 1,
+                    "out_of_range": 1}
+        assert wait_until(lambda: src.snapshot().rejected == expected, 2.0), \
+            src.snapshot().rejected
+        snap = src.snapshot()
+        assert snap.accepted == 2
+        assert (snap.robot.x, snap.robot.y, snap.robot.heading) == pytest.approx((1.0, 2.0, 0.1))
+        assert set(snap.people) == {"p1"} and snap.people["p1"].x == 3.0
+        assert snap.people_array().shape == (1, 3)
+
+
+def test_replay_csv_in_real_time_with_bad_rows(tmp_path):
+    f = tmp_path / "poses.csv"
+    f.write_text("t,name,x,y,yaw\n0.0,robot,0,0,0\n0.1,robot,0.1,0,0\nbad,robot,0,0,0\n"
+                 "0.2,robot,nan,0,0\n0.3,robot,0.3,0,0\n0.3,p1,1,1,0\n")
+    src = ReplayPoseSource(f)
+    t0 = time.monotonic()
+    with src:
+        assert src.finished.wait(3.0)
+    elapsed = time.monotonic() - t0
+    snap = src.snapshot()
+    assert 0.25 < elapsed < 2.0  # replayed at the file's pace
+    assert snap.robot.x == pytest.approx(0.3)
+    assert snap.accepted == 4
+    assert snap.rejected == {"malformed": 1, "nan": 1}
+
+
+def test_replay_jsonl_with_frame_convention(tmp_path):
+    f = tmp_path / "poses.jsonl"
+    lines = [_frame(10.0, [{"name": "robot", "x": 1000, "y": 0, "z": -2000, "yaw": 0.0}]),
+             "garbage",
+             _frame(10.05, [{"name": "robot", "x": 1000, "y": 0, "z": -3000, "yaw": 0.0}])]
+    f.write_text("\n".join(x if isinstance(x, str) else json.dumps(x) for x in lines) + "\n")
+    src = ReplayPoseSource(f, frame=FrameConvention(axes="yup", units="mm"))
+    with src:
+        assert src.finished.wait(3.0)
+    snap = src.snapshot()
+    assert (snap.robot.x, snap.robot.y) == pytest.approx((1.0, 3.0))
+    assert snap.rejected == {"malformed": 1}
+
+
+def test_replay_csv_with_wrong_header_is_a_clear_error(tmp_path):
+    f = tmp_path / "poses.csv"
+    f.write_text("time,body,x,y\n")
+    src = ReplayPoseSource(f)
+    src.start()
+    assert wait_until(lambda: src.error is not None, 2.0)
+    assert "header lacks" in src.error
+    src.close()
+
+
+def test_motioncapture_mock_backend_through_worker_process():
+    # mock backend: a body "robot" at (1000, 2000, 0) mm rotated 90 degrees about z
+    s = math.sqrt(0.5)
+    src = MotionCapturePoseSource(
+        "mock", f"robot(1000,2000,0,{s},0,0,{s});p1(0,500,0,1,0,0,0)",
+        frame=FrameConvention(units="mm"))
+    with src:
+        assert wait_until(lambda: src.snapshot().accepted > 4, 20.0), src.error
+        snap = src.snapshot()
+    assert (snap.robot.x, snap.robot.y) == pytest.approx((1.0, 2.0), abs=1e-5)
+    assert snap.robot.heading == pytest.approx(math.pi / 2, abs=1e-4)
+    assert snap.people["p1"].y == pytest.approx(0.5)
+    assert snap.rejected == {}
+
+
+def test_vicon_without_server_does_not_block_and_reads_as_stale():
+    """libmotioncapture's Vicon connect blocks forever holding the GIL: the worker process
+    keeps the caller free, the source reports no pose (robot age inf), close() returns."""
+    src = MotionCapturePoseSource("vicon", "127.0.0.1")
+    t0 = time.monotonic()
+    src.start()
+    ticks = 0
+    while time.monotonic() - t0 < 1.5:  # the caller keeps running
+        time.sleep(0.05)
+        ticks += 1
+    assert ticks > 20
+    assert math.isinf(src.snapshot().robot_age())
+    assert not src.connected.is_set()
+    t1 = time.monotonic()
+    src.close()
+    assert time.monotonic() - t1 < 5.0
+
+
+@pytest.mark.parametrize("spec", ["udp:nope", "tcp:1.2.3.4:5", "replay:", "vicon:", "foo"])
+def test_open_pose_source_rejects_bad_specs(spec):
+    with pytest.raises(BridgeError, match="expected udp:HOST:PORT"):
+        open_pose_source(spec)
+
+
+def test_open_pose_source_builds_each_kind(tmp_path):
+    f = tmp_path / "a.csv"
+    f.write_text("t,name,x,y,yaw\n")
+    src = open_pose_source("udp:127.0.0.1:0")
+    assert isinstance(src, UdpPoseSource)
+    src.close()
+    assert isinstance(open_pose_source(f"replay:{f}"), ReplayPoseSource)
+    assert isinstance(open_pose_source("mock:robot(0,0,0,1,0,0,0)"), MotionCapturePoseSource)
+    with pytest.raises(BridgeError, match="no such file"):
+        open_pose_source(f"replay:{tmp_path / 'missing.csv'}")
