@@ -94,7 +94,9 @@ def _inside_polygon(p: FloatArray, v: FloatArray) -> NDArray[np.bool_]:
     return (np.count_nonzero(crosses & (x < xint), axis=1) % 2) == 1
 
 
-def signed_distance(points: ArrayLike, obstacles: tuple[Obstacle, ...] | list[Obstacle]) -> FloatArray:
+def signed_distance(
+    points: ArrayLike, obstacles: tuple[Obstacle, ...] | list[Obstacle]
+) -> FloatArray:
     """Smallest signed distance of each point (m, 2) to any obstacle's real border.
 
     Returns ``inf`` for every point when there are no obstacles.

@@ -551,7 +551,8 @@ def load_scenario(path_or_name: str | Path) -> Scenario:
     path = Path(s)
     if not path.exists() and path.suffix == "":
         raise ScenarioError(
-            f"no such file, and not a built-in scenario (built-ins: {', '.join(builtin_scenarios())})",
+            "no such file, and not a built-in scenario "
+            f"(built-ins: {', '.join(builtin_scenarios())})",
             source=s,
         )
     return parse_scenario(_read_yaml(path), source=str(path), base_dir=path.parent)

@@ -24,7 +24,9 @@ def shared_data() -> Path:
     return d
 
 
-def run_cli(*args: str, cwd: Path | None = None, timeout: float = 300) -> subprocess.CompletedProcess:
+def run_cli(
+    *args: str, cwd: Path | None = None, timeout: float = 300
+) -> subprocess.CompletedProcess:
     """Run ``ompl-social ARGS`` in a fresh interpreter, capturing output."""
     return subprocess.run([sys.executable, "-m", "ompl_social", *args], capture_output=True,
                           text=True, cwd=cwd, timeout=timeout)
