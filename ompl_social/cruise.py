@@ -1,0 +1,835 @@
+"""Online auto-cruise among groups (paper Fig. 6, Sections II.C.3, III and IV.C).
+
+Each cycle perceives the scene (clusters, field, OOPs, gaze spaces via
+:func:`~ompl_social.analysis.analyse_scene`), tracks group identity by membership, orders
+the unvisited groups with an open TSP tour (:func:`~ompl_social.tour.visit_order`), plans a
+path to the first group's OOP, and drives the robot to the sub-goal where the path leaves
+the motion-space circle of radius ``r_rob`` around it; then it perceives again. The target
+is re-decided at every sub-goal (``T_ddm = 1`` when it changes). A group is visited when the
+robot has reached its OOP, turned to the required heading, and the arrive rate of eq 25 is
+at least ``arrive_threshold`` (0.9).
+
+Choices the paper leaves open (DESIGN.md section 6; README "Model notes"):
+
+* Group identity is the set of member ids: the same members are the same group whatever
+  the labels; a re-formed group (different member set) is new and is visited again.
+* Time advances with the robot's travel at a nominal speed (and, optionally, while it
+  stands still planning), so walking people move while the robot travels.
+* The paper's Assumption 2 ("the individual will notice the robot and wait for robot's
+  arrival") is an option, on by default: members of the target group within
+  ``wait_distance`` of the robot pause their timed motion until the group is visited.
+* Distance to the nearest person is measured from the robot's disc (centre distance minus
+  the robot radius) to the person's centre, and compared with D_thres.
+* Gaze-space entry is the robot's centre inside a group's gaze disc by more than
+  ``gaze_tolerance``; the disc moves with its members while the robot travels.
+
+References
+----------
+Mu et al., Fig. 6, Section II.C.3, eq 25, Tables II and III.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import math
+import time as _time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .analysis import SceneAnalysis, analyse_scene
+from .errors import OmplSocialError
+from .observation import OOP, arrive_rate, gaze_centre
+from .params import SocialParams
+from .scenario import Scenario
+from .tour import visit_order
+
+__all__ = [
+    "CruiseOptions",
+    "CruiseResult",
+    "UnicycleOptions",
+    "Planner",
+    "Arrival",
+    "SubGoal",
+    "Decision",
+    "PlanRecord",
+    "Failure",
+    "cruise",
+    "subgoal_on_circle",
+    "make_planner",
+]
+
+log = logging.getLogger(__name__)
+
+GroupKey = tuple[str, ...]
+
+
+# ----------------------------------------------------------------------------------------
+# Options
+# ----------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, kw_only=True)
+class UnicycleOptions:
+    """A unicycle that tracks the sub-path (instead of perfect path following).
+
+    Pure pursuit on the sub-path with forward speed ``v_max`` (m/s), turn rate limited to
+    ``w_max`` (rad/s), integration step ``dt`` (s) and look-ahead distance (m).
+    """
+
+    v_max: float = 0.5
+    w_max: float = 1.5
+    dt: float = 0.05
+    lookahead: float = 0.3
+    goal_tolerance: float = 0.05
+
+    def __post_init__(self) -> None:
+        for name in ("v_max", "w_max", "dt", "lookahead", "goal_tolerance"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"UnicycleOptions.{name} must be a number > 0, got {v!r}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class CruiseOptions:
+    """Settings of one cruise (planner, budgets, robot motion, perception noise).
+
+    Attributes
+    ----------
+    planner : str
+        Planner name in :mod:`ompl_social.planning`'s registry (case-insensitive).
+    plan_time : float
+        Time budget per plan, s.
+    seed : int
+        Seeds the planner (one derived seed per plan) and the perception noise.
+    speed : float
+        Nominal robot speed, m/s (perfect path following).
+    turn_rate : float
+        Turn rate when turning in place to the OOP heading on arrival, rad/s.
+    count_planning_time : bool
+        If true, scene time also advances while the robot stands still planning.
+    max_cycles, max_time : int, float
+        Bounds that always end the loop (cycles; scene time in s).
+    noise_xy, noise_heading : float
+        Standard deviation of Gaussian perception noise on people's positions (m) and
+        headings (rad).
+    unicycle : UnicycleOptions or None
+        Track sub-paths with a unicycle instead of following them perfectly.
+    wait_for_robot : bool
+        The paper's Assumption 2: members of the target group near the robot wait.
+    wait_distance : float
+        Distance (m) within which a targeted person waits.
+    wait_step : float
+        When every group is visited but scheduled motion is still to come, the robot waits
+        this long (s) before perceiving again.
+    sample_dt : float
+        Time step (s) at which distances and gaze spaces are checked along the motion.
+    max_plan_failures : int
+        A group whose planning fails this many times is given up (recorded).
+    gaze_tolerance : float
+        Depth (m) inside a gaze disc that counts as an entry.
+    tour_time : float
+        Time limit of the TSP solver for more than 8 groups, s.
+    """
+
+    planner: str = "VMDRRTstar"
+    plan_time: float = 0.1
+    seed: int = 0
+    speed: float = 0.5
+    turn_rate: float = 1.0
+    count_planning_time: bool = False
+    max_cycles: int = 150
+    max_time: float = 600.0
+    noise_xy: float = 0.0
+    noise_heading: float = 0.0
+    unicycle: UnicycleOptions | None = None
+    wait_for_robot: bool = True
+    wait_distance: float = 3.0
+    wait_step: float = 1.0
+    sample_dt: float = 0.1
+    max_plan_failures: int = 3
+    gaze_tolerance: float = 0.05
+    tour_time: float = 0.2
+
+    def __post_init__(self) -> None:
+        positive = ("plan_time", "speed", "turn_rate", "max_time", "wait_distance",
+                    "wait_step", "sample_dt", "tour_time")
+        for name in positive:
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
+                    or v <= 0:
+                raise ValueError(f"CruiseOptions.{name} must be a number > 0, got {v!r}")
+        for name in ("noise_xy", "noise_heading", "gaze_tolerance"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
+                    or v < 0:
+                raise ValueError(f"CruiseOptions.{name} must be a number >= 0, got {v!r}")
+        for name in ("max_cycles", "max_plan_failures"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"CruiseOptions.{name} must be an integer >= 1, got {v!r}")
+        if not isinstance(self.planner, str) or not self.planner:
+            raise ValueError(f"CruiseOptions.planner must be a planner name, got "
+                             f"{self.planner!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+# ----------------------------------------------------------------------------------------
+# Planner interface
+# ----------------------------------------------------------------------------------------
+
+
+class Planner(Protocol):
+    """What the cruise needs from a planner.
+
+    ``planner(analysis, start_xy, goal_xy, seed)`` returns an object with ``path``
+    (ndarray (k, 2) from start to goal, or empty when no path), ``vertices`` (int) and
+    optionally ``status`` (str), ``cost`` (float) and ``solve_time`` (s). It may raise
+    :class:`~ompl_social.errors.PlanningError`.
+    """
+
+    def __call__(self, analysis: SceneAnalysis, start_xy: NDArray[np.float64],
+                 goal_xy: NDArray[np.float64], seed: int) -> Any: ...
+
+
+def make_planner(name: str = "VMDRRTstar", time: float = 0.1) -> Planner:
+    """The real OMPL planner ``name`` of :mod:`ompl_social.planning` as a :class:`Planner`."""
+    from . import planning
+
+    resolve = getattr(planning, "resolve_planner", None)
+    if resolve is not None:
+        resolve(name)  # raises PlanningError for an unknown name, before the cruise starts
+
+    def plan(analysis: SceneAnalysis, start_xy: NDArray[np.float64],
+             goal_xy: NDArray[np.float64], seed: int) -> Any:
+        return planning.plan_path(analysis, start_xy, goal_xy, planner=name, time=time,
+                                  seed=seed)
+
+    plan.__name__ = f"plan_{name}"
+    return plan
+
+
+# ----------------------------------------------------------------------------------------
+# Result records
+# ----------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Arrival:
+    """The robot reached a group's OOP: arrive rate ``A_r`` (eq 25) at ``time``."""
+
+    time: float
+    group: GroupKey
+    oop: tuple[float, float]
+    heading: float
+    arrive_rate: float
+    visited: bool
+
+
+@dataclass(frozen=True)
+class SubGoal:
+    """A sub-goal: where the path to ``target`` left the circle r_rob (or its OOP)."""
+
+    time: float
+    position: tuple[float, float]
+    target: GroupKey
+    at_oop: bool
+
+
+@dataclass(frozen=True)
+class Decision:
+    """The target chosen at a sub-goal; ``tddm`` is 1 when it changed (Fig. 9(b))."""
+
+    time: float
+    target: GroupKey
+    tddm: int
+    order: tuple[GroupKey, ...]
+
+
+@dataclass(frozen=True)
+class PlanRecord:
+    """One planner call: wall time, vertices, status, path length and cost."""
+
+    time: float
+    target: GroupKey
+    start: tuple[float, float]
+    goal: tuple[float, float]
+    planning_time: float
+    vertices: int
+    status: str
+    length: float
+    cost: float
+
+
+@dataclass(frozen=True)
+class Failure:
+    """Something that went wrong without ending the cruise (no OOP, planning failed...)."""
+
+    time: float
+    kind: str
+    group: GroupKey
+    message: str
+
+
+@dataclass(frozen=True, eq=False)
+class CruiseResult:
+    """Everything recorded during one cruise, with the paper's summary metrics.
+
+    Attributes
+    ----------
+    times : ndarray of shape (T,)
+        Sample times, s.
+    robot : ndarray of shape (T, 3)
+        Robot pose (x, y, heading) at each sample.
+    people : ndarray of shape (T, n, 3)
+        True poses of the people at each sample.
+    nearest : ndarray of shape (T,)
+        Distance from the robot's disc to the nearest person's centre (Fig. 9(a)).
+    success : bool
+        Every group of the final scene visited (A_r >= threshold), no gaze-space entry,
+        nearest distance never below D_thres, and the loop ended normally.
+    """
+
+    scenario: str
+    people_ids: tuple[str, ...]
+    r_rob: float
+    d_thres: float
+    options: CruiseOptions
+    times: NDArray[np.float64]
+    robot: NDArray[np.float64]
+    people: NDArray[np.float64]
+    nearest: NDArray[np.float64]
+    arrivals: tuple[Arrival, ...]
+    subgoals: tuple[SubGoal, ...]
+    decisions: tuple[Decision, ...]
+    plans: tuple[PlanRecord, ...]
+    failures: tuple[Failure, ...]
+    gaze_entries: tuple[tuple[float, GroupKey, float], ...]
+    groups_seen: tuple[GroupKey, ...]
+    final_groups: tuple[GroupKey, ...]
+    visited: tuple[GroupKey, ...]
+    oops_visited: tuple[tuple[float, float], ...]
+    cycles: int
+    end_reason: str
+    wall_time: float = 0.0
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    # --- summary metrics -------------------------------------------------------------
+    @property
+    def all_visited(self) -> bool:
+        return set(self.final_groups) <= set(self.visited)
+
+    @property
+    def min_distance(self) -> float:
+        return float(self.nearest.min()) if len(self.nearest) else math.inf
+
+    @property
+    def success(self) -> bool:
+        return (self.end_reason == "done" and self.all_visited and not self.gaze_entries
+                and self.min_distance >= self.d_thres)
+
+    @property
+    def path_length(self) -> float:
+        d = np.diff(self.robot[:, :2], axis=0)
+        return float(np.hypot(d[:, 0], d[:, 1]).sum()) if len(d) else 0.0
+
+    @property
+    def planning_time(self) -> float:
+        return float(sum(p.planning_time for p in self.plans))
+
+    @property
+    def vertices(self) -> int:
+        return int(sum(p.vertices for p in self.plans))
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1] - self.times[0]) if len(self.times) else 0.0
+
+    @property
+    def tddm(self) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+        """Decision times and T_ddm values (Fig. 9(b))."""
+        return (np.array([d.time for d in self.decisions]),
+                np.array([d.tddm for d in self.decisions], dtype=np.int64))
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            "scenario": self.scenario,
+            "success": self.success,
+            "all_visited": self.all_visited,
+            "gaze_entries": len(self.gaze_entries),
+            "min_distance": round(self.min_distance, 4),
+            "d_thres": self.d_thres,
+            "r_rob": self.r_rob,
+            "path_length": round(self.path_length, 4),
+            "planning_time": round(self.planning_time, 4),
+            "vertices": self.vertices,
+            "plans": len(self.plans),
+            "subgoals": len(self.subgoals),
+            "arrivals": sum(a.visited for a in self.arrivals),
+            "tddm_changes": int(sum(d.tddm for d in self.decisions)),
+            "duration": round(self.duration, 3),
+            "cycles": self.cycles,
+            "end_reason": self.end_reason,
+            "failures": len(self.failures),
+            "wall_time": round(self.wall_time, 3),
+        }
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON-ready dict: summary, events and trajectories."""
+
+        def rec(x: Any) -> Any:
+            d = dataclasses.asdict(x)
+            return {k: (list(v) if isinstance(v, tuple) else v) for k, v in d.items()}
+
+        return {
+            "summary": self.summary(),
+            "options": self.options.to_dict(),
+            "people_ids": list(self.people_ids),
+            "arrivals": [rec(a) for a in self.arrivals],
+            "subgoals": [rec(s) for s in self.subgoals],
+            "decisions": [{**rec(d), "order": [list(o) for o in d.order]}
+                          for d in self.decisions],
+            "plans": [rec(p) for p in self.plans],
+            "failures": [rec(f) for f in self.failures],
+            "gaze_entries": [{"time": t, "group": list(g), "depth": d}
+                             for t, g, d in self.gaze_entries],
+            "groups_seen": [list(g) for g in self.groups_seen],
+            "final_groups": [list(g) for g in self.final_groups],
+            "visited": [list(g) for g in self.visited],
+            "trajectory": {
+                "t": np.round(self.times, 4).tolist(),
+                "robot": np.round(self.robot, 4).tolist(),
+                "nearest": np.round(self.nearest, 4).tolist(),
+                "people": np.round(self.people, 4).tolist(),
+            },
+        }
+
+    def to_json(self, indent: int | None = None) -> str:
+        return json.dumps(self.to_dict(), indent=indent, allow_nan=False, default=float)
+
+
+# ----------------------------------------------------------------------------------------
+# Geometry helpers
+# ----------------------------------------------------------------------------------------
+
+
+def subgoal_on_circle(path: NDArray[np.float64], radius: float
+                      ) -> tuple[NDArray[np.float64], bool]:
+    """Cut ``path`` where it first leaves the circle of ``radius`` around its start.
+
+    Returns the sub-path (start ... sub-goal), shape (m, 2), and whether the sub-goal is
+    the path's end (the whole path stays inside the circle).
+
+    Examples
+    --------
+    >>> sub, at_end = subgoal_on_circle(np.array([[0.0, 0.0], [4.0, 0.0]]), 1.9)
+    >>> sub[-1].tolist(), at_end
+    ([1.9, 0.0], False)
+    """
+    p = np.asarray(path, dtype=float).reshape(-1, 2)
+    c = p[0]
+    for i in range(len(p) - 1):
+        a, b = p[i], p[i + 1]
+        if np.hypot(*(b - c)) < radius:
+            continue
+        # solve |a + s (b - a) - c| = radius for the s in [0, 1] where the path leaves
+        d, f = b - a, a - c
+        qa, qb, qc = d @ d, 2 * (f @ d), f @ f - radius * radius
+        if qa <= 0:
+            continue
+        disc = max(qb * qb - 4 * qa * qc, 0.0)
+        s = float(np.clip((-qb + math.sqrt(disc)) / (2 * qa), 0.0, 1.0))
+        return np.vstack([p[: i + 1], a + s * d]), False
+    return p, True
+
+
+def _polyline_samples(sub: NDArray[np.float64], step: float
+                      ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Points every ``step`` m along ``sub`` (and its end), with the heading of travel."""
+    seg = np.diff(sub, axis=0)
+    lens = np.hypot(seg[:, 0], seg[:, 1])
+    keep = lens > 1e-9
+    seg, lens, starts = seg[keep], lens[keep], sub[:-1][keep]
+    if len(seg) == 0:
+        return np.zeros((0, 2)), np.zeros(0)
+    cum = np.concatenate([[0.0], np.cumsum(lens)])
+    total = cum[-1]
+    s = np.append(np.arange(step, total, step), total)
+    idx = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(seg) - 1)
+    u = (s - cum[idx]) / lens[idx]
+    pts = starts[idx] + u[:, None] * seg[idx]
+    heads = np.arctan2(seg[idx, 1], seg[idx, 0])
+    return pts, heads
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+# ----------------------------------------------------------------------------------------
+# The loop
+# ----------------------------------------------------------------------------------------
+
+
+class _World:
+    """Ground truth: people on their timed motion (with per-person clocks for waiting)."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.sc = scenario
+        self.n = len(scenario.people)
+        self.clocks = np.zeros(self.n)
+        self.ends = np.array([p.waypoints[-1].t if p.waypoints else 0.0
+                              for p in scenario.people])
+
+    def state(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        poses = np.zeros((self.n, 3))
+        vels = np.zeros((self.n, 2))
+        for c in np.unique(self.clocks):
+            sel = self.clocks == c
+            poses[sel] = self.sc.poses(float(c))[sel]
+            vels[sel] = self.sc.velocities(float(c))[sel]
+        return poses, vels
+
+    def advance(self, dt: float, waiting: NDArray[np.bool_]) -> None:
+        self.clocks = np.where(waiting, self.clocks, self.clocks + dt)
+
+    def motion_pending(self) -> bool:
+        return bool(np.any(self.clocks < self.ends))
+
+
+class _Recorder:
+    def __init__(self, world: _World, robot_r: float) -> None:
+        self.world = world
+        self.robot_r = robot_r
+        self.t: list[float] = []
+        self.robot: list[NDArray[np.float64]] = []
+        self.people: list[NDArray[np.float64]] = []
+        self.nearest: list[float] = []
+        self.gaze_entries: list[tuple[float, GroupKey, float]] = []
+
+    def sample(self, t: float, pose: NDArray[np.float64],
+               gaze: list[tuple[GroupKey, NDArray[np.int64], float]], tol: float,
+               params: SocialParams) -> None:
+        poses, _ = self.world.state()
+        self.t.append(t)
+        self.robot.append(np.array(pose, dtype=float))
+        self.people.append(poses)
+        if len(poses):
+            d = np.hypot(poses[:, 0] - pose[0], poses[:, 1] - pose[1]) - self.robot_r
+            self.nearest.append(float(d.min()))
+        else:
+            self.nearest.append(math.inf)
+        for key, members, radius in gaze:
+            centre = gaze_centre(poses[members], params)
+            depth = radius - float(np.hypot(*(pose[:2] - centre)))
+            if depth > tol:
+                if not self.gaze_entries or self.gaze_entries[-1][1] != key \
+                        or t - self.gaze_entries[-1][0] > 1.0:
+                    self.gaze_entries.append((round(t, 4), key, round(depth, 4)))
+
+
+def _group_key(scene: SceneAnalysis, k: int) -> GroupKey:
+    ids = scene.scenario.ids
+    return tuple(sorted(ids[i] for i in scene.members(k)))
+
+
+def cruise(scenario: Scenario, params: SocialParams | None = None,
+           options: CruiseOptions | None = None, *, planner: Planner | None = None,
+           progress: Callable[[str], None] | None = None) -> CruiseResult:
+    """Cruise among the groups of ``scenario`` (paper Fig. 6) and record what happened.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Map, obstacles, people (static or on timed waypoints) and the robot's start.
+    params : SocialParams, optional
+        Model parameters (``r_rob``, ``d_thres``, ``arrive_threshold`` ...); defaults to
+        ``scenario.params``.
+    options : CruiseOptions, optional
+        Planner, budgets, seed, speed, bounds, noise, unicycle.
+    planner : Planner, optional
+        A custom planner callable; by default the OMPL planner ``options.planner`` from
+        :mod:`ompl_social.planning` with budget ``options.plan_time``.
+    progress : callable, optional
+        Called with a short message at each cycle (for logging UIs).
+
+    Returns
+    -------
+    CruiseResult
+        Always returned: planning failures, groups without an admissible OOP and hitting
+        ``max_cycles`` / ``max_time`` are recorded in it, never raised.
+
+    Raises
+    ------
+    PlanningError
+        Only for an unknown planner name (before the cruise starts).
+    """
+    wall0 = _time.perf_counter()
+    opts = options or CruiseOptions()
+    params = params or scenario.params
+    if scenario.params is not params:
+        scenario = dataclasses.replace(scenario, params=params)
+    plan_fn = planner if planner is not None else make_planner(opts.planner, opts.plan_time)
+    rng = np.random.default_rng(opts.seed)
+    world = _World(scenario)
+    rec = _Recorder(world, scenario.robot.radius)
+    thr = params.arrive_threshold
+
+    arrivals: list[Arrival] = []
+    subgoals: list[SubGoal] = []
+    decisions: list[Decision] = []
+    plans: list[PlanRecord] = []
+    failures: list[Failure] = []
+    seen: dict[GroupKey, None] = {}
+    visited: dict[GroupKey, None] = {}
+    oops_visited: list[tuple[float, float]] = []
+    fail_count: dict[GroupKey, int] = {}
+    given_up: set[GroupKey] = set()
+    no_oop_reported: set[GroupKey] = set()
+
+    t = 0.0
+    pose = scenario.robot_pose.astype(float)
+    target: GroupKey | None = None
+    target_members = np.zeros(0, dtype=np.int64)
+    pending: tuple[GroupKey, OOP] | None = None
+    cycles = 0
+    end_reason = "done"
+
+    def perceive() -> SceneAnalysis:
+        poses, vels = world.state()
+        if opts.noise_xy > 0 or opts.noise_heading > 0:
+            poses = poses.copy()
+            poses[:, :2] += rng.normal(0.0, opts.noise_xy, (len(poses), 2))
+            poses[:, 2] += rng.normal(0.0, opts.noise_heading, len(poses))
+        return analyse_scene(scenario, t, poses=poses, velocities=vels, robot=pose,
+                             params=params)
+
+    def gaze_list(scene: SceneAnalysis, target_oop: OOP | None
+                  ) -> list[tuple[GroupKey, NDArray[np.int64], float]]:
+        out = []
+        for gs in scene.gaze_spaces:
+            radius = gs.radius
+            if target_oop is not None and gs.group == target_oop.group:
+                radius = target_oop.gaze_radius
+            out.append((_group_key(scene, gs.group), scene.members(gs.group), radius))
+        return out
+
+    def waiting(robot_xy: NDArray[np.float64]) -> NDArray[np.bool_]:
+        w = np.zeros(world.n, dtype=bool)
+        if not opts.wait_for_robot or target is None or len(target_members) == 0:
+            return w
+        poses, _ = world.state()
+        d = np.hypot(poses[target_members, 0] - robot_xy[0],
+                     poses[target_members, 1] - robot_xy[1])
+        w[target_members[d < opts.wait_distance]] = True
+        return w
+
+    def move_through(points: NDArray[np.float64], headings: NDArray[np.float64],
+                     dts: NDArray[np.float64], gaze: list) -> None:
+        nonlocal t, pose
+        for p, h, dt in zip(points, headings, dts, strict=True):
+            world.advance(float(dt), waiting(pose[:2]))
+            t += float(dt)
+            pose = np.array([p[0], p[1], h])
+            rec.sample(t, pose, gaze, opts.gaze_tolerance, params)
+
+    def stand(duration: float, gaze: list, heading_to: float | None = None) -> None:
+        """Stand (or turn in place towards ``heading_to``) for ``duration`` s."""
+        n = max(1, math.ceil(duration / opts.sample_dt - 1e-9))
+        h0 = pose[2]
+        dh = 0.0 if heading_to is None else _wrap(heading_to - h0)
+        pts = np.repeat(pose[None, :2], n, axis=0)
+        heads = h0 + dh * np.arange(1, n + 1) / n
+        move_through(pts, heads, np.full(n, duration / n), gaze)
+
+    scene = perceive()
+    rec.sample(t, pose, gaze_list(scene, None), opts.gaze_tolerance, params)
+
+    while True:
+        if cycles >= opts.max_cycles:
+            end_reason = "max_cycles"
+            break
+        if t >= opts.max_time:
+            end_reason = "max_time"
+            break
+        cycles += 1
+        groups = {_group_key(scene, k): k for k in range(scene.n_groups)}
+        for key in groups:
+            seen.setdefault(key, None)
+
+        # arrival check: the previous move ended at the target's OOP, heading turned
+        if pending is not None:
+            key, old = pending
+            pending = None
+            k = groups.get(key)
+            cands = scene.oops[k] if k is not None else []
+            if cands:
+                rates = [arrive_rate(pose, c) for c in cands]
+                j = int(np.argmax(rates))
+                ar, c = rates[j], cands[j]
+            else:
+                ar, c = arrive_rate(pose, old), old
+            ok = ar >= thr
+            arrivals.append(Arrival(round(t, 4), key, (float(c.position[0]),
+                                    float(c.position[1])), float(c.heading), float(ar), ok))
+            if ok:
+                visited.setdefault(key, None)
+                oops_visited.append((float(c.position[0]), float(c.position[1])))
+                log.info("t=%.1f visited %s (A_r=%.3f)", t, "+".join(key), ar)
+
+        for key, k in groups.items():
+            if not scene.oops[k] and key not in no_oop_reported:
+                no_oop_reported.add(key)
+                failures.append(Failure(round(t, 4), "no_oop", key,
+                                        "the group has no admissible observation position"))
+        todo = [key for key, k in groups.items()
+                if key not in visited and key not in given_up and scene.oops[k]]
+        if not todo:
+            if world.motion_pending() and t + opts.wait_step <= opts.max_time:
+                target, target_members = None, np.zeros(0, dtype=np.int64)
+                stand(opts.wait_step, gaze_list(scene, None))
+                scene = perceive()
+                continue
+            end_reason = "done"
+            break
+
+        # decide: the first group of the open tour over the unvisited groups' OOPs
+        goals = np.array([scene.oops[groups[key]][0].position for key in todo])
+        order = visit_order(pose[:2], goals, time_limit=opts.tour_time)
+        new_target = todo[order[0]]
+        tddm = int(new_target != target)
+        target = new_target
+        target_members = scene.members(groups[target])
+        decisions.append(Decision(round(t, 4), target, tddm,
+                                  tuple(todo[i] for i in order)))
+        if progress is not None:
+            progress(f"t={t:.1f}s target {'+'.join(target)}")
+
+        # plan to the target's best candidate OOP, then the others
+        path = None
+        chosen: OOP | None = None
+        for ci, cand in enumerate(scene.oops[groups[target]]):
+            seed = (opts.seed * 1_000_003 + cycles * 101 + ci) % (2**31 - 1)
+            t0 = _time.perf_counter()
+            try:
+                res = plan_fn(scene, pose[:2].copy(), cand.position.copy(), seed)
+                err = None
+            except OmplSocialError as exc:
+                res, err = None, str(exc)
+            wall = _time.perf_counter() - t0
+            p = None if res is None else np.asarray(getattr(res, "path", []), dtype=float)
+            status = err if res is None else str(getattr(res, "status", "ok"))
+            ok = p is not None and p.ndim == 2 and len(p) >= 2 and bool(
+                getattr(res, "solved", True))
+            length = float(np.hypot(*np.diff(p, axis=0).T).sum()) if ok else 0.0
+            plans.append(PlanRecord(round(t, 4), target, (float(pose[0]), float(pose[1])),
+                                    (float(cand.position[0]), float(cand.position[1])),
+                                    wall, int(getattr(res, "vertices", 0) or 0), status,
+                                    length, float(getattr(res, "cost", length) or 0.0)))
+            if opts.count_planning_time:
+                stand(wall, gaze_list(scene, cand))
+            if ok:
+                path, chosen = p, cand
+                break
+        if path is None or chosen is None:
+            fail_count[target] = fail_count.get(target, 0) + 1
+            failures.append(Failure(round(t, 4), "planning", target,
+                                    f"no path to any OOP of the group ({plans[-1].status})"))
+            if fail_count[target] >= opts.max_plan_failures:
+                given_up.add(target)
+                failures.append(Failure(round(t, 4), "given_up", target,
+                                        f"planning failed {fail_count[target]} times"))
+            stand(opts.wait_step, gaze_list(scene, None))
+            scene = perceive()
+            continue
+
+        # sub-goal on the motion-space circle, then move there
+        path[0] = pose[:2]
+        sub, at_oop = subgoal_on_circle(path, params.r_rob)
+        gaze = gaze_list(scene, chosen)
+        subgoals.append(SubGoal(round(t, 4), (float(sub[-1][0]), float(sub[-1][1])),
+                                target, at_oop))
+        if opts.unicycle is None:
+            pts, heads = _polyline_samples(sub, opts.speed * opts.sample_dt)
+            if len(pts):
+                seg = np.hypot(*np.diff(np.vstack([pose[:2], pts]), axis=0).T)
+                move_through(pts, heads, seg / opts.speed, gaze)
+        else:
+            _unicycle_follow(sub, opts.unicycle, opts.sample_dt,
+                             lambda p, h, dt, g=gaze: move_through(
+                                 p[None, :], np.array([h]), np.array([dt]), g),
+                             lambda: pose)
+        if at_oop:
+            turn = abs(_wrap(chosen.heading - pose[2]))
+            stand(max(turn / opts.turn_rate, opts.sample_dt), gaze, chosen.heading)
+            pending = (target, chosen)
+        scene = perceive()
+
+    final = tuple(_group_key(scene, k) for k in range(scene.n_groups))
+    return CruiseResult(
+        scenario=scenario.name,
+        people_ids=scenario.ids,
+        r_rob=params.r_rob,
+        d_thres=params.d_thres,
+        options=opts,
+        times=np.array(rec.t),
+        robot=np.array(rec.robot).reshape(-1, 3),
+        people=np.array(rec.people).reshape(len(rec.t), world.n, 3),
+        nearest=np.array(rec.nearest),
+        arrivals=tuple(arrivals),
+        subgoals=tuple(subgoals),
+        decisions=tuple(decisions),
+        plans=tuple(plans),
+        failures=tuple(failures),
+        gaze_entries=tuple(rec.gaze_entries),
+        groups_seen=tuple(seen),
+        final_groups=final,
+        visited=tuple(visited),
+        oops_visited=tuple(oops_visited),
+        cycles=cycles,
+        end_reason=end_reason,
+        wall_time=_time.perf_counter() - wall0,
+    )
+
+
+def _unicycle_follow(sub: NDArray[np.float64], u: UnicycleOptions, sample_dt: float,
+                     emit: Callable[[NDArray[np.float64], float, float], None],
+                     get_pose: Callable[[], NDArray[np.float64]]) -> None:
+    """Pure pursuit along ``sub`` with speed and turn-rate limits; emits samples."""
+    goal = sub[-1]
+    length = float(np.hypot(*np.diff(sub, axis=0).T).sum())
+    max_steps = int(math.ceil(3.0 * (length / u.v_max + math.pi / u.w_max) / u.dt)) + 10
+    x, y, th = (float(v) for v in get_pose())
+    dense, _ = _polyline_samples(sub, 0.02)
+    dense = np.vstack([sub[:1], dense])
+    k = 0  # progress index along the densified sub-path (never goes back)
+    win = max(2, int(math.ceil(4 * u.lookahead / 0.02)))
+    acc = 0.0
+    for _ in range(max_steps):
+        if math.hypot(goal[0] - x, goal[1] - y) <= u.goal_tolerance:
+            break
+        hi = min(len(dense), k + win)
+        k += int(np.argmin(np.hypot(dense[k:hi, 0] - x, dense[k:hi, 1] - y)))
+        j = min(len(dense) - 1, k + int(round(u.lookahead / 0.02)))
+        tx, ty = dense[j]
+        err = _wrap(math.atan2(ty - y, tx - x) - th)
+        w = float(np.clip(2.5 * err, -u.w_max, u.w_max))
+        dist_goal = math.hypot(goal[0] - x, goal[1] - y)
+        v = u.v_max * max(math.cos(err), 0.0) * min(1.0, dist_goal / max(u.lookahead, 1e-9))
+        v = max(v, 0.0)
+        x += v * math.cos(th) * u.dt
+        y += v * math.sin(th) * u.dt
+        th = _wrap(th + w * u.dt)
+        acc += u.dt
+        if acc >= sample_dt - 1e-12:
+            emit(np.array([x, y]), th, acc)
+            acc = 0.0
+    if acc > 0:
+        emit(np.array([x, y]), th, acc)
