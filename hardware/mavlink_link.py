@@ -49,7 +49,7 @@ MAV_FRAME_BODY_NED = 8
 #: SET_POSITION_TARGET_LOCAL_NED type_mask: velocity + yaw rate.
 TYPE_MASK_VELOCITY_YAW_RATE = 1511
 
-_NET = re.compile(r"^(udpin|udpout|udp|udpbcast|tcp|tcpin):([^:]*):(\d{1,5})$")
+_NET = re.compile(r"^(udpin|udpout|udp|udpbcast|tcp|tcpin):([\w.-]*):(\d{1,5})$")
 _SERIAL = re.compile(r"^(/dev/[\w./-]+|COM\d+)(,\d+)?$")
 
 

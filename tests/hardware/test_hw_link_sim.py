@@ -1,0 +1,167 @@
+"""MavlinkLink against the sim-vehicle over loopback UDP: commands, ACKs, setpoints, tlog."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from hw_helpers import PoseObserver, free_udp_port, read_tlog, wait_until
+from ompl_social.hardware.errors import BridgeError
+from ompl_social.hardware.mavlink_link import (
+    ROVER_MODES,
+    MavlinkLink,
+    check_connection_string,
+    mavlink,
+)
+from ompl_social.hardware.sim_vehicle import SimVehicle, SimVehicleConfig
+
+
+@pytest.fixture
+def rig(tmp_path):
+    """A sim-vehicle on udpin, a link on udpout, an observer of the true pose."""
+    port = free_udp_port()
+    obs = PoseObserver()
+    sim = SimVehicle(SimVehicleConfig(listen=f"udpin:127.0.0.1:{port}", start=(1.0, 1.0, 0.0),
+                                      guid_timeout=0.5, mocap_to=(("127.0.0.1", obs.port),)))
+    sim.start()
+    link = MavlinkLink(f"udpout:127.0.0.1:{port}", tlog=tmp_path / "run.tlog")
+    link.wait_vehicle(5.0)
+    yield sim, link, obs, tmp_path / "run.tlog"
+    link.close()
+    sim.stop()
+    obs.close()
+
+
+@pytest.mark.parametrize("url", ["udpin:127.0.0.1:14550", "udpout:10.0.0.2:14550",
+                                 "tcp:127.0.0.1:5760", "tcpin:0.0.0.0:5760", "/dev/ttyUSB0",
+                                 "/dev/ttyACM0,921600"])
+def test_connection_strings_pymavlink_accepts(url):
+    check_connection_string(url)
+
+
+@pytest.mark.parametrize("url", ["udp://127.0.0.1:14550", "127.0.0.1:14550", "udpin:x:0",
+                                 "http://vehicle", "", "udpout:host:99999"])
+def test_bad_connection_strings_are_one_line_errors(url):
+    with pytest.raises(BridgeError) as exc:
+        MavlinkLink(url)
+    assert "\n" not in str(exc.value)
+    assert "expected" in str(exc.value) or "port" in str(exc.value)
+
+
+def test_no_vehicle_is_a_clear_error(tmp_path):
+    link = MavlinkLink(f"udpout:127.0.0.1:{free_udp_port()}")
+    t0 = time.monotonic()
+    with pytest.raises(BridgeError, match="no vehicle heartbeat"):
+        link.wait_vehicle(0.5)
+    assert time.monotonic() - t0 < 2.0
+    link.close()
+
+
+def test_discovery_modes_arming_and_velocity_setpoints(rig):
+    sim, link, obs, _ = rig
+    v = link.vehicle
+    assert (v.system, v.component, v.autopilot) == (1, 1, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA)
+    # setpoints before GUIDED + armed are ignored by the vehicle
+    link.send_velocity(0.8, 0.0)
+    assert wait_until(lambda: sim.setpoints_ignored >= 1, 1.0)
+    assert link.set_mode(ROVER_MODES["GUIDED"]).accepted
+    assert link.arm(True).accepted
+    assert wait_until(lambda: link.vehicle.armed and link.vehicle.custom_mode == 15, 2.5)
+    x0 = obs.latest()[1]
+    t_end = time.monotonic() + 1.0
+    while time.monotonic() < t_end:
+        link.send_velocity(0.8, 0.5)  # forward and counter-clockwise
+        time.sleep(0.1)
+    _, x1, y1, h1 = obs.latest()
+    assert x1 - x0 > 0.3 and y1 > 1.0 and h1 > 0.2  # moved forward, turned left
+    # a mode the rover does not have is refused
+    assert link.set_mode(99).result == mavlink.MAV_RESULT_UNSUPPORTED
+
+
+def test_guid_timeout_stops_the_vehicle_when_setpoints_stop(rig):
+    sim, link, obs, _ = rig
+    assert link.set_mode(ROVER_MODES["GUIDED"]).accepted and link.arm(True).accepted
+    for _ in range(10):
+        link.send_velocity(1.0, 0.0)
+        time.sleep(0.1)
+    assert obs.speed() > 0.5
+    t_silent = time.monotonic()
+    assert wait_until(lambda: sim.timeouts >= 1, 2.0)
+    stopped = obs.stopped_at(t_silent)
+    assert wait_until(lambda: obs.stopped_at(t_silent) is not None, 2.5)
+    stopped = obs.stopped_at(t_silent)
+    # GUID_TIMEOUT 0.5 s plus braking at 2 m/s^2 from 1 m/s
+    assert stopped - t_silent < 1.5
+
+
+def test_nan_setpoint_is_ignored_by_the_vehicle_and_refused_by_the_link(rig):
+    sim, link, obs, _ = rig
+    assert link.set_mode(ROVER_MODES["GUIDED"]).accepted and link.arm(True).accepted
+    with pytest.raises(ValueError):
+        link.send_velocity(math.nan, 0.0)
+    # a NaN that reaches the wire anyway (another sender) is dropped by the vehicle
+    n = sim.setpoints_ignored
+    link.send(link.conn.mav.set_position_target_local_ned_encode(
+        0, 1, 1, 8, 1511, 0, 0, 0, math.nan, 0, 0, 0, 0, 0, 0, 0))
+    assert wait_until(lambda: sim.setpoints_ignored == n + 1, 1.0)
+    assert sim.speed == 0.0
+
+
+def test_prearm_failure_is_reported():
+    port = free_udp_port()
+    sim = SimVehicle(SimVehicleConfig(listen=f"udpin:127.0.0.1:{port}", prearm_ok=False)).start()
+    link = MavlinkLink(f"udpout:127.0.0.1:{port}")
+    try:
+        link.wait_vehicle(5.0)
+        res = link.arm(True)
+        assert res.result == mavlink.MAV_RESULT_FAILED and res.attempts == 1
+        assert wait_until(lambda: "STATUSTEXT" in link.latest, 1.0)
+        assert "PreArm" in link.latest["STATUSTEXT"].text
+    finally:
+        link.close()
+        sim.stop()
+
+
+def test_command_retries_then_times_out_when_the_vehicle_goes_away(rig):
+    sim, link, _, tlog = rig
+    sim.stop()
+    t0 = time.monotonic()
+    res = link.command_long(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, (1,), timeout=0.2, retries=2)
+    elapsed = time.monotonic() - t0
+    assert res.result is None and res.attempts == 3
+    assert 0.55 < elapsed < 1.5
+    link.tlog.flush()
+    sent = [m for m in read_tlog(tlog) if m.get_type() == "COMMAND_LONG"]
+    assert [m.confirmation for m in sent[-3:]] == [0, 1, 2]
+
+
+def test_tlog_has_both_directions_and_mavlogdump_reads_it(rig):
+    sim, link, _, tlog = rig
+    assert link.set_mode(ROVER_MODES["GUIDED"]).accepted
+    link.heartbeat_if_due()
+    link.send_vision_pose(1.0, 2.0, 0.0)
+    time.sleep(0.3)
+    link.tlog.flush()
+    msgs = read_tlog(tlog)
+    ours = {m.get_type() for m in msgs if m.get_srcComponent() == 191}
+    theirs = {m.get_type() for m in msgs if m.get_srcComponent() == 1}
+    assert {"HEARTBEAT", "COMMAND_LONG", "VISION_POSITION_ESTIMATE"} <= ours
+    assert {"HEARTBEAT", "COMMAND_ACK", "LOCAL_POSITION_NED", "ATTITUDE"} <= theirs
+    hb = next(m for m in msgs if m.get_type() == "HEARTBEAT" and m.get_srcComponent() == 191)
+    assert hb.type == mavlink.MAV_TYPE_ONBOARD_CONTROLLER
+    assert hb.autopilot == mavlink.MAV_AUTOPILOT_INVALID
+    vis = next(m for m in msgs if m.get_type() == "VISION_POSITION_ESTIMATE")
+    # ENU (1, 2, 0) heading 0 (east) -> NED n=2, e=1, yaw=pi/2
+    assert (vis.x, vis.y, vis.z) == pytest.approx((2.0, 1.0, 0.0))
+    assert vis.yaw == pytest.approx(math.pi / 2)
+    ts = [m._timestamp for m in msgs]
+    assert all(abs(t - time.time()) < 60 for t in ts)
+    dump = subprocess.run([sys.executable, str(Path(sys.executable).parent / "mavlogdump.py"),
+                           "--types", "COMMAND_ACK", str(tlog)],
+                          capture_output=True, text=True, timeout=60)
+    assert dump.returncode == 0, dump.stderr
+    assert "COMMAND_ACK {command : 176, result : 0" in dump.stdout
