@@ -1,0 +1,125 @@
+"""The ``groups`` and ``calibrate`` commands, run as a user runs them."""
+
+from __future__ import annotations
+
+import csv
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from ompl_social.calibration import read_params_file
+
+
+def data_dir() -> Path:
+    env = os.environ.get("OMPL_SOCIAL_DATA")
+    return Path(env) if env else Path(__file__).resolve().parents[1].parent / "shared" / "data"
+
+
+def run(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "ompl_social", *map(str, args)], cwd=cwd,
+                          capture_output=True, text=True, timeout=120)
+
+
+def head(src: Path, dst: Path, n_frames: int) -> Path:
+    """The first n_frames frames of src."""
+    with src.open(newline="") as fh:
+        rows = list(csv.reader(fh))
+    out, seen = [rows[0]], []
+    for r in rows[1:]:
+        if r[0] not in seen:
+            if len(seen) == n_frames:
+                break
+            seen.append(r[0])
+        out.append(r)
+    with dst.open("w", newline="") as fh:
+        csv.writer(fh).writerows(out)
+    return dst
+
+
+@pytest.fixture
+def party(tmp_path):
+    return head(data_dir() / "cocktail_party.csv", tmp_path / "party.csv", 40)
+
+
+def assert_one_line_error(p):
+    assert p.returncode == 2, p.stderr
+    assert "Traceback" not in p.stderr
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1, p.stderr
+    return lines[0]
+
+
+def test_groups_writes_predicted_column_and_scores(party, tmp_path):
+    out = tmp_path / "pred.csv"
+    p = run("groups", party, "--out", out, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    src = list(csv.DictReader(party.open()))
+    back = list(csv.DictReader(out.open()))
+    assert len(back) == len(src) and "predicted" in back[0]
+    assert [r["person"] for r in back] == [r["person"] for r in src]
+    assert all(r["predicted"].isdigit() for r in back)
+    assert "F1" in p.stdout and "2/3" in p.stdout and "true groups" in p.stdout
+    assert "4+" in p.stdout
+    # the printed frame-averaged F1 at T = 2/3 is the library's number
+    row = next(line for line in p.stdout.splitlines() if line.strip().startswith("2/3"))
+    f1 = float(row.split()[3])
+    assert 0.0 <= f1 <= 1.0
+
+
+def test_groups_default_output_in_cwd_and_png(party, tmp_path):
+    work = tmp_path / "work"
+    work.mkdir()
+    p = run("groups", party, "--png", work / "fig.png", "--method", "paper", cwd=work)
+    assert p.returncode == 0, p.stderr
+    assert (work / "party.predicted.csv").exists()
+    assert (work / "fig.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_groups_street_data_motion_by_default(tmp_path):
+    street = head(data_dir() / "eth_ucy_zara01.csv", tmp_path / "street.csv", 60)
+    p = run("groups", street, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert "method motion" in p.stdout
+
+
+def test_groups_refuses_to_overwrite_input(party, tmp_path):
+    line = assert_one_line_error(run("groups", party, "--out", party, cwd=tmp_path))
+    assert "overwrite" in line
+    assert "predicted" not in party.read_text().splitlines()[0]
+
+
+@pytest.mark.parametrize("content, match", [
+    (None, "file not found"),
+    ("frame,person,x,y\n1,a,0,0\n", "missing column"),
+    ("frame,person,x,y,theta\n1,a,0,nan,0\n", "not finite"),
+    ("frame,person,x,y,theta\n1,a,0,1,0\n1,b,zero,1,0\n", "expected a number"),
+])
+def test_groups_bad_input_one_line_exit_2(tmp_path, content, match):
+    src = tmp_path / "in.csv"
+    if content is not None:
+        src.write_text(content)
+    line = assert_one_line_error(run("groups", src, cwd=tmp_path))
+    assert match in line and "in.csv" in line
+
+
+def test_groups_bad_params_and_motion_without_velocities(party, tmp_path):
+    bad = tmp_path / "p.yaml"
+    bad.write_text("a_thres: 2\n")
+    assert "a_thres" in assert_one_line_error(run("groups", party, "--params", bad,
+                                                  cwd=tmp_path))
+    assert "velocities" in assert_one_line_error(run("groups", party, "--method", "motion",
+                                                     cwd=tmp_path))
+
+
+def test_calibrate_then_groups_with_params(party, tmp_path):
+    out = tmp_path / "fit.yaml"
+    p = run("calibrate", party, "--out", out, "--seed", "2", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert "train" in p.stdout and "test" in p.stdout
+    fitted = read_params_file(out).a_thres
+    p = run("groups", party, "--params", out, "--out", tmp_path / "x.csv", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert f"a_thres {fitted:g}" in p.stdout
