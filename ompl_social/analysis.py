@@ -84,7 +84,7 @@ def analyse_scene(
     params = params or scenario.params
     p = scenario.poses(t) if poses is None else np.asarray(poses, dtype=float)
     v = scenario.velocities(t) if velocities is None else np.asarray(velocities, dtype=float)
-    labels = cluster_groups(p, params)
+    labels = cluster_groups(p, params, velocities=v)
     kinds = cluster_kinds(labels, v, params)
     field = ProxemicsField(p, params)
     oops = observation_positions(p, labels, params,
