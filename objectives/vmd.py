@@ -1,0 +1,332 @@
+"""The VMD-RRT* edge cost (paper eqs 20-24) as an OMPL optimisation objective.
+
+References
+----------
+Mu et al., Section II.C.2, eqs 20-24 and Algorithm 1. The cost of an edge (a straight
+segment ``s(t)``, ``t`` in [0, L]) is
+
+    C = delta_dis * L
+      + delta_dir * integral_0^L (w - l cos(angle(s', V_gC(s)))) ds
+      + delta_mag * integral_0^L ln(1 + |V_gC(s)| / V0) ds
+
+which deviates from the printed equations as DESIGN.md section 5 records: eq 23 is taken
+with the edge's tangent (the paper writes the path point where the tangent is meant);
+eq 24's ``ln |V_gC|`` at one end can be negative and is not a path integral, so the
+integrand is ``ln(1 + |V_gC| / V0)``; the paper's ``Dis`` (distance of the new state to the
+goal, added to every edge) would make a path's cost depend on its number of vertices, so
+the edge's length is the cost term and the distance to the goal is the cost-to-go.
+
+The cost is additive and non-negative, and because ``cos <= 1`` and ``ln(1 + .) >= 0``,
+
+    C >= kappa * L,    kappa = delta_dis + delta_dir * (w - l),
+
+an admissible heuristic. OMPL's costs are this cost divided by ``kappa`` ("length-equivalent
+units", always >= the Euclidean length), so that :class:`VMDObjective`, a subclass of
+``ob.PathLengthOptimizationObjective``, inherits OMPL's direct ellipse sampler
+(``PathLengthDirectInfSampler``) and its goal-distance cost-to-go, which are then exact
+for it. Multiply OMPL's cost values by :attr:`VMDObjective.kappa` to get VMD costs.
+
+Numerics: the field is sampled once per scene on a grid (:class:`CostGrid`); an edge's
+integrals are composite midpoint sums over pieces no longer than ``spacing`` with
+nearest-cell lookups in plain Python lists, so a ``motionCost`` call never evaluates the
+raw field of any person.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from ompl import base as ob
+
+from ompl_social.params import SocialParams
+from ompl_social.proxemics import ProxemicsField
+
+__all__ = ["CostGrid", "VMDObjective", "edge_terms", "path_cost_terms", "kappa"]
+
+FloatArray = NDArray[np.float64]
+
+
+def kappa(params: SocialParams) -> float:
+    """Admissible cost per metre, ``delta_dis + delta_dir (w - l)``: cost >= kappa * length."""
+    return params.delta_dis + params.delta_dir * (params.w - params.l)
+
+
+@dataclass(frozen=True, eq=False)
+class CostGrid:
+    """The scene field's unit direction and ``ln(1 + |V_gC| / V0)`` sampled on a grid.
+
+    The field is evaluated at nodes ``coarse`` metres apart and bilinearly refined to cells
+    of size ``resolution`` (cell-centred), so building it is cheap (tens of ms for a
+    14 m x 14 m map) while lookups are one list index.
+
+    Attributes
+    ----------
+    bounds : tuple of float
+        (xmin, ymin, xmax, ymax) covered by the grid.
+    resolution : float
+        Cell size in metres.
+    nx, ny : int
+        Cells along x and y.
+    ux, uy, g : list of float
+        Row-major (index ``iy * nx + ix``) unit field direction and ``ln(1 + |V|/V0)``.
+    """
+
+    bounds: tuple[float, float, float, float]
+    resolution: float
+    nx: int
+    ny: int
+    ux: list[float] = field(repr=False)
+    uy: list[float] = field(repr=False)
+    g: list[float] = field(repr=False)
+    _tables: dict = field(default_factory=dict, repr=False)
+
+    @classmethod
+    def build(cls, vfield: ProxemicsField, bounds: tuple[float, float, float, float],
+              resolution: float = 0.05, coarse: float = 0.1) -> CostGrid:
+        """Sample ``vfield`` over ``bounds`` (uses ``vfield.params.field_ref`` as V0)."""
+        xmin, ymin, xmax, ymax = (float(b) for b in bounds)
+        if resolution <= 0 or coarse <= 0:
+            raise ValueError("CostGrid resolutions must be > 0")
+        nx = max(1, int(math.ceil((xmax - xmin) / resolution)))
+        ny = max(1, int(math.ceil((ymax - ymin) / resolution)))
+        kx = int(math.ceil((xmax - xmin) / coarse)) + 1
+        ky = int(math.ceil((ymax - ymin) / coarse)) + 1
+        xs = xmin + coarse * np.arange(kx)
+        ys = ymin + coarse * np.arange(ky)
+        gx, gy = np.meshgrid(xs, ys)
+        v = vfield.at(np.stack([gx.ravel(), gy.ravel()], axis=1)).reshape(ky, kx, 2)
+        mag = np.hypot(v[..., 0], v[..., 1])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            u = np.where(mag[..., None] > 0, v / mag[..., None], 0.0)
+        g = np.log1p(mag / vfield.params.field_ref)
+        cx = xmin + resolution * (np.arange(nx) + 0.5)
+        cy = ymin + resolution * (np.arange(ny) + 0.5)
+        fux = _bilinear(u[..., 0], xmin, ymin, coarse, cx, cy)
+        fuy = _bilinear(u[..., 1], xmin, ymin, coarse, cx, cy)
+        fg = _bilinear(g, xmin, ymin, coarse, cx, cy)
+        return cls((xmin, ymin, xmax, ymax), float(resolution), nx, ny,
+                   fux.ravel().tolist(), fuy.ravel().tolist(), fg.ravel().tolist())
+
+    def scaled_tables(self, params: SocialParams) -> tuple[list[float], list[float], list[float]]:
+        """Per-cell tables of :meth:`VMDObjective.edge_cost`, cached per weights.
+
+        ``A = (delta_dis + delta_dir w + delta_mag g) / kappa`` and
+        ``(Bx, By) = delta_dir l u / kappa``, so an edge's OMPL cost is
+        ``(L sum A - dx sum Bx - dy sum By) / n``.
+        """
+        key = (params.delta_dis, params.delta_dir, params.delta_mag, params.w, params.l)
+        cached = self._tables.get(key)
+        if cached is None:
+            s = 1.0 / kappa(params)
+            g = np.asarray(self.g)
+            a = s * (params.delta_dis + params.delta_dir * params.w + params.delta_mag * g)
+            k = s * params.delta_dir * params.l
+            cached = (a.tolist(), (k * np.asarray(self.ux)).tolist(),
+                      (k * np.asarray(self.uy)).tolist())
+            self._tables[key] = cached
+        return cached
+
+    def lookup(self, points: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """(ux, uy, g) at ``points`` (m, 2), nearest cell (vectorised, for tests/reports)."""
+        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        ix = np.clip(((p[:, 0] - self.bounds[0]) / self.resolution).astype(int), 0, self.nx - 1)
+        iy = np.clip(((p[:, 1] - self.bounds[1]) / self.resolution).astype(int), 0, self.ny - 1)
+        k = iy * self.nx + ix
+        return (np.asarray(self.ux)[k], np.asarray(self.uy)[k], np.asarray(self.g)[k])
+
+
+def _bilinear(values: FloatArray, x0: float, y0: float, h: float, cx: FloatArray,
+              cy: FloatArray) -> FloatArray:
+    """Bilinear interpolation of node ``values`` (ky, kx) at the grid ``cy`` x ``cx``."""
+    ky, kx = values.shape
+    fx = np.clip((cx - x0) / h, 0.0, kx - 1.000001)
+    fy = np.clip((cy - y0) / h, 0.0, ky - 1.000001)
+    ix = fx.astype(int)
+    iy = fy.astype(int)
+    tx = (fx - ix)[None, :]
+    ty = (fy - iy)[:, None]
+    v00 = values[np.ix_(iy, ix)]
+    v01 = values[np.ix_(iy, ix + 1)]
+    v10 = values[np.ix_(iy + 1, ix)]
+    v11 = values[np.ix_(iy + 1, ix + 1)]
+    return (1 - ty) * ((1 - tx) * v00 + tx * v01) + ty * ((1 - tx) * v10 + tx * v11)
+
+
+def edge_terms(grid: CostGrid, params: SocialParams, x1: float, y1: float, x2: float,
+               y2: float, spacing: float = 0.1) -> tuple[float, float, float]:
+    """The three weighted terms (dis, dir, mag) of one edge's VMD cost (eqs 22-24).
+
+    ``dis = delta_dis L``, ``dir = delta_dir (w L - l * sum_k (d . u_k) L / n)``,
+    ``mag = delta_mag * sum_k g_k L / n`` with n = 1 + floor(L / spacing) midpoint samples.
+    Their sum is exactly ``kappa`` times :meth:`VMDObjective.motionCost` (same samples).
+    """
+    dx = x2 - x1
+    dy = y2 - y1
+    length = math.sqrt(dx * dx + dy * dy)
+    if length == 0.0:
+        return (0.0, 0.0, 0.0)
+    n = 1 + int(length / spacing)
+    sux, suy, sg = _sums(grid, x1, y1, dx, dy, n)
+    dis = params.delta_dis * length
+    dirr = params.delta_dir * (params.w * length - params.l * (dx * sux + dy * suy) / n)
+    mag = params.delta_mag * length * sg / n
+    return (dis, dirr, mag)
+
+
+def _sums(grid: CostGrid, x1: float, y1: float, dx: float, dy: float,
+          n: int) -> tuple[float, float, float]:
+    inv = 1.0 / grid.resolution
+    fx = (x1 - grid.bounds[0]) * inv + 0.5 * dx * inv / n
+    fy = (y1 - grid.bounds[1]) * inv + 0.5 * dy * inv / n
+    sx = dx * inv / n
+    sy = dy * inv / n
+    nx = grid.nx
+    mx = nx - 1
+    my = grid.ny - 1
+    ux, uy, g = grid.ux, grid.uy, grid.g
+    a = b = c = 0.0
+    for _ in range(n):
+        ix = int(fx)
+        iy = int(fy)
+        if ix > mx:
+            ix = mx
+        elif ix < 0:
+            ix = 0
+        if iy > my:
+            iy = my
+        elif iy < 0:
+            iy = 0
+        k = iy * nx + ix
+        a += ux[k]
+        b += uy[k]
+        c += g[k]
+        fx += sx
+        fy += sy
+    return a, b, c
+
+
+def path_cost_terms(grid: CostGrid, params: SocialParams, path: ArrayLike,
+                    spacing: float = 0.1) -> tuple[float, float, float]:
+    """(dis, dir, mag) of a polyline ``path`` (k, 2): the sums of :func:`edge_terms`."""
+    p = np.asarray(path, dtype=float).reshape(-1, 2)
+    tot = [0.0, 0.0, 0.0]
+    for (x1, y1), (x2, y2) in zip(p[:-1].tolist(), p[1:].tolist(), strict=True):
+        t = edge_terms(grid, params, x1, y1, x2, y2, spacing)
+        tot[0] += t[0]
+        tot[1] += t[1]
+        tot[2] += t[2]
+    return (tot[0], tot[1], tot[2])
+
+
+class VMDObjective(ob.PathLengthOptimizationObjective):
+    """VMD-RRT*'s objective (eqs 20-24, DESIGN.md 5) for 2-D real-vector states.
+
+    Parameters
+    ----------
+    si : ob.SpaceInformation
+        A 2-D ``RealVectorStateSpace``'s space information.
+    field : ProxemicsField
+        The scene field V_gC.
+    params : SocialParams
+        delta_dis, delta_dir, delta_mag, w, l and field_ref (V0).
+    grid : CostGrid, optional
+        A precomputed grid (reused across re-plans of one scene); built over the state
+        space's bounds otherwise.
+    spacing : float
+        Longest piece (m) of an edge's midpoint sums.
+
+    Notes
+    -----
+    Costs are in length-equivalent units (VMD cost / :attr:`kappa`): ``motionCost`` >=
+    Euclidean length = ``motionCostHeuristic`` = ``motionCostBestEstimate``. Only these
+    three are overridden; DESIGN.md 5 records that ``setCostToGoHeuristic`` and Python
+    ``costToGo`` do not reach C++, and the inherited goal-distance cost-to-go is admissible.
+    """
+
+    def __init__(self, si: ob.SpaceInformation, field: ProxemicsField,
+                 params: SocialParams | None = None, *, grid: CostGrid | None = None,
+                 spacing: float = 0.1) -> None:
+        super().__init__(si)
+        self.params = params or field.params
+        if grid is None:
+            b = si.getStateSpace().getBounds()
+            grid = CostGrid.build(field, (b.low[0], b.low[1], b.high[0], b.high[1]))
+        if spacing <= 0:
+            raise ValueError(f"spacing must be > 0, got {spacing}")
+        self.grid = grid
+        self.spacing = float(spacing)
+        self.kappa = kappa(self.params)
+        self._a, self._bx, self._by = grid.scaled_tables(self.params)
+        self._inv = 1.0 / grid.resolution
+        self._x0 = grid.bounds[0]
+        self._y0 = grid.bounds[1]
+        self.symmetric_queries = 0
+
+    # --- OMPL overrides --------------------------------------------------------------
+    def motionCost(self, s1: ob.State, s2: ob.State) -> ob.Cost:  # noqa: N802
+        return ob.Cost(self.edge_cost(s1[0], s1[1], s2[0], s2[1]))
+
+    def motionCostHeuristic(self, s1: ob.State, s2: ob.State) -> ob.Cost:  # noqa: N802
+        return ob.Cost(math.hypot(s1[0] - s2[0], s1[1] - s2[1]))
+
+    def motionCostBestEstimate(self, s1: ob.State, s2: ob.State) -> ob.Cost:  # noqa: N802
+        return ob.Cost(math.hypot(s1[0] - s2[0], s1[1] - s2[1]))
+
+    def isSymmetric(self) -> bool:  # noqa: N802
+        # the direction term depends on the travel direction: cost(a, b) != cost(b, a)
+        self.symmetric_queries += 1
+        return False
+
+    # --- plain Python API ------------------------------------------------------------
+    def edge_cost(self, x1: float, y1: float, x2: float, y2: float) -> float:
+        """OMPL cost (VMD cost / kappa) of the segment (x1, y1)-(x2, y2)."""
+        dx = x2 - x1
+        dy = y2 - y1
+        length = math.sqrt(dx * dx + dy * dy)
+        if length == 0.0:
+            return 0.0
+        n = 1 + int(length / self.spacing)
+        inv = self._inv
+        sx = dx * inv / n
+        sy = dy * inv / n
+        fx = (x1 - self._x0) * inv + 0.5 * sx
+        fy = (y1 - self._y0) * inv + 0.5 * sy
+        grid = self.grid
+        nx = grid.nx
+        mx = nx - 1
+        my = grid.ny - 1
+        a_, bx_, by_ = self._a, self._bx, self._by
+        a = b = c = 0.0
+        for _ in range(n):
+            ix = int(fx)
+            iy = int(fy)
+            if ix > mx:
+                ix = mx
+            elif ix < 0:
+                ix = 0
+            if iy > my:
+                iy = my
+            elif iy < 0:
+                iy = 0
+            k = iy * nx + ix
+            a += a_[k]
+            b += bx_[k]
+            c += by_[k]
+            fx += sx
+            fy += sy
+        return (length * a - dx * b - dy * c) / n
+
+    def terms(self, x1: float, y1: float, x2: float, y2: float) -> tuple[float, float, float]:
+        """(dis, dir, mag) VMD terms of one edge; their sum is ``kappa * edge_cost``."""
+        return edge_terms(self.grid, self.params, x1, y1, x2, y2, self.spacing)
+
+    def path_terms(self, path: ArrayLike) -> tuple[float, float, float]:
+        """(dis, dir, mag) VMD terms of a polyline (k, 2)."""
+        return path_cost_terms(self.grid, self.params, path, self.spacing)
+
+    def path_cost(self, path: ArrayLike) -> float:
+        """VMD cost (not divided by kappa) of a polyline (k, 2)."""
+        return float(sum(self.path_terms(path)))
