@@ -214,10 +214,10 @@ def groups_figure(frames: Sequence[Frame], predicted: Sequence[NDArray[np.int64]
                 ax.set_ylabel("y (m)")
             if row == len(picks) - 1:
                 ax.set_xlabel("x (m)")
-    fig.suptitle(f"grey = alone, one colour per group, arrows = heading; "
-                 f"a_thres {params.a_thres:g}",
-                 fontsize=10, y=0.995)
-    fig.tight_layout(rect=(0, 0, 1, 1 - 0.3 / fig.get_figheight()))
+    sep = "; " if ncol == 2 else "\n"
+    fig.suptitle(f"grey = alone, one colour per group{sep}arrows = heading, "
+                 f"a_thres {params.a_thres:g}", fontsize=10, y=0.995)
+    fig.tight_layout(rect=(0, 0, 1, 1 - (0.3 if ncol == 2 else 0.5) / fig.get_figheight()))
     return fig
 
 
