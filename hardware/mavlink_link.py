@@ -175,6 +175,7 @@ class MavlinkLink:
         self._acks: list[tuple[float, Any]] = []
         self.latest: dict[str, Any] = {}
         self.last_rx: float = -math.inf
+        self._vehicle_rx: float = -math.inf
         self.error: str | None = None
         self._stop = threading.Event()
         self._last_heartbeat = -math.inf
@@ -205,13 +206,17 @@ class MavlinkLink:
             with self._state_lock:
                 self.last_rx = now
                 self.latest[mtype] = msg
+                v = self.vehicle
+                if v is not None and (msg.get_srcSystem(), msg.get_srcComponent()) == (
+                        v.system, v.component):
+                    self._vehicle_rx = now
                 if mtype == "HEARTBEAT" and msg.autopilot != mavlink.MAV_AUTOPILOT_INVALID:
-                    v = self.vehicle
                     if v is None or (v.system, v.component) == (msg.get_srcSystem(),
                                                                  msg.get_srcComponent()):
                         self.vehicle = VehicleState(
                             msg.get_srcSystem(), msg.get_srcComponent(), msg.autopilot,
                             msg.type, msg.base_mode, msg.custom_mode, now)
+                        self._vehicle_rx = now
                 elif mtype == "COMMAND_ACK":
                     self._acks.append((now, msg))
                     del self._acks[:-50]
@@ -240,9 +245,8 @@ class MavlinkLink:
                 self._state_lock.wait(0.2)
 
     def vehicle_age(self) -> float:
-        """Seconds since the vehicle's last heartbeat (``inf`` if never heard)."""
-        v = self.vehicle
-        return math.inf if v is None else time.monotonic() - v.received
+        """Seconds since any message from the vehicle (``inf`` if never heard)."""
+        return time.monotonic() - self._vehicle_rx
 
     # sending ----------------------------------------------------------------------------
     def send(self, msg: Any) -> None:

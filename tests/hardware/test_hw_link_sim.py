@@ -16,6 +16,7 @@ from ompl_social.hardware.mavlink_link import (
     MavlinkLink,
     check_connection_string,
     mavlink,
+    mavutil,
 )
 from ompl_social.hardware.sim_vehicle import SimVehicle, SimVehicleConfig
 
@@ -59,6 +60,30 @@ def test_no_vehicle_is_a_clear_error(tmp_path):
         link.wait_vehicle(0.5)
     assert time.monotonic() - t0 < 2.0
     link.close()
+
+
+def test_discovery_ignores_heartbeats_with_autopilot_invalid():
+    """A router's / GCS's own heartbeat (MAV_AUTOPILOT_INVALID) is not the vehicle."""
+    addr = ("127.0.0.1", free_udp_port())
+    link = MavlinkLink(f"udpin:{addr[0]}:{addr[1]}")
+    try:
+        gcs = mavutil.mavlink_connection(f"udpout:{addr[0]}:{addr[1]}", source_system=255,
+                                         source_component=190)
+        for _ in range(3):
+            gcs.mav.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+            time.sleep(0.05)
+        assert wait_until(lambda: "HEARTBEAT" in link.latest, 1.0)
+        assert link.vehicle is None
+        rover = mavutil.mavlink_connection(f"udpout:{addr[0]}:{addr[1]}", source_system=7,
+                                           source_component=1)
+        rover.mav.heartbeat_send(mavlink.MAV_TYPE_GROUND_ROVER,
+                                 mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, 1, 4, 3)
+        v = link.wait_vehicle(2.0)
+        assert (v.system, v.component, v.custom_mode) == (7, 1, 4)
+        gcs.close()
+        rover.close()
+    finally:
+        link.close()
 
 
 def test_discovery_modes_arming_and_velocity_setpoints(rig):
