@@ -1,0 +1,142 @@
+"""The bridge against a PX4-style autopilot: the ``mavsdk`` wheel's bundled library
+(libcmavsdk) configured as an AUTOPILOT, with its ActionServer (modes, arming, ACKs) and
+MavlinkDirectServer (raw SET_POSITION_TARGET_LOCAL_NED) server plugins.
+
+Poses come from a real UDP stream (a static robot); the autopilot does not move, so the
+checks are on the protocol: OFFBOARD only after > 1 s of setpoints at > 2 Hz, arming,
+accepted ACKs, setpoint form, and HOLD at the end.
+"""
+
+from __future__ import annotations
+
+import json
+import socket
+import threading
+import time
+
+import numpy as np
+import pytest
+from hw_helpers import StraightLinePlanner, free_udp_port, read_tlog, wait_until
+from mavsdk import ComponentType, Configuration, Mavsdk
+from mavsdk.plugins.action_server import ActionServer, AllowableFlightModes, FlightMode
+from mavsdk.plugins.mavlink_direct_server import MavlinkDirectServer
+from ompl_social.hardware.bridge import Bridge, BridgeConfig
+from ompl_social.hardware.errors import BridgeError
+from ompl_social.hardware.mavlink_link import MavlinkLink
+from ompl_social.hardware.poses import UdpPoseSource, encode_frame
+
+
+class Px4Autopilot:
+    """MAVSDK as the autopilot side, recording what it was asked to do."""
+
+    def __init__(self, port: int) -> None:
+        self.mavsdk = Mavsdk(Configuration.create_with_component_type(ComponentType.AUTOPILOT))
+        assert int(self.mavsdk.add_any_connection(f"udpin://127.0.0.1:{port}")) == 0
+        sc = self.mavsdk.server_component()
+        self.action = ActionServer(sc)
+        self.direct = MavlinkDirectServer(sc)
+        self.action.set_armable(True, True)
+        self.action.set_disarmable(True, True)
+        self.action.set_allowable_flight_modes(AllowableFlightModes(
+            can_auto_mode=True, can_guided_mode=True, can_stabilize_mode=True))
+        self.modes: list[tuple[float, FlightMode]] = []
+        self.arms: list[tuple[float, bool]] = []
+        self.setpoints: list[tuple[float, dict]] = []
+        self._lock = threading.Lock()
+        self.action.subscribe_flight_mode_change(self._on_mode)
+        self.action.subscribe_arm_disarm(self._on_arm)
+        self.direct.subscribe_message("SET_POSITION_TARGET_LOCAL_NED", self._on_setpoint)
+
+    def _on_mode(self, result, mode, _ud) -> None:
+        with self._lock:
+            self.modes.append((time.monotonic(), mode))
+
+    def _on_arm(self, result, arm, _ud) -> None:
+        with self._lock:
+            self.arms.append((time.monotonic(), bool(arm.arm)))
+
+    def _on_setpoint(self, msg, _ud) -> None:
+        with self._lock:
+            self.setpoints.append((time.monotonic(), json.loads(msg.fields_json)))
+
+    def close(self) -> None:
+        self.mavsdk.destroy()
+
+
+class StaticPoseStream:
+    """Sends the robot's pose (static, like a parked base under mocap) over real UDP."""
+
+    def __init__(self, port: int, pose=(1.0, 1.0, 0.0), hz: float = 30.0) -> None:
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.port, self.pose, self.period = port, pose, 1.0 / hz
+        self._stop = threading.Event()
+        self._t = threading.Thread(target=self._run, daemon=True)
+        self._t.start()
+
+    def _run(self) -> None:
+        while not self._stop.wait(self.period):
+            self.sock.sendto(encode_frame(time.time(), [("robot", *self.pose)]),
+                             ("127.0.0.1", self.port))
+
+    def close(self) -> None:
+        self._stop.set()
+        self._t.join(1)
+        self.sock.close()
+
+
+@pytest.fixture
+def px4(tmp_path):
+    port = free_udp_port()
+    ap = Px4Autopilot(port)
+    source = UdpPoseSource("127.0.0.1", 0).start()
+    stream = StaticPoseStream(source.port)
+    link = MavlinkLink(f"udpout:127.0.0.1:{port}", tlog=tmp_path / "px4.tlog")
+    yield ap, source, link, tmp_path / "px4.tlog"
+    link.close()
+    stream.close()
+    source.close()
+    ap.close()
+
+
+def test_offboard_after_streaming_arming_and_setpoints_accepted(px4):
+    ap, source, link, tlog = px4
+    bridge = Bridge(link, source, StraightLinePlanner([(3.0, 1.0)]), bounds=(0, 0, 5, 5),
+                    config=BridgeConfig(autopilot="px4", px4_prestream=1.3))
+    t0 = time.monotonic()
+    result = {}
+    th = threading.Thread(target=lambda: result.setdefault("s", bridge.run(duration=3.5)))
+    th.start()
+    assert wait_until(lambda: bridge.state == "driving", 6.0), bridge.status
+    th.join(10)
+    assert not th.is_alive() and result["s"].state == "stopped"
+
+    offboard = [t for t, m in ap.modes if m == FlightMode.OFFBOARD]
+    assert offboard, ap.modes
+    t_off = offboard[0]
+    before = [t for t, _ in ap.setpoints if t < t_off]
+    # PX4's rule: setpoints streamed > 2 Hz for > 1 s before the OFFBOARD switch
+    assert before and t_off - before[0] > 1.0
+    assert len(before) / (t_off - before[0]) > 2.0
+    assert np.max(np.diff(before)) < 0.5
+    assert ap.arms and ap.arms[0][1] is True and ap.arms[0][0] > t_off
+    # the setpoints the autopilot received: body-frame velocity + yaw rate, moving forward
+    fields = [f for t, f in ap.setpoints if t > ap.arms[0][0] + 0.3]
+    assert fields and all(f["type_mask"] == 1511 and f["coordinate_frame"] == 8
+                          for f in fields)
+    assert max(f["vx"] for f in fields) > 0.1
+    # stopped at the end: HOLD (PX4 AUTO.LOITER) requested, last setpoints zero
+    assert wait_until(lambda: any(m == FlightMode.HOLD for _, m in ap.modes), 2.0), ap.modes
+    assert ap.setpoints[-1][1]["vx"] == 0.0
+    link.tlog.flush()
+    acks = [(m.command, m.result) for m in read_tlog(tlog) if m.get_type() == "COMMAND_ACK"]
+    assert (176, 0) in acks and (400, 0) in acks
+    assert time.monotonic() - t0 < 12.0
+
+
+def test_auto_detection_refuses_a_generic_autopilot(px4):
+    """MAVSDK's autopilot heartbeat says MAV_AUTOPILOT_GENERIC: neither ArduPilot nor PX4."""
+    ap, source, link, _ = px4
+    bridge = Bridge(link, source, StraightLinePlanner([(3.0, 1.0)]), bounds=(0, 0, 5, 5))
+    with pytest.raises(BridgeError, match="--autopilot"):
+        bridge.run(duration=2.0)
+    assert ap.modes == [] and ap.arms == []
