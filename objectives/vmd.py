@@ -20,11 +20,21 @@ The cost is additive and non-negative, and because ``cos <= 1`` and ``ln(1 + .) 
 
     C >= kappa * L,    kappa = delta_dis + delta_dir * (w - l),
 
-an admissible heuristic. OMPL's costs are this cost divided by ``kappa`` ("length-equivalent
-units", always >= the Euclidean length), so that :class:`VMDObjective`, a subclass of
-``ob.PathLengthOptimizationObjective``, inherits OMPL's direct ellipse sampler
-(``PathLengthDirectInfSampler``) and its goal-distance cost-to-go, which are then exact
-for it. Multiply OMPL's cost values by :attr:`VMDObjective.kappa` to get VMD costs.
+an admissible heuristic (kappa times the distance to the goal is the cost-to-go).
+
+OMPL glue (measured with the 2.0.1 nanobind bindings, see ``ompl_social.planning``): the
+direction term makes ``C(a -> b) != C(b -> a)``. A subclass of
+``ob.PathLengthOptimizationObjective`` cannot say so (its Python ``isSymmetric`` never
+reaches C++), and RRT* then reuses the cost of ``nbr -> new`` for the rewiring edge
+``new -> nbr``: measured on ``default`` it returned paths with a *higher* VMD cost than
+path-length RRT*'s. :class:`VMDObjective` therefore subclasses ``ob.OptimizationObjective``
+(whose ``isSymmetric`` override does reach C++). Its informed sampler is then OMPL's
+rejection sampler, which accepts x when ``motionCostHeuristic(start, x) + costToGo(x)`` is
+below the best cost; ``costToGo`` overrides do not reach C++, so when a goal is given
+``motionCostHeuristic(s1, s2)`` returns ``kappa (|s1 s2| + max(0, |s2 g| - r_goal))``, the
+admissible cost of any solution through s1 and s2 (for s1 = start: the informed ellipse).
+RRT* and InformedRRT* call it only with the start as ``s1`` (sampling, pruning and
+new-state rejection). :meth:`VMDObjective.lower_bound` is the plain per-edge bound.
 
 Numerics: the field is sampled once per scene on a grid (:class:`CostGrid`); an edge's
 integrals are composite midpoint sums over pieces no longer than ``spacing`` with
@@ -113,14 +123,13 @@ class CostGrid:
     def scaled_tables(self, params: SocialParams) -> tuple[list[float], list[float], list[float]]:
         """Per-cell tables of :meth:`VMDObjective.edge_cost`, cached per weights.
 
-        ``A = (delta_dis + delta_dir w + delta_mag g) / kappa`` and
-        ``(Bx, By) = delta_dir l u / kappa``, so an edge's OMPL cost is
-        ``(L sum A - dx sum Bx - dy sum By) / n``.
+        ``A = delta_dis + delta_dir w + delta_mag g`` and ``(Bx, By) = delta_dir l u``, so
+        an edge's cost is ``(L sum A - dx sum Bx - dy sum By) / n``.
         """
         key = (params.delta_dis, params.delta_dir, params.delta_mag, params.w, params.l)
         cached = self._tables.get(key)
         if cached is None:
-            s = 1.0 / kappa(params)
+            s = 1.0
             g = np.asarray(self.g)
             a = s * (params.delta_dis + params.delta_dir * params.w + params.delta_mag * g)
             k = s * params.delta_dir * params.l
@@ -161,7 +170,7 @@ def edge_terms(grid: CostGrid, params: SocialParams, x1: float, y1: float, x2: f
 
     ``dis = delta_dis L``, ``dir = delta_dir (w L - l * sum_k (d . u_k) L / n)``,
     ``mag = delta_mag * sum_k g_k L / n`` with n = 1 + floor(L / spacing) midpoint samples.
-    Their sum is exactly ``kappa`` times :meth:`VMDObjective.motionCost` (same samples).
+    Their sum is :meth:`VMDObjective.motionCost` (same samples), up to rounding.
     """
     dx = x2 - x1
     dy = y2 - y1
@@ -221,7 +230,7 @@ def path_cost_terms(grid: CostGrid, params: SocialParams, path: ArrayLike,
     return (tot[0], tot[1], tot[2])
 
 
-class VMDObjective(ob.PathLengthOptimizationObjective):
+class VMDObjective(ob.OptimizationObjective):
     """VMD-RRT*'s objective (eqs 20-24, DESIGN.md 5) for 2-D real-vector states.
 
     Parameters
@@ -237,18 +246,19 @@ class VMDObjective(ob.PathLengthOptimizationObjective):
         space's bounds otherwise.
     spacing : float
         Longest piece (m) of an edge's midpoint sums.
+    goal : tuple of float, optional
+        (x, y, radius) of the goal disc: enables the informed solution heuristic in
+        ``motionCostHeuristic`` (module docstring).
 
     Notes
     -----
-    Costs are in length-equivalent units (VMD cost / :attr:`kappa`): ``motionCost`` >=
-    Euclidean length = ``motionCostHeuristic`` = ``motionCostBestEstimate``. Only these
-    three are overridden; DESIGN.md 5 records that ``setCostToGoHeuristic`` and Python
-    ``costToGo`` do not reach C++, and the inherited goal-distance cost-to-go is admissible.
+    Costs are VMD costs (no scaling). ``isSymmetric`` is False (the direction term depends
+    on the travel direction). ``motionCostBestEstimate`` is :meth:`lower_bound`.
     """
 
     def __init__(self, si: ob.SpaceInformation, field: ProxemicsField,
                  params: SocialParams | None = None, *, grid: CostGrid | None = None,
-                 spacing: float = 0.1) -> None:
+                 spacing: float = 0.1, goal: tuple[float, float, float] | None = None) -> None:
         super().__init__(si)
         self.params = params or field.params
         if grid is None:
@@ -263,26 +273,35 @@ class VMDObjective(ob.PathLengthOptimizationObjective):
         self._inv = 1.0 / grid.resolution
         self._x0 = grid.bounds[0]
         self._y0 = grid.bounds[1]
-        self.symmetric_queries = 0
+        self.goal = goal
 
     # --- OMPL overrides --------------------------------------------------------------
+    def stateCost(self, s: ob.State) -> ob.Cost:  # noqa: N802
+        return ob.Cost(0.0)
+
     def motionCost(self, s1: ob.State, s2: ob.State) -> ob.Cost:  # noqa: N802
         return ob.Cost(self.edge_cost(s1[0], s1[1], s2[0], s2[1]))
 
     def motionCostHeuristic(self, s1: ob.State, s2: ob.State) -> ob.Cost:  # noqa: N802
-        return ob.Cost(math.hypot(s1[0] - s2[0], s1[1] - s2[1]))
+        d = math.hypot(s1[0] - s2[0], s1[1] - s2[1])
+        g = self.goal
+        if g is not None:
+            d += max(0.0, math.hypot(s2[0] - g[0], s2[1] - g[1]) - g[2])
+        return ob.Cost(self.kappa * d)
 
     def motionCostBestEstimate(self, s1: ob.State, s2: ob.State) -> ob.Cost:  # noqa: N802
-        return ob.Cost(math.hypot(s1[0] - s2[0], s1[1] - s2[1]))
+        return ob.Cost(self.kappa * math.hypot(s1[0] - s2[0], s1[1] - s2[1]))
 
     def isSymmetric(self) -> bool:  # noqa: N802
-        # the direction term depends on the travel direction: cost(a, b) != cost(b, a)
-        self.symmetric_queries += 1
         return False
 
     # --- plain Python API ------------------------------------------------------------
+    def lower_bound(self, x1: float, y1: float, x2: float, y2: float) -> float:
+        """Admissible bound ``kappa * length`` of :meth:`edge_cost`."""
+        return self.kappa * math.hypot(x2 - x1, y2 - y1)
+
     def edge_cost(self, x1: float, y1: float, x2: float, y2: float) -> float:
-        """OMPL cost (VMD cost / kappa) of the segment (x1, y1)-(x2, y2)."""
+        """VMD cost of the straight motion (x1, y1) -> (x2, y2)."""
         dx = x2 - x1
         dy = y2 - y1
         length = math.sqrt(dx * dx + dy * dy)
@@ -320,7 +339,7 @@ class VMDObjective(ob.PathLengthOptimizationObjective):
         return (length * a - dx * b - dy * c) / n
 
     def terms(self, x1: float, y1: float, x2: float, y2: float) -> tuple[float, float, float]:
-        """(dis, dir, mag) VMD terms of one edge; their sum is ``kappa * edge_cost``."""
+        """(dis, dir, mag) VMD terms of one edge; their sum is :meth:`edge_cost`."""
         return edge_terms(self.grid, self.params, x1, y1, x2, y2, self.spacing)
 
     def path_terms(self, path: ArrayLike) -> tuple[float, float, float]:
@@ -328,5 +347,5 @@ class VMDObjective(ob.PathLengthOptimizationObjective):
         return path_cost_terms(self.grid, self.params, path, self.spacing)
 
     def path_cost(self, path: ArrayLike) -> float:
-        """VMD cost (not divided by kappa) of a polyline (k, 2)."""
+        """VMD cost of a polyline (k, 2)."""
         return float(sum(self.path_terms(path)))

@@ -64,6 +64,8 @@ __all__ = [
     "plan",
     "plan_path",
     "parse_goal",
+    "build_setup",
+    "path_array",
     "seed_ompl",
     "quiet_ompl",
 ]
@@ -455,6 +457,11 @@ class SocialMotionValidator(ob.MotionValidator):
 # ----------------------------------------------------------------------------------------
 
 
+#: VMD-RRT*'s default steering range (m): short edges keep the edge integrals cheap and
+#: accurate (measured on ``default``: more iterations/s than OMPL's 0.2 x diagonal).
+DEFAULT_RANGE = 1.5
+
+
 class VMDRRTstar(ob.Planner):
     """VMD-RRT* (Algorithm 1) as an OMPL planner: (Informed)RRT* with the VMD objective.
 
@@ -476,9 +483,12 @@ class VMDRRTstar(ob.Planner):
     grid : CostGrid, optional
         Precomputed field grid (see :class:`~ompl_social.objectives.vmd.CostGrid`).
     range : float
-        RRT* steering range (m); 0 lets OMPL choose.
+        RRT* steering range (m); 0 lets OMPL choose (0.2 x the map's diagonal).
     spacing : float
         Sample spacing of the edge integrals (m).
+    knearest : bool
+        k-nearest rewiring (OMPL's default) instead of the r-disc whose radius is capped
+        by ``range``; the r-disc keeps edges short, so each ``motionCost`` is cheap.
     name : str, optional
         Defaults to "VMDRRTstar" / "VMDRRTstar-uninformed".
 
@@ -489,8 +499,9 @@ class VMDRRTstar(ob.Planner):
 
     def __init__(self, si: ob.SpaceInformation, field: ProxemicsField,
                  params: SocialParams | None = None, *, informed: bool = True,
-                 grid: CostGrid | None = None, range: float = 0.0, spacing: float = 0.1,
-                 knearest: bool = False, name: str | None = None) -> None:
+                 grid: CostGrid | None = None, range: float = DEFAULT_RANGE,
+                 spacing: float = 0.1, knearest: bool = False,
+                 name: str | None = None) -> None:
         super().__init__(si, name or ("VMDRRTstar" if informed else "VMDRRTstar-uninformed"))
         self._si = si
         self.field = field
@@ -519,6 +530,12 @@ class VMDRRTstar(ob.Planner):
         self._ensure_inner()
         pdef = self.getProblemDefinition()
         if self._inner_pdef is None:
+            goal = pdef.getGoal()
+            try:
+                gs = goal.getState()
+                self._objective.goal = (gs[0], gs[1], goal.getThreshold())
+            except AttributeError:  # not a GoalState: no solution heuristic
+                self._objective.goal = None
             self._inner_pdef = pdef.clone()
             self._inner_pdef.clearSolutionPaths()
             self._inner_pdef.setOptimizationObjective(self._objective)
@@ -548,7 +565,7 @@ class VMDRRTstar(ob.Planner):
         return int(self._inner.numIterations()) if self._inner is not None else 0
 
     def bestCost(self) -> ob.Cost:  # noqa: N802
-        """Best cost so far in OMPL units (VMD cost / kappa); infinite before a solution."""
+        """Best VMD cost so far (OMPL's view of it); infinite before a solution."""
         if self._inner is None:
             return ob.Cost(math.inf)
         return self._inner.bestCost()
@@ -593,14 +610,14 @@ def _builtin(cls: Any) -> PlannerFactory:
         if rng and hasattr(p, "setRange"):
             p.setRange(rng)
         return p
-    make.__doc__ = f"OMPL's {cls.__name__} (optimises the problem's objective: path length)"
+    make.__doc__ = "one of OMPL's planners (optimises the problem's objective: path length)"
     return make
 
 
 def _vmd(informed: bool) -> PlannerFactory:
     def make(si: ob.SpaceInformation, scene: PlanningScene, opts: dict[str, Any]) -> ob.Planner:
         return VMDRRTstar(si, scene.field, scene.params, informed=informed,
-                          grid=scene.cost_grid, range=opts.get("range", 0.0),
+                          grid=scene.cost_grid, range=opts.get("range") or DEFAULT_RANGE,
                           spacing=opts.get("spacing", 0.1))
     make.__doc__ = ("VMD-RRT*: InformedRRTstar with the VMD objective" if informed
                     else "RRTstar with the VMD objective, no informed sampling")
@@ -616,7 +633,7 @@ PLANNERS: dict[str, PlannerFactory] = {
     "RRTstar": _builtin(og.RRTstar),
     "InformedRRTstar": _builtin(og.InformedRRTstar),
     "SORRTstar": _builtin(og.SORRTstar),
-    "BITstar": _builtin(og.BITstar),
+    "BITstar": _builtin(lambda si: og.BITstar(si, "BITstar")),
     "FMT": _builtin(og.FMT),
     "KPIECE1": _builtin(og.KPIECE1),
     "VMDRRTstar": _vmd(True),
@@ -796,6 +813,39 @@ def parse_goal(goal: Any, n_groups: int) -> tuple[int | None, tuple[float, float
     return None, (x, y)
 
 
+def build_setup(scene: PlanningScene, start: tuple[float, float], goal: tuple[float, float],
+                goal_radius: float = 0.1) -> og.SimpleSetup:
+    """A ``SimpleSetup`` on the map's 2-D box with the scene's checker and validator.
+
+    The goal is the disc of radius ``goal_radius`` around ``goal`` (an ``ob.GoalState``,
+    which the informed samplers need). No objective and no planner are set.
+    """
+    xmin, ymin, xmax, ymax = scene.bounds
+    space = ob.RealVectorStateSpace(2)
+    bounds = ob.RealVectorBounds(2)
+    bounds.setLow(0, xmin)
+    bounds.setLow(1, ymin)
+    bounds.setHigh(0, xmax)
+    bounds.setHigh(1, ymax)
+    space.setBounds(bounds)
+    ss = og.SimpleSetup(space)
+    si = ss.getSpaceInformation()
+    ss.setStateValidityChecker(SocialValidityChecker(si, scene))
+    si.setMotionValidator(SocialMotionValidator(si, scene))
+    s = si.allocState()
+    s[0], s[1] = float(start[0]), float(start[1])
+    g = si.allocState()
+    g[0], g[1] = float(goal[0]), float(goal[1])
+    ss.setStartAndGoalStates(s, g, goal_radius)
+    return ss
+
+
+def path_array(path: Any) -> FloatArray:
+    """States of an ``og.PathGeometric`` as ndarray of shape (k, 2)."""
+    return np.array([[path.getState(i)[0], path.getState(i)[1]]
+                     for i in range(path.getStateCount())]).reshape(-1, 2)
+
+
 def plan_path(scene: PlanningScene | SceneAnalysis, start: ArrayLike, goal: ArrayLike | None = None,
               *, planner: str = "VMDRRTstar", time: float = 1.0, seed: int = 0,
               goal_radius: float = 0.1, improve_time: float | None = None,
@@ -860,25 +910,8 @@ def plan_path(scene: PlanningScene | SceneAnalysis, start: ArrayLike, goal: Arra
                             f"goal ({gx:.2f}, {gy:.2f}){tgt} is unreachable: {what}")
 
     seed_ompl(seed)
-    xmin, ymin, xmax, ymax = scene.bounds
-    space = ob.RealVectorStateSpace(2)
-    bounds = ob.RealVectorBounds(2)
-    bounds.setLow(0, xmin)
-    bounds.setLow(1, ymin)
-    bounds.setHigh(0, xmax)
-    bounds.setHigh(1, ymax)
-    space.setBounds(bounds)
-    ss = og.SimpleSetup(space)
+    ss = build_setup(scene, (sx, sy), (gx, gy), goal_radius)
     si = ss.getSpaceInformation()
-    checker = SocialValidityChecker(si, scene)
-    validator = SocialMotionValidator(si, scene)
-    ss.setStateValidityChecker(checker)
-    si.setMotionValidator(validator)
-    s = si.allocState()
-    s[0], s[1] = sx, sy
-    g = si.allocState()
-    g[0], g[1] = gx, gy
-    ss.setStartAndGoalStates(s, g, goal_radius)
     length_obj = ob.PathLengthOptimizationObjective(si)
     ss.setOptimizationObjective(length_obj)
     p = make_planner(name, si, scene, range=steer_range, spacing=spacing)
@@ -921,9 +954,7 @@ def plan_path(scene: PlanningScene | SceneAnalysis, start: ArrayLike, goal: Arra
                     f"in {time:g} s: {reason} (status: {sname})")
             if simplify and name not in VMD_PLANNERS:
                 ss.simplifySolution()
-            path_g = ss.getSolutionPath()
-            path = np.array([[path_g.getState(i)[0], path_g.getState(i)[1]]
-                             for i in range(path_g.getStateCount())])
+            path = path_array(ss.getSolutionPath())
             pd = ob.PlannerData(si)
             if isinstance(p, VMDRRTstar):
                 p.tree(pd)
@@ -937,7 +968,7 @@ def plan_path(scene: PlanningScene | SceneAnalysis, start: ArrayLike, goal: Arra
         if isinstance(p, VMDRRTstar):
             p.release()
         ss.clear()
-        del ss, p, checker, validator, length_obj, si, space, s, g
+        del ss, p, length_obj, si
         gc.collect()
     vmd = VMDCostModel.for_scene(scene, spacing)
     terms = vmd.path_terms(path)

@@ -1,0 +1,110 @@
+"""``ompl-social plan``: one VMD-RRT* (or built-in planner) query on a scenario."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from ..errors import OmplSocialError
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    from ..planning import planner_names
+
+    p = sub.add_parser("plan", help="plan a path from the robot to a group's OOP or a point",
+                       description="Plan from the robot of SCENARIO to a group's optimal "
+                       "observation position (or a point) with VMD-RRT* (paper Algorithm 1) "
+                       "or one of OMPL's planners, print a summary, optionally draw it.")
+    p.add_argument("scenario", help="a scenario file or built-in name (e.g. default)")
+    p.add_argument("--to", default="G1", metavar="GROUP|X,Y",
+                   help="target group (G1, G2, ...) or a point X,Y (default G1)")
+    p.add_argument("--planner", default="VMDRRTstar",
+                   help=f"planner name, case-insensitive: {', '.join(planner_names())}")
+    p.add_argument("--time", type=float, default=1.0, help="time budget in s (default 1)")
+    p.add_argument("--seed", type=int, default=0, help="OMPL random seed (default 0)")
+    p.add_argument("--at", type=float, default=0.0, metavar="T",
+                   help="scene time in s (moving people), default 0")
+    p.add_argument("--json", metavar="FILE", help="write the result as JSON here")
+    p.add_argument("--out", metavar="FIG.png", help="draw the path, the tree and the field")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..analysis import analyse_scene
+    from ..planning import PlanningScene, parse_goal, plan_path, resolve_planner_name
+    from ..scenario import load_scenario
+
+    name = resolve_planner_name(args.planner)
+    sc = load_scenario(args.scenario)
+    an = analyse_scene(sc, t=args.at)
+    group, point = parse_goal(args.to, an.n_groups)
+    if group is not None and not an.oops[group]:
+        raise OmplSocialError(f"group G{group + 1} has no admissible observation position")
+    scene = PlanningScene.from_analysis(an, target=group)
+    res = plan_path(scene, sc.robot_pose[:2], point, planner=name, time=args.time,
+                    seed=args.seed, with_tree=bool(args.out))
+    print(format_result(res, sc.name))
+    if args.json:
+        try:
+            with open(args.json, "w") as f:
+                json.dump(res.to_dict(), f, indent=2)
+        except OSError as exc:
+            raise OmplSocialError(f"cannot write {args.json}: {exc.strerror}") from None
+        print(f"wrote {args.json}")
+    if args.out:
+        fig = plan_figure(sc, an, scene, res)
+        from .. import plotting
+
+        try:
+            plotting.save(fig, args.out)
+        except OSError as exc:
+            raise OmplSocialError(f"cannot write {args.out}: {exc.strerror}") from None
+        print(f"wrote {args.out}")
+    return 0
+
+
+def format_result(res, scenario_name: str) -> str:  # noqa: ANN001 - PlanResult
+    goal = (f"G{res.goal_group + 1}'s OOP" if res.goal_group is not None else "point")
+    dis, dr, mag = res.terms
+    return "\n".join([
+        f"{res.planner} on {scenario_name}: ({res.start[0]:.2f}, {res.start[1]:.2f}) -> "
+        f"{goal} ({res.goal[0]:.2f}, {res.goal[1]:.2f}), seed {res.seed}: {res.status}",
+        f"  VMD cost {res.cost:.2f} = dis {dis:.2f} + dir {dr:.2f} + mag {mag:.2f}; "
+        f"length {res.length:.2f} m, {len(res.path)} waypoints",
+        f"  min distance to a person {res.min_person_distance:.2f} m; "
+        f"{res.gaze_length:.2f} m inside other gaze spaces",
+        f"  solve {res.solve_time * 1e3:.0f} ms (first solution {res.first_solution_time * 1e3:.1f}"
+        f" ms), {res.iterations} iterations, {res.vertices} vertices",
+    ])
+
+
+def plan_figure(sc, an, scene, res):  # noqa: ANN001, ANN201
+    from matplotlib.collections import LineCollection
+    from matplotlib.patches import Circle as CirclePatch
+
+    from .. import plotting
+
+    plt = plotting._mpl()
+    fig, ax = plt.subplots(figsize=(8.2, 7.6), constrained_layout=True)
+    im = plotting.draw_field_magnitude(ax, an.field, sc.bounds, resolution=0.07)
+    im.set_alpha(0.55)
+    plotting.draw_field_direction(ax, an.field, sc.bounds, step=0.7)
+    plotting.draw_scene(ax, sc, an.poses, an.labels)
+    plotting.draw_oops(ax, an.oops, all_candidates=False)
+    for x, y, r in [(p[0], p[1], an.params.personal_radius) for p in an.poses[:, :2]]:
+        ax.add_patch(CirclePatch((x, y), r, fill=False, ec="0.4", lw=0.6, ls="-", zorder=5))
+    if res.tree is not None and len(res.tree[1]):
+        ax.add_collection(LineCollection(res.tree[1], colors="#2ca02c", linewidths=0.35,
+                                         alpha=0.45, zorder=4))
+        ax.plot(res.tree[0][:, 0], res.tree[0][:, 1], ".", ms=1.2, color="#1b7a1b",
+                alpha=0.6, zorder=4)
+    ax.add_patch(CirclePatch(tuple(res.goal), 0.1, fc="none", ec="k", lw=1.0, zorder=11))
+    plotting.draw_path(ax, res.path, colour="#111111", lw=2.4, label=res.planner)
+    ax.plot(*res.path.T, "o", ms=2.5, color="#ffd700", mec="k", mew=0.4, zorder=11)
+    goal = f"G{res.goal_group + 1}" if res.goal_group is not None else "point"
+    ax.set_title(f"{res.planner} on {sc.name} to {goal}: VMD cost {res.cost:.1f}, "
+                 f"length {res.length:.2f} m,\n{res.vertices} vertices, "
+                 f"min person distance {res.min_person_distance:.2f} m", fontsize=10)
+    ax.legend(loc="upper right", fontsize=8)
+    fig.colorbar(im, ax=ax, shrink=0.7, label="|V_gC| (log scale)")
+    return fig
