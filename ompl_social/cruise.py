@@ -31,6 +31,7 @@ Mu et al., Fig. 6, Section II.C.3, eq 25, Tables II and III.
 from __future__ import annotations
 
 import dataclasses
+import gc
 import json
 import logging
 import math
@@ -105,6 +106,14 @@ class CruiseOptions:
         Planner name in :mod:`ompl_social.planning`'s registry (case-insensitive).
     plan_time : float
         Time budget per plan, s.
+    improve_time : float or None
+        Stop a plan this long (s) after its first solution (None: use the whole budget).
+        Only the first r_rob of each path is driven before re-planning, so a short
+        improvement phase loses little.
+    plan_iterations : int or None
+        Stop each plan after this many planner iterations instead (``improve_time`` is then
+        not used; ``plan_time`` stays a cap): the same seed then gives the same cruise on
+        any machine. Time budgets are machine- and load-dependent.
     seed : int
         Seeds the planner (one derived seed per plan) and the perception noise.
     speed : float
@@ -139,6 +148,8 @@ class CruiseOptions:
 
     planner: str = "VMDRRTstar"
     plan_time: float = 0.1
+    improve_time: float | None = 0.01
+    plan_iterations: int | None = None
     seed: int = 0
     speed: float = 0.5
     turn_rate: float = 1.0
@@ -173,6 +184,15 @@ class CruiseOptions:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"CruiseOptions.{name} must be an integer >= 1, got {v!r}")
+        if self.plan_iterations is not None and (
+                isinstance(self.plan_iterations, bool) or not isinstance(self.plan_iterations, int)
+                or self.plan_iterations < 1):
+            raise ValueError(f"CruiseOptions.plan_iterations must be None or an integer >= 1, "
+                             f"got {self.plan_iterations!r}")
+        if self.improve_time is not None and not (
+                isinstance(self.improve_time, (int, float)) and self.improve_time >= 0):
+            raise ValueError(f"CruiseOptions.improve_time must be None or >= 0, got "
+                             f"{self.improve_time!r}")
         if not isinstance(self.planner, str) or not self.planner:
             raise ValueError(f"CruiseOptions.planner must be a planner name, got "
                              f"{self.planner!r}")
@@ -189,31 +209,98 @@ class CruiseOptions:
 class Planner(Protocol):
     """What the cruise needs from a planner.
 
-    ``planner(analysis, start_xy, goal_xy, seed)`` returns an object with ``path``
-    (ndarray (k, 2) from start to goal, or empty when no path), ``vertices`` (int) and
-    optionally ``status`` (str), ``cost`` (float) and ``solve_time`` (s). It may raise
-    :class:`~ompl_social.errors.PlanningError`.
+    ``planner(analysis, start_xy, goal_xy, seed, target)`` plans from ``start_xy`` to
+    ``goal_xy`` (the OOP of group label ``target`` of ``analysis``) and returns an object
+    with ``path`` (ndarray (k, 2) from start to goal), ``vertices`` (int) and optionally
+    ``status`` (str) and ``cost`` (float). It raises
+    :class:`~ompl_social.errors.PlanningError` when it finds no path.
     """
 
     def __call__(self, analysis: SceneAnalysis, start_xy: NDArray[np.float64],
-                 goal_xy: NDArray[np.float64], seed: int) -> Any: ...
+                 goal_xy: NDArray[np.float64], seed: int, target: int) -> Any: ...
 
 
-def make_planner(name: str = "VMDRRTstar", time: float = 0.1) -> Planner:
-    """The real OMPL planner ``name`` of :mod:`ompl_social.planning` as a :class:`Planner`."""
+def make_planner(name: str = "VMDRRTstar", time: float = 0.1, **plan_kw: Any) -> Planner:
+    """The OMPL planner ``name`` of :mod:`ompl_social.planning` as a :class:`Planner`.
+
+    Each analysis gets one :class:`~ompl_social.planning.PlanningScene` per target group
+    (the target's gaze space is left open), sharing the field's cost grid. When the robot
+    starts inside a forbidden set's robot-radius margin (it stands on a gaze circle after
+    visiting a group), the path begins with the shortest straight step out of it, see
+    :func:`escape_point`. ``plan_kw`` go to :func:`~ompl_social.planning.plan_path`.
+    """
     from . import planning
 
-    resolve = getattr(planning, "resolve_planner", None)
-    if resolve is not None:
-        resolve(name)  # raises PlanningError for an unknown name, before the cruise starts
+    planning.resolve_planner_name(name)  # PlanningError for an unknown name, up front
+    cache: dict[str, Any] = {"key": None, "scenes": {}}
 
     def plan(analysis: SceneAnalysis, start_xy: NDArray[np.float64],
-             goal_xy: NDArray[np.float64], seed: int) -> Any:
-        return planning.plan_path(analysis, start_xy, goal_xy, planner=name, time=time,
-                                  seed=seed)
+             goal_xy: NDArray[np.float64], seed: int, target: int) -> Any:
+        # a static scene perceived without noise gives the same analysis every cycle:
+        # reuse its planning scenes (validity grid, field cost grid) instead of rebuilding
+        key = (analysis.poses.tobytes(), analysis.labels.tobytes(),
+               tuple((g.group, *g.centre.tolist(), g.radius) for g in analysis.gaze_spaces))
+        if cache["key"] != key:
+            cache["key"], cache["scenes"] = key, {}
+        scenes = cache["scenes"]
+        if target not in scenes:
+            base = next(iter(scenes.values()), None)
+            scenes[target] = (base.with_target(target) if base is not None
+                              else planning.PlanningScene.from_analysis(analysis, target))
+        scene = scenes[target]
+        start = np.asarray(start_xy, dtype=float)
+        lead = escape_point(scene, start)
+        if lead is None:
+            raise planning.PlanningError(
+                f"start ({start[0]:.2f}, {start[1]:.2f}) is not in free space and no short "
+                f"step leaves it: {scene.blocked_by(*start)}")
+        res = planning.plan_path(scene, lead, goal_xy, planner=name, time=time, seed=seed,
+                                 **plan_kw)
+        path = res.path
+        if not np.allclose(lead, start):
+            path = np.vstack([start, path])
+        goal = np.asarray(goal_xy, dtype=float)
+        if np.hypot(*(path[-1] - goal)) > 1e-9:
+            path = np.vstack([path, goal])  # the goal disc's centre: the OOP itself
+        return dataclasses.replace(res, path=path)
 
     plan.__name__ = f"plan_{name}"
     return plan
+
+
+def escape_point(scene: Any, start: NDArray[np.float64], max_step: float = 1.0
+                 ) -> NDArray[np.float64] | None:
+    """``start`` if it is free in ``scene`` (a PlanningScene), else the nearest free point.
+
+    Searches 32 directions at steps of 2.5 cm up to ``max_step`` and returns the closest
+    point that is free and whose straight segment from ``start`` keeps the robot's centre
+    out of every raw gaze disc it is not already in; None when there is none.
+    """
+    x, y = float(start[0]), float(start[1])
+    if scene.clearance(x, y) >= 0.0:
+        return np.array([x, y])
+    ang = np.linspace(0.0, 2 * np.pi, 32, endpoint=False)
+    dirs = np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    gz = np.array([(gx, gy, r) for gx, gy, r, _ in scene.gaze]).reshape(-1, 3)
+    for step in np.arange(0.025, max_step + 1e-9, 0.025):
+        pts = np.array([x, y]) + step * dirs
+        ok = scene.clearance_many(pts) >= 0.0
+        if not ok.any():
+            continue
+        best, best_c = None, -math.inf
+        for i in np.flatnonzero(ok):
+            mid = np.linspace(0, 1, 6)[:, None] * (pts[i] - [x, y]) + [x, y]
+            d0 = np.hypot(x - gz[:, 0], y - gz[:, 1]) - gz[:, 2]
+            dm = np.hypot(mid[:, None, 0] - gz[None, :, 0],
+                          mid[:, None, 1] - gz[None, :, 1]) - gz[None, :, 2]
+            if np.any((dm < -scene.gaze_tol) & (d0[None, :] >= -scene.gaze_tol)):
+                continue
+            c = float(scene.clearance(*pts[i]))
+            if c > best_c:
+                best, best_c = pts[i], c
+        if best is not None:
+            return best
+    return None
 
 
 # ----------------------------------------------------------------------------------------
@@ -293,8 +380,10 @@ class CruiseResult:
     nearest : ndarray of shape (T,)
         Distance from the robot's disc to the nearest person's centre (Fig. 9(a)).
     success : bool
-        Every group of the final scene visited (A_r >= threshold), no gaze-space entry,
-        nearest distance never below D_thres, and the loop ended normally.
+        Every group of the final scene that has an admissible OOP visited (A_r >=
+        threshold), no gaze-space entry, nearest distance never below D_thres, and the
+        loop ended normally. Groups without an admissible OOP at the end (nobody could
+        observe them) are listed in ``unobservable`` and in ``failures``.
     """
 
     scenario: str
@@ -314,17 +403,21 @@ class CruiseResult:
     gaze_entries: tuple[tuple[float, GroupKey, float], ...]
     groups_seen: tuple[GroupKey, ...]
     final_groups: tuple[GroupKey, ...]
+    unobservable: tuple[GroupKey, ...]
     visited: tuple[GroupKey, ...]
     oops_visited: tuple[tuple[float, float], ...]
     cycles: int
     end_reason: str
     wall_time: float = 0.0
+    #: the last perception (groups, field, OOPs) for figures; not serialised
+    final_scene: SceneAnalysis | None = None
     extra: dict[str, Any] = field(default_factory=dict)
 
     # --- summary metrics -------------------------------------------------------------
     @property
     def all_visited(self) -> bool:
-        return set(self.final_groups) <= set(self.visited)
+        """Every final group that has an admissible OOP was visited (see ``unobservable``)."""
+        return set(self.final_groups) - set(self.unobservable) <= set(self.visited)
 
     @property
     def min_distance(self) -> float:
@@ -363,6 +456,7 @@ class CruiseResult:
             "scenario": self.scenario,
             "success": self.success,
             "all_visited": self.all_visited,
+            "unobservable": ["+".join(g) for g in self.unobservable],
             "gaze_entries": len(self.gaze_entries),
             "min_distance": round(self.min_distance, 4),
             "d_thres": self.d_thres,
@@ -402,6 +496,7 @@ class CruiseResult:
                              for t, g, d in self.gaze_entries],
             "groups_seen": [list(g) for g in self.groups_seen],
             "final_groups": [list(g) for g in self.final_groups],
+            "unobservable": [list(g) for g in self.unobservable],
             "visited": [list(g) for g in self.visited],
             "trajectory": {
                 "t": np.round(self.times, 4).tolist(),
@@ -576,7 +671,23 @@ def cruise(scenario: Scenario, params: SocialParams | None = None,
     params = params or scenario.params
     if scenario.params is not params:
         scenario = dataclasses.replace(scenario, params=params)
-    plan_fn = planner if planner is not None else make_planner(opts.planner, opts.plan_time)
+    if planner is not None:
+        plan_fn = planner
+    elif opts.plan_iterations is not None:
+        plan_fn = make_planner(opts.planner, opts.plan_time, iterations=opts.plan_iterations)
+    else:
+        plan_fn = make_planner(opts.planner, opts.plan_time, improve_time=opts.improve_time)
+    # the planner glue runs gc.collect() at every query; freezing what exists now (modules,
+    # scenario) keeps those collections cheap. Undone before returning.
+    gc.freeze()
+    try:
+        return _cruise(scenario, params, opts, plan_fn, progress, wall0)
+    finally:
+        gc.unfreeze()
+
+
+def _cruise(scenario: Scenario, params: SocialParams, opts: CruiseOptions, plan_fn: Planner,
+            progress: Callable[[str], None] | None, wall0: float) -> CruiseResult:
     rng = np.random.default_rng(opts.seed)
     world = _World(scenario)
     rec = _Recorder(world, scenario.robot.radius)
@@ -593,6 +704,8 @@ def cruise(scenario: Scenario, params: SocialParams | None = None,
     fail_count: dict[GroupKey, int] = {}
     given_up: set[GroupKey] = set()
     no_oop_reported: set[GroupKey] = set()
+    failed_goals: dict[GroupKey, list[NDArray[np.float64]]] = {}
+    deferred: set[GroupKey] = set()
 
     t = 0.0
     pose = scenario.robot_pose.astype(float)
@@ -689,8 +802,13 @@ def cruise(scenario: Scenario, params: SocialParams | None = None,
                 no_oop_reported.add(key)
                 failures.append(Failure(round(t, 4), "no_oop", key,
                                         "the group has no admissible observation position"))
-        todo = [key for key, k in groups.items()
-                if key not in visited and key not in given_up and scene.oops[k]]
+        # a target whose OOP vanished on the way is deferred to the end of the tour, so the
+        # robot does not swing between two groups whose OOPs exclude each other
+        if target is not None and target in groups and not scene.oops[groups[target]]:
+            deferred.add(target)
+        todo_all = [key for key, k in groups.items()
+                    if key not in visited and key not in given_up and scene.oops[k]]
+        todo = [key for key in todo_all if key not in deferred] or todo_all
         if not todo:
             if world.motion_pending() and t + opts.wait_step <= opts.max_time:
                 target, target_members = None, np.zeros(0, dtype=np.int64)
@@ -715,11 +833,16 @@ def cruise(scenario: Scenario, params: SocialParams | None = None,
         # plan to the target's best candidate OOP, then the others
         path = None
         chosen: OOP | None = None
-        for ci, cand in enumerate(scene.oops[groups[target]]):
+        cands = list(scene.oops[groups[target]])
+        bad = failed_goals.get(target, [])
+        # candidates that failed before go last (a narrow approach the budget misses)
+        cands.sort(key=lambda c: any(np.hypot(*(c.position - b)) < 0.3 for b in bad))
+        for ci, cand in enumerate(cands):
             seed = (opts.seed * 1_000_003 + cycles * 101 + ci) % (2**31 - 1)
             t0 = _time.perf_counter()
             try:
-                res = plan_fn(scene, pose[:2].copy(), cand.position.copy(), seed)
+                res = plan_fn(scene, pose[:2].copy(), cand.position.copy(), seed,
+                              groups[target])
                 err = None
             except OmplSocialError as exc:
                 res, err = None, str(exc)
@@ -738,6 +861,7 @@ def cruise(scenario: Scenario, params: SocialParams | None = None,
             if ok:
                 path, chosen = p, cand
                 break
+            failed_goals.setdefault(target, []).append(cand.position.copy())
         if path is None or chosen is None:
             fail_count[target] = fail_count.get(target, 0) + 1
             failures.append(Failure(round(t, 4), "planning", target,
@@ -791,11 +915,14 @@ def cruise(scenario: Scenario, params: SocialParams | None = None,
         gaze_entries=tuple(rec.gaze_entries),
         groups_seen=tuple(seen),
         final_groups=final,
+        unobservable=tuple(_group_key(scene, k) for k in range(scene.n_groups)
+                           if not scene.oops[k]),
         visited=tuple(visited),
         oops_visited=tuple(oops_visited),
         cycles=cycles,
         end_reason=end_reason,
         wall_time=_time.perf_counter() - wall0,
+        final_scene=scene,
     )
 
 

@@ -1,0 +1,164 @@
+"""``ompl-social cruise``: auto-cruise among the groups of a scenario (paper Fig. 6, 8, 9)."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+
+from ..errors import OmplSocialError
+
+
+def add_cruise_options(p: argparse.ArgumentParser) -> None:
+    """Options shared by cruise, table2 and table3."""
+    p.add_argument("--planner", default="VMDRRTstar",
+                   help="planner name (case-insensitive; e.g. RRT, RRTstar, VMDRRTstar)")
+    p.add_argument("--plan-time", type=float, default=0.1, metavar="S",
+                   help="time budget per plan in s (default 0.1)")
+    p.add_argument("--iterations", type=int, default=None, metavar="N",
+                   help="stop each plan after N iterations instead of shortly after its "
+                   "first solution: reproducible on any machine")
+    p.add_argument("--speed", type=float, default=0.5, help="robot speed in m/s (default 0.5)")
+    p.add_argument("--noise", type=float, default=0.0, metavar="SIGMA",
+                   help="std of Gaussian noise on perceived positions in m (headings: "
+                   "SIGMA/2 rad)")
+    p.add_argument("--unicycle", action="store_true",
+                   help="track sub-paths with a speed- and turn-limited unicycle")
+    p.add_argument("--max-cycles", type=int, default=150, help="cycle bound (default 150)")
+    p.add_argument("--no-wait", action="store_true",
+                   help="people never wait for the robot (drop the paper's Assumption 2)")
+
+
+def options_from_args(args: argparse.Namespace, seed: int | None = None,
+                      planner: str | None = None):  # noqa: ANN201 - CruiseOptions
+    from ..cruise import CruiseOptions, UnicycleOptions
+
+    for name in ("plan_time", "speed"):
+        v = getattr(args, name)
+        if not v > 0:
+            raise OmplSocialError(f"--{name.replace('_', '-')} must be > 0, got {v:g}")
+    if args.noise < 0:
+        raise OmplSocialError(f"--noise must be >= 0, got {args.noise:g}")
+    if args.iterations is not None and args.iterations < 1:
+        raise OmplSocialError(f"--iterations must be >= 1, got {args.iterations}")
+    if args.max_cycles < 1:
+        raise OmplSocialError(f"--max-cycles must be >= 1, got {args.max_cycles}")
+    return CruiseOptions(
+        planner=planner or args.planner,
+        plan_time=max(args.plan_time, 2.0) if args.iterations else args.plan_time,
+        plan_iterations=args.iterations,
+        seed=args.seed if seed is None else seed,
+        speed=args.speed, noise_xy=args.noise, noise_heading=args.noise / 2,
+        unicycle=UnicycleOptions(v_max=args.speed) if args.unicycle else None,
+        max_cycles=args.max_cycles, wait_for_robot=not args.no_wait)
+
+
+def params_for(scenario, r_rob: float | None):  # noqa: ANN001, ANN201
+    if r_rob is None:
+        return scenario.params
+    if not r_rob > 0:
+        raise OmplSocialError(f"--r-rob must be > 0, got {r_rob:g}")
+    return dataclasses.replace(scenario.params, r_rob=float(r_rob))
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("cruise", help="auto-cruise among the groups of a scenario",
+                       description="Perceive, order the groups (OR-Tools tour), plan to the "
+                       "next OOP, drive to the sub-goal on the r_rob circle, repeat (paper "
+                       "Fig. 6). Prints the summary; draws Fig. 8 over Fig. 9.")
+    p.add_argument("scenario", help="a scenario file or built-in name (e.g. default, fig14)")
+    p.add_argument("--seed", type=int, default=0, help="seed of planner and noise (default 0)")
+    p.add_argument("--r-rob", type=float, default=None, metavar="R",
+                   help="radius of the robot motion space in m (default: the scenario's, 1.9)")
+    add_cruise_options(p)
+    p.add_argument("--json", metavar="FILE", help="write the full result as JSON ('-': stdout)")
+    p.add_argument("--out", metavar="FIG.png", help="write the Fig. 8 + Fig. 9 figure here")
+    p.add_argument("--gif", metavar="ANIM.gif", help="write an animation here")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..cruise import cruise
+    from ..planning import resolve_planner_name
+    from ..scenario import load_scenario
+
+    sc = load_scenario(args.scenario)
+    params = params_for(sc, args.r_rob)
+    opts = options_from_args(args, planner=resolve_planner_name(args.planner))
+    for path in (args.out, args.gif):
+        if path and path != "-":
+            _check_writable(path)
+    res = cruise(sc, params, opts)
+    if args.json != "-":
+        print(format_summary(res))
+    if args.json:
+        text = res.to_json(indent=1)
+        if args.json == "-":
+            sys.stdout.write(text + "\n")
+        else:
+            _write(args.json, text)
+            print(f"wrote {args.json}")
+    if args.out:
+        from .. import plotting
+        from ..plotting_cruise import cruise_figure
+
+        try:
+            plotting.save(cruise_figure(sc, res), args.out)
+        except OSError as exc:
+            raise OmplSocialError(f"cannot write {args.out}: {exc.strerror}") from None
+        print(f"wrote {args.out}")
+    if args.gif:
+        from ..plotting_cruise import cruise_animation
+
+        try:
+            n = cruise_animation(sc, res, args.gif, frame_dt=max(1.0, res.duration / 90))
+        except OSError as exc:
+            raise OmplSocialError(f"cannot write {args.gif}: {exc.strerror}") from None
+        print(f"wrote {args.gif} ({n} frames)")
+    return 0
+
+
+def _check_writable(path: str) -> None:
+    import os
+
+    d = os.path.dirname(os.path.abspath(path))
+    if os.path.exists(d) and not os.path.isdir(d):
+        raise OmplSocialError(f"cannot write {path}: {d} is not a directory")
+
+
+def _write(path: str, text: str) -> None:
+    import os
+
+    try:
+        os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+        with open(path, "w", encoding="utf-8") as f:
+            f.write(text + "\n")
+    except OSError as exc:
+        raise OmplSocialError(f"cannot write {path}: {exc.strerror}") from None
+
+
+def format_summary(res) -> str:  # noqa: ANN001 - CruiseResult
+    s = res.summary()
+    lines = [
+        f"cruise {s['scenario']}: {'SUCCESS' if s['success'] else 'FAILED'} "
+        f"({s['end_reason']}, {s['cycles']} cycles, {s['duration']:.1f} s scene time)",
+        f"  r_rob {s['r_rob']:g} m, planner {res.options.planner}, seed {res.options.seed}",
+        f"  OOPs reached {s['arrivals']}, groups seen {len(res.groups_seen)}, "
+        f"final groups {len(res.final_groups)}"
+        + (f" (without admissible OOP: {', '.join(s['unobservable'])})"
+           if s["unobservable"] else ""),
+        f"  path length {s['path_length']:.2f} m, planning time {s['planning_time']:.2f} s "
+        f"over {s['plans']} plans, vertices {s['vertices']}",
+        f"  nearest person {s['min_distance']:.2f} m (D_thres {s['d_thres']:g} m), "
+        f"gaze-space entries {s['gaze_entries']}, target changes {s['tddm_changes']}",
+    ]
+    order = " -> ".join("+".join(a.group) for a in res.arrivals if a.visited)
+    lines.append(f"  visits: {order or '(none)'}")
+    for f in res.failures:
+        lines.append(f"  note t={f.time:.1f}s {f.kind} {'+'.join(f.group)}: {f.message}")
+    return "\n".join(lines)
+
+
+def dump(obj) -> str:  # noqa: ANN001
+    return json.dumps(obj, indent=1)
