@@ -63,7 +63,8 @@ class CruisePlanner:
     ``step(robot, people, t) -> ndarray of shape (k, 2) or None``: ``robot`` an ndarray
     (3,) = (x, y, heading), ``people`` an ndarray (n, 3), ``t`` seconds since the start;
     it returns the next sub-path to follow (world frame) or None when the tour is done.
-    The module is imported on first use so the bridge works without it (e.g. in tests).
+    The module is imported when the adapter is made (not when the bridge is imported), so
+    the bridge works without it (e.g. in tests) and a missing cruise is a clear error.
 
     Parameters
     ----------
@@ -73,7 +74,7 @@ class CruisePlanner:
 
     def __init__(self, scenario: Any) -> None:
         self.scenario = scenario
-        self._cruise: Any = None
+        self._cruise: Any = self._load()
         self._t0 = time.monotonic()
 
     def _load(self) -> Any:
@@ -88,8 +89,6 @@ class CruisePlanner:
 
     def __call__(self, robot: PoseSample, people: NDArray[np.float64]
                  ) -> NDArray[np.float64] | None:
-        if self._cruise is None:
-            self._cruise = self._load()
         pose = np.array([robot.x, robot.y, robot.heading])
         return self._cruise.step(pose, people, time.monotonic() - self._t0)
 
@@ -467,6 +466,8 @@ class Bridge:
         if robot is not None and fresh:
             worker.submit(robot, snap.people_array())
         fault = self._fault(now, snap, worker)
+        if fault is None and dt > self.safety.loop_timeout:
+            fault = f"setpoint loop stalled for {dt:.1f} s"
         if fault is not None:
             self._enter_stop(fault, now)
         if self.state == "starting" and self._engaged.is_set():

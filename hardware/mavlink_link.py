@@ -91,13 +91,18 @@ class TlogWriter:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._f = open(self.path, "ab")  # noqa: SIM115 - closed in close()
         self._lock = threading.Lock()
+        self._flushed = time.time()
 
     def write(self, buf: bytes, t: float | None = None) -> None:
         """Append one message's bytes."""
-        usec = int((time.time() if t is None else t) * 1e6) & ~3
+        now = time.time()
+        usec = int((now if t is None else t) * 1e6) & ~3
         with self._lock:
             if not self._f.closed:
                 self._f.write(struct.pack(">Q", usec) + bytes(buf))
+                if now - self._flushed > 0.1:  # a crashed run still leaves its log
+                    self._f.flush()
+                    self._flushed = now
 
     def flush(self) -> None:
         with self._lock:

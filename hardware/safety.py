@@ -37,15 +37,20 @@ class SafetyConfig:
         No heartbeat from the vehicle for this long: silent vehicle.
     hold_after : float
         Zero-velocity setpoints are streamed this long before HOLD is requested.
+    loop_timeout : float
+        Two setpoint-loop ticks further apart than this (the bridge process was
+        frozen or starved): the bridge's own watchdog stops the base.
     """
 
     planner_timeout: float = 2.0
     mocap_timeout: float = 0.5
     vehicle_timeout: float = 2.5
     hold_after: float = 0.3
+    loop_timeout: float = 0.5
 
     def __post_init__(self) -> None:
-        for name in ("planner_timeout", "mocap_timeout", "vehicle_timeout", "hold_after"):
+        for name in ("planner_timeout", "mocap_timeout", "vehicle_timeout", "hold_after",
+                     "loop_timeout"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise BridgeError(f"safety {name} must be a positive number of seconds")

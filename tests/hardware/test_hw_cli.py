@@ -1,0 +1,256 @@
+"""The ``bridge`` and ``sim-vehicle`` commands as processes (``python -m ompl_social.hardware``).
+
+Real processes on loopback: the bridge process is killed, frozen, interrupted and
+e-stopped while it drives the sim-vehicle process; the test watches the vehicle's true
+pose on its mocap stream and reads the bridge's tlog.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from hw_helpers import PoseObserver, free_udp_port, read_tlog, wait_until
+from ompl_social.hardware.cli import add_bridge_parser, add_sim_vehicle_parser
+from ompl_social.hardware.safety import EStop, KeyEStopListener
+
+HERE = Path(__file__).parent
+PLUGIN = f"{HERE / 'hw_planner_plugin.py'}:make_planner"
+GUID_TIMEOUT = 0.5
+STOP_EPS = 0.03
+
+
+def hw(*args: str, **kw) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "ompl_social.hardware", *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            stdin=subprocess.DEVNULL, **kw)
+
+
+def hw_run(*args: str, timeout: float = 30.0) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "ompl_social.hardware", *args],
+                          capture_output=True, text=True, timeout=timeout,
+                          stdin=subprocess.DEVNULL)
+
+
+def assert_one_line_error(res: subprocess.CompletedProcess, needle: str) -> None:
+    assert res.returncode == 2, res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert lines and lines[-1].startswith("ompl-social: error: ") and needle in lines[-1]
+    assert "Traceback" not in res.stderr
+
+
+class Rehearsal:
+    """sim-vehicle process + bridge process, driving along the scenario's x axis."""
+
+    def __init__(self, tmp_path: Path, waypoints: str = "5,1", extra: tuple = ()) -> None:
+        vport, mport = free_udp_port(), free_udp_port()
+        self.obs = PoseObserver()
+        self.tlog = tmp_path / "bridge.tlog"
+        self.sim = hw("sim-vehicle", "--listen", f"udpin:127.0.0.1:{vport}", "--scenario",
+                      "default", "--guid-timeout", str(GUID_TIMEOUT),
+                      "--mocap-to", f"127.0.0.1:{mport}",
+                      "--mocap-to", f"127.0.0.1:{self.obs.port}")
+        env = {**os.environ, "HW_TEST_WAYPOINTS": waypoints}
+        self.bridge = hw("bridge", "--connect", f"udpout:127.0.0.1:{vport}", "--mocap",
+                         f"udp:127.0.0.1:{mport}", "--scenario", "default", "--planner",
+                         PLUGIN, "--tlog", str(self.tlog), "--max-speed", "0.6",
+                         "--max-accel", "1.5", "--connect-timeout", "15", *extra, env=env)
+
+    def wait_driving(self) -> None:
+        ok = wait_until(lambda: self.obs.samples and self.obs.speed() > 0.3, 25.0)
+        if not ok:
+            self.bridge.kill()
+            pytest.fail(f"not driving: {self.bridge.communicate(timeout=5)}")
+
+    def stop_latency(self, t_fault: float, limit: float) -> float:
+        assert wait_until(lambda: self.obs.stopped_at(t_fault, eps=STOP_EPS) is not None,
+                          limit + 1.0), f"still moving at {self.obs.speed():.2f} m/s"
+        return self.obs.stopped_at(t_fault, eps=STOP_EPS) - t_fault
+
+    def close(self) -> None:
+        for p in (self.bridge, self.sim):
+            if p.poll() is None:
+                p.kill()
+            p.communicate(timeout=10)
+        self.obs.close()
+
+
+@pytest.fixture
+def rehearsal(tmp_path):
+    made: list[Rehearsal] = []
+
+    def make(**kw) -> Rehearsal:
+        made.append(Rehearsal(tmp_path, **kw))
+        return made[-1]
+
+    yield make
+    for r in made:
+        r.close()
+
+
+def hold_in_tlog(msgs) -> bool:
+    return any(m.get_type() == "COMMAND_LONG" and m.command == 176 and m.param2 == 4
+               for m in msgs) and any(m.get_type() == "COMMAND_ACK" and m.command == 176
+                                      and m.result == 0 for m in msgs)
+
+
+def test_bridge_frozen_then_resumed(rehearsal):
+    """The bridge process hangs (SIGSTOP): no setpoints reach the rover, which stops by
+    itself after GUID_TIMEOUT. When the bridge wakes up, its loop watchdog sees the stall
+    and stops the base (zero, HOLD) instead of driving on with fresh-looking inputs."""
+    r = rehearsal()
+    r.wait_driving()
+    t_fault = time.monotonic()
+    os.kill(r.bridge.pid, signal.SIGSTOP)
+    try:
+        lat = r.stop_latency(t_fault, GUID_TIMEOUT + 1.0)
+        assert lat < GUID_TIMEOUT + 1.0
+    finally:
+        os.kill(r.bridge.pid, signal.SIGCONT)
+    t_resume = time.monotonic()
+    time.sleep(1.5)
+    assert r.obs.since(t_resume)[:, 0].size > 10
+    assert r.obs.speed(1.2) < STOP_EPS  # never moved again
+    r.bridge.send_signal(signal.SIGINT)
+    out, err = r.bridge.communicate(timeout=10)
+    assert r.bridge.returncode == 1, err  # ended stopped by a fault
+    # whichever watchdog looks first after the wake-up: all of them have expired
+    final = err.strip().splitlines()[-1]
+    assert final.startswith("bridge: stopped (")
+    assert any(w in final for w in ("loop stalled", "mocap stale", "vehicle silent",
+                                    "planner silent")), final
+    msgs = read_tlog(r.tlog)
+    assert hold_in_tlog(msgs)
+    print(f"bridge frozen: rover stopped {lat:.2f} s later (GUID_TIMEOUT {GUID_TIMEOUT} s)")
+
+
+def test_bridge_killed_rover_stops_after_guid_timeout_and_tlog_survives(rehearsal):
+    r = rehearsal()
+    r.wait_driving()
+    time.sleep(1.0)
+    t_fault, t_wall = time.monotonic(), time.time()
+    r.bridge.kill()
+    lat = r.stop_latency(t_fault, GUID_TIMEOUT + 1.0)
+    assert lat < GUID_TIMEOUT + 1.0
+    msgs = read_tlog(r.tlog)  # written by a process that died without closing it
+    sps = [m for m in msgs if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED"]
+    assert len(sps) > 10 and max(m.vx for m in sps) > 0.3
+    assert t_wall - sps[-1]._timestamp < 0.5  # flushed as it goes
+
+
+def test_ctrl_c_leaves_the_base_stopped_in_hold(rehearsal):
+    r = rehearsal()
+    r.wait_driving()
+    t_fault = time.monotonic()
+    r.bridge.send_signal(signal.SIGINT)
+    lat = r.stop_latency(t_fault, 1.0)
+    out, err = r.bridge.communicate(timeout=10)
+    assert lat < 1.0
+    assert r.bridge.returncode == 130
+    assert "bridge: stopped (interrupted)" in err and "Traceback" not in err
+    msgs = read_tlog(r.tlog)
+    assert hold_in_tlog(msgs)
+    last = [m for m in msgs if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED"][-3:]
+    assert all(m.vx == 0.0 and m.yaw_rate == 0.0 for m in last)
+    print(f"Ctrl-C: base stopped {lat:.2f} s after SIGINT")
+
+
+def test_sigusr1_emergency_stop(rehearsal):
+    r = rehearsal(extra=("--duration", "30"))
+    r.wait_driving()
+    t_fault = time.monotonic()
+    r.bridge.send_signal(signal.SIGUSR1)
+    lat = r.stop_latency(t_fault, 1.0)
+    assert lat < 1.0
+    time.sleep(0.5)
+    assert r.bridge.poll() is None  # latched stop, bridge still running and reporting
+    r.bridge.send_signal(signal.SIGTERM)
+    out, err = r.bridge.communicate(timeout=10)
+    assert r.bridge.returncode == 1, err
+    assert "e-stop (signal SIGUSR1)" in err
+    assert hold_in_tlog(read_tlog(r.tlog))
+    print(f"SIGUSR1 e-stop: base stopped {lat:.2f} s later")
+
+
+def test_dry_run_on_replayed_poses_sends_nothing(tmp_path):
+    f = tmp_path / "poses.csv"
+    rows = ["t,name,x,y,yaw"] + [f"{0.05 * i:.2f},robot,1.0,1.0,0.0" for i in range(80)]
+    f.write_text("\n".join(rows) + "\n")
+    env_wp = {**os.environ, "HW_TEST_WAYPOINTS": "3,1"}
+    res = subprocess.run([sys.executable, "-m", "ompl_social.hardware", "bridge", "--dry-run",
+                          "--mocap", f"replay:{f}", "--scenario", "default", "--planner",
+                          PLUGIN, "--duration", "2.5"], capture_output=True, text=True,
+                         timeout=30, env=env_wp, cwd=tmp_path, stdin=subprocess.DEVNULL)
+    assert res.returncode == 0, res.stderr
+    status = [ln for ln in res.stderr.splitlines() if ln.startswith("[dry-run]")]
+    assert status and "driving" in status[-1]
+    assert " v 0.50 " in res.stderr  # it computed a forward setpoint at the speed clamp
+    assert not (tmp_path / "runs").exists()  # no link, no tlog
+
+
+@pytest.mark.parametrize(("args", "needle"), [
+    (["--connect", "udp//1.2.3.4", "--mocap", "udp:127.0.0.1:0", "--scenario", "default",
+      "--planner", PLUGIN], "connection 'udp//1.2.3.4'"),
+    (["--connect", "udpout:127.0.0.1:9", "--mocap", "kinect:1", "--scenario", "default",
+      "--planner", PLUGIN], "mocap source 'kinect:1'"),
+    (["--connect", "udpout:127.0.0.1:9", "--mocap", "udp:127.0.0.1:0", "--scenario",
+      "nosuch", "--planner", PLUGIN], "not a built-in scenario"),
+    (["--mocap", "udp:127.0.0.1:0", "--scenario", "default", "--planner", PLUGIN],
+     "--connect URL is required"),
+    (["--connect", "udpout:127.0.0.1:9", "--mocap", "udp:127.0.0.1:0", "--scenario",
+      "default", "--planner", "missing.py:f"], "--planner"),
+])
+def test_bad_input_is_one_line(args, needle):
+    assert_one_line_error(hw_run("bridge", *args), needle)
+
+
+def test_no_vehicle_is_one_line(tmp_path):
+    res = hw_run("bridge", "--connect", f"udpout:127.0.0.1:{free_udp_port()}", "--mocap",
+                 "udp:127.0.0.1:0", "--scenario", "default", "--planner", PLUGIN,
+                 "--connect-timeout", "0.5", "--tlog", str(tmp_path / "x.tlog"))
+    assert_one_line_error(res, "no vehicle heartbeat")
+
+
+def test_no_robot_pose_is_one_line(tmp_path):
+    port = free_udp_port()
+    sim = hw("sim-vehicle", "--listen", f"udpin:127.0.0.1:{port}", "--mocap-to",
+             f"127.0.0.1:{free_udp_port()}")
+    try:
+        res = hw_run("bridge", "--connect", f"udpout:127.0.0.1:{port}", "--mocap",
+                     "udp:127.0.0.1:0", "--scenario", "default", "--planner", PLUGIN,
+                     "--tlog", str(tmp_path / "x.tlog"))
+        assert_one_line_error(res, "no pose of the robot body 'robot'")
+    finally:
+        sim.terminate()
+        sim.communicate(timeout=10)
+    assert sim.returncode == 0
+
+
+def test_sim_vehicle_bad_listen_url():
+    assert_one_line_error(hw_run("sim-vehicle", "--listen", "serial"), "connection 'serial'")
+
+
+def test_subparsers_plug_into_any_cli():
+    parser = argparse.ArgumentParser(prog="ompl-social")
+    sub = parser.add_subparsers(dest="command")
+    add_bridge_parser(sub)
+    add_sim_vehicle_parser(sub)
+    a = parser.parse_args(["bridge", "--connect", "udpin:0.0.0.0:14550", "--mocap",
+                           "vicon:10.0.0.5", "--scenario", "default", "--dry-run"])
+    assert callable(a.func) and a.dry_run and a.mocap == "vicon:10.0.0.5"
+    b = parser.parse_args(["sim-vehicle", "--listen", "udpin:127.0.0.1:14551"])
+    assert callable(b.func) and b.func is not a.func
+
+
+def test_key_estop_listener_trips_on_e():
+    estop = EStop()
+    KeyEStopListener(estop, io.StringIO("hello\n\ne\n"))
+    assert wait_until(lambda: estop.tripped, 1.0)
+    assert estop.reason == "key on the console"
