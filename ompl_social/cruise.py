@@ -141,7 +141,8 @@ class CruiseOptions:
     max_plan_failures : int
         A group whose planning fails this many times is given up (recorded).
     gaze_tolerance : float
-        Depth (m) inside a gaze disc that counts as an entry.
+        Depth (m) inside a gaze disc that counts as an entry (the robot moving into or
+        deeper into it; a group forming around the standing robot is not an entry).
     tour_time : float
         Time limit of the TSP solver for more than 8 groups, s.
     """
@@ -268,11 +269,14 @@ def make_planner(name: str = "VMDRRTstar", time: float = 0.1, **plan_kw: Any) ->
     return plan
 
 
-def escape_point(scene: Any, start: NDArray[np.float64], max_step: float = 1.0
+def escape_point(scene: Any, start: NDArray[np.float64], max_step: float = 4.0
                  ) -> NDArray[np.float64] | None:
     """``start`` if it is free in ``scene`` (a PlanningScene), else the nearest free point.
 
-    Searches 32 directions at steps of 2.5 cm up to ``max_step`` and returns the closest
+    The robot can be in a forbidden set without having moved into it: on the gaze circle
+    of the group it just visited (inside the robot-radius margin), or inside the gaze space
+    of a group that formed around it. Searches 32 directions at steps of 2.5 cm up to
+    ``max_step`` and returns the closest
     point that is free and whose straight segment from ``start`` keeps the robot's centre
     out of every raw gaze disc it is not already in; None when there is none.
     """
@@ -621,10 +625,14 @@ class _Recorder:
             self.nearest.append(float(d.min()))
         else:
             self.nearest.append(math.inf)
+        prev = self.robot[-2][:2] if len(self.robot) > 1 else pose[:2]
         for key, members, radius in gaze:
             centre = gaze_centre(poses[members], params)
             depth = radius - float(np.hypot(*(pose[:2] - centre)))
-            if depth > tol:
+            # an entry is the robot moving into (or deeper into) a gaze space; a group that
+            # forms around a standing robot, or the robot leaving one, is not
+            was = radius - float(np.hypot(*(prev - centre)))
+            if depth > tol and depth > was + 1e-9:
                 if not self.gaze_entries or self.gaze_entries[-1][1] != key \
                         or t - self.gaze_entries[-1][0] > 1.0:
                     self.gaze_entries.append((round(t, 4), key, round(depth, 4)))
