@@ -131,6 +131,7 @@ class PlanningScene:
     gaze_tol: float = 1e-3
     clear_res: float = 0.1
     obstacles: tuple[Any, ...] = ()
+    labels: tuple[int, ...] = ()
     _clear: list[float] = field(default_factory=list, repr=False)
     _cnx: int = 0
     _cny: int = 0
@@ -162,11 +163,13 @@ class PlanningScene:
             ids=sc.ids if len(sc.ids) == len(analysis.poses) else
             tuple(f"person {i}" for i in range(len(analysis.poses))),
             gaze=gaze, field=analysis.field, params=analysis.params, target=target,
-            oops=oops, cost_grid=cost_grid, gaze_tol=gaze_tol, clear_res=clear_res)
+            oops=oops, cost_grid=cost_grid, gaze_tol=gaze_tol, clear_res=clear_res,
+            labels=tuple(int(v) for v in analysis.labels))
 
     @classmethod
     def _build(cls, *, bounds, robot_radius, obstacles, people, ids, gaze, field, params,
-               target, oops, cost_grid, gaze_tol, clear_res) -> PlanningScene:  # noqa: ANN001
+               target, oops, cost_grid, gaze_tol, clear_res,
+               labels=()) -> PlanningScene:  # noqa: ANN001
         rr = robot_radius
         discs: list[tuple[float, float, float]] = []
         dl: list[str] = []
@@ -193,7 +196,7 @@ class PlanningScene:
                     polygons=tuple(polys), polygon_labels=tuple(pl), people=people, gaze=gaze,
                     field=field, params=params, target=target, oops=oops,
                     cost_grid=cost_grid, gaze_tol=gaze_tol, clear_res=clear_res,
-                    obstacles=tuple(obstacles))
+                    obstacles=tuple(obstacles), labels=tuple(labels))
         object.__setattr__(scene, "_polys", tuple(_poly_edges(v) for v, _ in polys))
         scene._build_clearance_grid()
         return scene
@@ -211,7 +214,7 @@ class PlanningScene:
             bounds=self.bounds, robot_radius=self.robot_radius, obstacles=self.obstacles,
             people=self.people, ids=ids, gaze=self.gaze, field=self.field, params=self.params,
             target=target, oops=self.oops, cost_grid=self.cost_grid, gaze_tol=self.gaze_tol,
-            clear_res=self.clear_res)
+            clear_res=self.clear_res, labels=self.labels)
 
     def _build_clearance_grid(self) -> None:
         xmin, ymin, xmax, ymax = self.bounds
@@ -341,14 +344,21 @@ class PlanningScene:
         return None
 
     # --- reports ---------------------------------------------------------------------
-    def min_person_distance(self, path: ArrayLike) -> float:
-        """Smallest distance from the polyline ``path`` (k, 2) to any person (m)."""
+    def min_person_distance(self, path: ArrayLike, others_only: bool = False) -> float:
+        """Smallest distance from the polyline ``path`` (k, 2) to any person (m).
+
+        With ``others_only``, members of the target group (whom the robot approaches on
+        purpose) are left out.
+        """
         p = np.asarray(path, dtype=float).reshape(-1, 2)
-        if len(self.people) == 0:
+        people = self.people
+        if others_only and self.target is not None and len(self.labels) == len(people):
+            people = people[np.asarray(self.labels) != self.target]
+        if len(people) == 0:
             return math.inf
         if len(p) == 1:
-            return float(np.min(np.hypot(*(self.people - p[0]).T)))
-        d = segment_point_distance(p[None, :-1], p[None, 1:], self.people[:, None, :])
+            return float(np.min(np.hypot(*(people - p[0]).T)))
+        d = segment_point_distance(p[None, :-1], p[None, 1:], people[:, None, :])
         return float(d.min())
 
     def length_in_gaze(self, path: ArrayLike, include_target: bool = False,
@@ -750,6 +760,7 @@ class PlanResult:
     seed: int
     start: FloatArray = field(default_factory=lambda: np.zeros(2))
     min_person_distance: float = math.nan
+    min_other_distance: float = math.nan
     gaze_length: float = 0.0
     tree: tuple[FloatArray, FloatArray] | None = None
 
@@ -776,6 +787,7 @@ class PlanResult:
             "length": self.length, "solve_time": self.solve_time,
             "first_solution_time": self.first_solution_time, "vertices": self.vertices,
             "iterations": self.iterations, "min_person_distance": self.min_person_distance,
+            "min_other_distance": self.min_other_distance,
             "gaze_length": self.gaze_length, "path": self.path.tolist(),
         }
 
@@ -979,6 +991,7 @@ def plan_path(scene: PlanningScene | SceneAnalysis, start: ArrayLike, goal: Arra
         first_solution_time=first, vertices=int(nv), iterations=iters, status=sname,
         planner=name, goal=np.array([gx, gy]), goal_group=scene.target, seed=int(seed),
         start=np.array([sx, sy]), min_person_distance=scene.min_person_distance(path),
+        min_other_distance=scene.min_person_distance(path, others_only=True),
         gaze_length=scene.length_in_gaze(path), tree=tree)
 
 
