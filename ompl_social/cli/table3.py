@@ -1,0 +1,59 @@
+"""``ompl-social table3``: the paper's Table III (planner inside the cruise), measured here."""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+from ..errors import OmplSocialError
+from .cruise import add_cruise_options, options_from_args
+from .table2 import check_common, progress_bar, write_outputs
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    from ..tables import TABLE3_PLANNERS
+
+    p = sub.add_parser("table3", help="compare planners inside the cruise",
+                       description="Cruise SCENARIO TRIALS times with each planner and write "
+                       "DIR/table3.md (time, path length, nodes: mean ± std) and "
+                       "DIR/table3.csv.")
+    p.add_argument("--scenario", default="fig14", help="scenario (default fig14)")
+    p.add_argument("--planners", nargs="+", default=list(TABLE3_PLANNERS), metavar="NAME",
+                   help=f"default: {' '.join(TABLE3_PLANNERS)}")
+    p.add_argument("--trials", type=int, default=10, help="cruises per planner (default 10)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="worker processes (default: CPUs, at most 4)")
+    p.add_argument("--r-rob", type=float, default=1.9, metavar="R", help="default 1.9 m")
+    p.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
+    add_cruise_options(p)
+    p.add_argument("--out", metavar="DIR", required=True, help="output folder")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..planning import resolve_planner_name
+    from ..scenario import load_scenario
+    from ..tables import table3, table3_markdown, trials_csv
+
+    workers = check_common(args)
+    load_scenario(args.scenario)
+    planners = [resolve_planner_name(p) for p in args.planners]
+    if not args.r_rob > 0:
+        raise OmplSocialError(f"--r-rob must be > 0, got {args.r_rob:g}")
+    opts = options_from_args(args, planner=planners[0])
+    update, close = progress_bar(args.trials * len(planners), "table3")
+    try:
+        trials = table3(args.scenario, planners, args.trials, args.r_rob, opts, workers,
+                        update)
+    finally:
+        close()
+    md = table3_markdown(trials)
+    header = (f"Table III, measured: cruise on {args.scenario} at r_rob = {args.r_rob:g} m, "
+              f"{args.trials} seeds per planner ({args.seed}..{args.seed + args.trials - 1}), "
+              f"{opts.plan_iterations or opts.plan_time} "
+              f"{'iterations' if opts.plan_iterations else 's'} per plan. Time = wall time "
+              "of all planner calls of one cruise; Node = planner vertices summed over it.")
+    write_outputs(args.out, "table3", md, trials_csv(trials), header)
+    print(md)
+    print(f"wrote {os.path.join(args.out, 'table3.md')} and table3.csv")
+    return 0
