@@ -1,1 +1,57 @@
-"""Hardware bridge: pose sources and MAVLink setpoints (installed as ``ompl_social.hardware``)."""
+"""Hardware bridge: pose sources and MAVLink setpoints (installed as ``ompl_social.hardware``).
+
+Modules: :mod:`.poses` (pose sources, frame conventions, sample validation),
+:mod:`.mavlink_link` (connection, heartbeat, commands with ACKs, tlog), :mod:`.tracker`
+(pure pursuit, clamps, geofence), :mod:`.safety` (watchdog settings, latched e-stop),
+:mod:`.bridge` (the fixed-rate loop), :mod:`.sim_vehicle` (ArduPilot-Rover-like
+emulator) and :mod:`.cli` (the ``bridge`` and ``sim-vehicle`` subcommands). See
+``hardware/README.md``.
+"""
+
+from .bridge import Bridge, BridgeConfig, BridgeStatus, CruisePlanner, Planner
+from .errors import BridgeError
+from .mavlink_link import MavlinkLink, TlogWriter
+from .poses import (
+    FrameConvention,
+    MotionCapturePoseSource,
+    PoseSample,
+    PoseSnapshot,
+    PoseSource,
+    ReplayPoseSource,
+    SampleValidator,
+    UdpPoseSource,
+    open_pose_source,
+)
+from .safety import EStop, SafetyConfig, UdpEStopListener
+from .sim_vehicle import SimVehicle, SimVehicleConfig
+from .tracker import Geofence, Setpoint, SetpointShaper, TrackerConfig, pure_pursuit
+
+__all__ = [
+    "Bridge",
+    "BridgeConfig",
+    "BridgeError",
+    "BridgeStatus",
+    "CruisePlanner",
+    "EStop",
+    "FrameConvention",
+    "Geofence",
+    "MavlinkLink",
+    "MotionCapturePoseSource",
+    "Planner",
+    "PoseSample",
+    "PoseSnapshot",
+    "PoseSource",
+    "ReplayPoseSource",
+    "SafetyConfig",
+    "SampleValidator",
+    "Setpoint",
+    "SetpointShaper",
+    "SimVehicle",
+    "SimVehicleConfig",
+    "TlogWriter",
+    "TrackerConfig",
+    "UdpEStopListener",
+    "UdpPoseSource",
+    "open_pose_source",
+    "pure_pursuit",
+]

@@ -87,6 +87,8 @@ def add_bridge_parser(subparsers: Any) -> argparse.ArgumentParser:
                    "default: the online cruise (ompl_social.cruise)")
     p.add_argument("--connect-timeout", type=float, default=10.0,
                    help="s to wait for the vehicle's heartbeat (default 10)")
+    p.add_argument("--pose-timeout", type=float, default=5.0,
+                   help="s to wait for the first robot pose (default 5)")
     p.add_argument("--no-arm", action="store_true", help="do not arm (vehicle armed by hand)")
     p.add_argument("--duration", type=float, default=None, help="stop after this many s")
     p.add_argument("--quiet", action="store_true", help="no live status line")
@@ -163,7 +165,7 @@ def run_bridge(args: argparse.Namespace) -> int:
                           vehicle_timeout=args.vehicle_timeout)
     config = BridgeConfig(rate_hz=args.rate, autopilot=args.autopilot, dry_run=args.dry_run,
                           arm=not args.no_arm, forward_pose=args.forward_pose,
-                          connect_timeout=args.connect_timeout)
+                          connect_timeout=args.connect_timeout, pose_timeout=args.pose_timeout)
     frame = FrameConvention(axes=args.frame, units=args.units)
     estop = EStop()
     closers: list[Any] = []

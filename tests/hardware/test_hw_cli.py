@@ -225,8 +225,8 @@ def test_no_robot_pose_is_one_line(tmp_path):
     try:
         res = hw_run("bridge", "--connect", f"udpout:127.0.0.1:{port}", "--mocap",
                      "udp:127.0.0.1:0", "--scenario", "default", "--planner", PLUGIN,
-                     "--tlog", str(tmp_path / "x.tlog"))
-        assert_one_line_error(res, "no pose of the robot body 'robot'")
+                     "--tlog", str(tmp_path / "x.tlog"), "--pose-timeout", "1")
+        assert_one_line_error(res, "no pose of the robot body 'robot' within 1 s")
     finally:
         sim.terminate()
         sim.communicate(timeout=10)

@@ -63,8 +63,8 @@ class Rig:
         self.error: BaseException | None = None
         self._thread: threading.Thread | None = None
 
-    def start(self, planner, duration: float = 30.0, **bridge_kw) -> Bridge:
-        self.bridge = Bridge(self.link, self.source, planner, bounds=BOUNDS, tracker=TRACKER,
+    def start(self, planner, duration: float = 30.0, bounds=BOUNDS, **bridge_kw) -> Bridge:
+        self.bridge = Bridge(self.link, self.source, planner, bounds=bounds, tracker=TRACKER,
                              safety=SAFETY, estop=self.estop,
                              config=BridgeConfig(connect_timeout=15.0, **bridge_kw))
 
@@ -264,15 +264,16 @@ def test_setpoint_leaving_the_geofence_is_replaced_by_a_stop(rig):
     """The planner asks for a point outside the map. Each setpoint that would leave the
     fence (within its 1 s horizon) goes out as a stop instead, so the base creeps up to
     the fence and comes to rest inside it; it never crosses the margin."""
-    rig.start(StraightLinePlanner([(8.0, 1.0)]))
+    bounds = (0.0, 0.0, 3.5, 6.0)
+    rig.start(StraightLinePlanner([(8.0, 1.0)]), bounds=bounds)
     rig.wait_driving()
     assert wait_until(lambda: rig.bridge.fence_stops > 0, 15.0)
     t_first = time.monotonic()
     lat = stop_latency(rig, t_first, 5.0)
     time.sleep(0.5)
     traj = rig.obs.since(0.0)
-    assert traj[:, 1].max() < BOUNDS[2] - 0.2  # never crossed the 0.2 m margin
-    assert traj[-1, 1] > BOUNDS[2] - 1.0  # and got close to it
+    assert traj[:, 1].max() < bounds[2] - 0.2  # never crossed the 0.2 m margin
+    assert traj[-1, 1] > bounds[2] - 1.0  # and got close to it
     assert rig.bridge.state == "driving"  # a fence stop is per setpoint, not a fault
     msgs = rig.messages()
     sps = setpoints(msgs)
@@ -283,7 +284,7 @@ def test_setpoint_leaving_the_geofence_is_replaced_by_a_stop(rig):
     assert late and all(m.vx == 0.0 for m in late)
     assert_clean_stream(msgs)
     print(f"geofence: at rest {lat:.2f} s after the first refused setpoint, "
-          f"max x {traj[:, 1].max():.2f} (fence {BOUNDS[2] - 0.2})")
+          f"max x {traj[:, 1].max():.2f} (fence {bounds[2] - 0.2})")
 
 
 def test_udp_emergency_stop_is_latched(rig):
