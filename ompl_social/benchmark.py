@@ -165,15 +165,22 @@ def _run_in_process(query: BenchQuery, scene: Any, planners: Sequence[str], runs
     for pe in exp.planners:
         for r in pe.runs:
             d = r.to_dict()
-            d["planner"] = pe.name.removeprefix("geometric_")
+            d["planner"] = _registry_name(pe.name)
             out.append(d)
     for p in ours.values():
         if isinstance(p, VMDRRTstar):
             p.release()
+    ours.clear()
     bm.clearPlanners()
-    del bm, exp, planners_exp, ours, post, ss, si
+    bm = exp = planners_exp = None
     gc.collect()
     return out
+
+
+def _registry_name(ompl_name: str) -> str:
+    """Registry name of a benchmarked planner (BITstar calls itself kBITstar in k-NN mode)."""
+    n = ompl_name.removeprefix("geometric_")
+    return "BITstar" if n == "kBITstar" else n
 
 
 def _merge_logs(main: str, extra: str) -> None:

@@ -70,7 +70,8 @@ def format_throughput(m: dict[str, Any]) -> str:
     lines = [
         f"throughput on {m['scenario']} (robot -> G{q.group + 1}'s OOP), {m['time']:g} s, "
         f"seed {m['seed']}, same validity checker and motion validator:",
-        f"  VMDRRTstar              {r['vmd']:9.0f} iterations/s (VMD cost {m['costs']['vmd']:.1f})",
+        f"  VMDRRTstar              {r['vmd']:9.0f} iterations/s "
+        f"(VMD cost {m['costs']['vmd']:.1f})",
         f"  RRTstar, same settings  {r['same']:9.0f} iterations/s (VMD cost of its path "
         f"{m['costs']['same']:.1f})",
         f"  RRTstar, OMPL defaults  {r['default']:9.0f} iterations/s (VMD cost of its path "
