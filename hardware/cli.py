@@ -73,6 +73,9 @@ def add_bridge_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--max-yaw-rate", type=float, default=1.0, help="rad/s (default 1.0)")
     p.add_argument("--max-accel", type=float, default=0.5, help="m/s^2 (default 0.5)")
     p.add_argument("--mocap-timeout", type=float, default=0.5, help="s (default 0.5)")
+    p.add_argument("--mocap-max-age", type=float, default=0.5,
+                   help="reject UDP/replay samples stamped older than this, s (sender and "
+                   "bridge share a clock); 0 disables (default 0.5)")
     p.add_argument("--planner-timeout", type=float, default=2.0, help="s (default 2)")
     p.add_argument("--vehicle-timeout", type=float, default=2.5, help="s (default 2.5)")
     p.add_argument("--fence-margin", type=float, default=0.2, help="m from the map bounds")
@@ -150,7 +153,7 @@ def run_bridge(args: argparse.Namespace) -> int:
     """``bridge`` entry point: 0 done / duration over, 1 stopped by a fault, 130 Ctrl-C."""
     from .bridge import Bridge, BridgeConfig, format_status
     from .mavlink_link import MavlinkLink
-    from .poses import FrameConvention, open_pose_source
+    from .poses import MOCAP_BACKENDS, FrameConvention, SampleValidator, open_pose_source
     from .safety import EStop, KeyEStopListener, SafetyConfig, UdpEStopListener
     from .tracker import TrackerConfig
 
@@ -182,7 +185,11 @@ def run_bridge(args: argparse.Namespace) -> int:
         old.append((signal.SIGUSR1, estop.install_signal(signal.SIGUSR1)))
         old.append((signal.SIGTERM, signal.signal(signal.SIGTERM, on_term)))
     try:
-        source = open_pose_source(args.mocap, robot=args.robot_body, frame=frame)
+        validator = None
+        if args.mocap.split(":", 1)[0] not in MOCAP_BACKENDS:
+            validator = SampleValidator(max_age=args.mocap_max_age or None)
+        source = open_pose_source(args.mocap, robot=args.robot_body, frame=frame,
+                                  validator=validator)
         closers.append(source)
         source.start()
         link = None

@@ -147,7 +147,7 @@ def test_cruise_to_waypoints_through_mavproxy(rig):
     wps = [(2.5, 1.0), (2.5, 2.5), (1.2, 2.5)]
     planner = StraightLinePlanner(wps, tol=0.25)
     t0 = time.time()
-    rig.start(planner)
+    rig.start(planner, forward_pose=True)
     final = rig.join(40.0)
     assert final.state == "done", final
     traj = rig.obs.since(0.0)
@@ -165,6 +165,11 @@ def test_cruise_to_waypoints_through_mavproxy(rig):
     assert np.median(np.diff(ts)) == pytest.approx(0.1, abs=0.03)
     ours = [m._timestamp for m in hbs if m.get_srcComponent() == 191]
     assert np.median(np.diff(ours)) == pytest.approx(1.0, abs=0.15)
+    # the mocap pose forwarded to the vehicle in NED, >= 4 Hz
+    vis = [m for m in msgs if m.get_type() == "VISION_POSITION_ESTIMATE"]
+    assert len(vis) / (vis[-1]._timestamp - vis[0]._timestamp) > 4.0
+    assert vis[0].yaw == pytest.approx(math.pi / 2, abs=0.05)  # started facing east
+    assert (vis[-1].x, vis[-1].y) == pytest.approx((traj[-1, 2], traj[-1, 1]), abs=0.1)  # n=y
     # GUIDED then arm were acknowledged
     acks = [(m.command, m.result) for m in msgs if m.get_type() == "COMMAND_ACK"]
     assert acks[:2] == [(176, 0), (400, 0)]

@@ -8,6 +8,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hw_helpers import PoseObserver, free_udp_port, read_tlog, wait_until
 from ompl_social.hardware.errors import BridgeError
@@ -190,3 +191,29 @@ def test_tlog_has_both_directions_and_mavlogdump_reads_it(rig):
                           capture_output=True, text=True, timeout=60)
     assert dump.returncode == 0, dump.stderr
     assert "COMMAND_ACK {command : 176, result : 0" in dump.stdout
+
+
+def test_bridge_reports_a_vehicle_that_refuses_to_arm(tmp_path):
+    """Pre-arm failure: the bridge never drives, leaves the base stopped, and says why."""
+    from ompl_social.hardware.bridge import Bridge
+    from ompl_social.hardware.poses import UdpPoseSource
+
+    port = free_udp_port()
+    src = UdpPoseSource("127.0.0.1", 0).start()
+    sim = SimVehicle(SimVehicleConfig(listen=f"udpin:127.0.0.1:{port}", prearm_ok=False,
+                                      mocap_to=(("127.0.0.1", src.port),))).start()
+    link = MavlinkLink(f"udpout:127.0.0.1:{port}", tlog=tmp_path / "r.tlog")
+    try:
+        bridge = Bridge(link, src, lambda robot, people: np.array([[3.0, 0.0]]),
+                        bounds=(-5, -5, 5, 5))
+        with pytest.raises(BridgeError, match="vehicle refused arming: MAV_RESULT_FAILED"):
+            bridge.run(duration=10.0)
+        assert bridge.state == "stopped" and sim.speed == 0.0 and not sim.armed
+        link.tlog.flush()
+        sps = [m for m in read_tlog(tmp_path / "r.tlog")
+               if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED"]
+        assert sps and all(m.vx == 0.0 for m in sps)
+    finally:
+        link.close()
+        sim.stop()
+        src.close()
