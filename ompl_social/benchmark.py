@@ -44,8 +44,8 @@ BENCH_PLANNERS = ("RRT", "RRTstar", "InformedRRTstar", "BITstar", "VMDRRTstar",
 #: Planners run in their own process (they keep memory / leak at exit).
 ISOLATED = frozenset({"BITstar"})
 
-SOCIAL_PROPS = ("vmd cost REAL", "min person distance REAL", "gaze length REAL",
-                "social success BOOLEAN")
+SOCIAL_PROPS = ("vmd cost REAL", "min person distance REAL", "min other distance REAL",
+                "gaze length REAL", "social success BOOLEAN")
 
 
 @dataclass(frozen=True)
@@ -82,12 +82,15 @@ def bench_query(scenario: str, group: int | None = None) -> tuple[BenchQuery, An
 def _social(scene: Any, path: np.ndarray | None, cost_model: Any) -> dict[str, str]:
     if path is None or len(path) < 2:
         return {"vmd cost REAL": "nan", "min person distance REAL": "nan",
-                "gaze length REAL": "nan", "social success BOOLEAN": "0"}
+                "min other distance REAL": "nan", "gaze length REAL": "nan",
+                "social success BOOLEAN": "0"}
     cost = cost_model.path_cost(path)
     dmin = scene.min_person_distance(path)
     gaze = scene.length_in_gaze(path)
     ok = gaze == 0.0 and dmin >= scene.params.d_thres
+    other = scene.min_person_distance(path, others_only=True)
     return {"vmd cost REAL": f"{cost:.6g}", "min person distance REAL": f"{dmin:.6g}",
+            "min other distance REAL": f"{other:.6g}",
             "gaze length REAL": f"{gaze:.6g}", "social success BOOLEAN": "1" if ok else "0"}
 
 
@@ -312,15 +315,18 @@ def format_table(results: dict[str, list[dict]], queries: dict[str, BenchQuery],
              f"{runs} runs per planner, {time:g} s per run; mean ± std over solved runs. "
              "Time is OMPL's solve time (anytime planners use the whole budget); VMD cost "
              "is eqs 20-24 (DESIGN.md 5) of the returned path whatever the planner "
-             "optimised; gaze = path length inside other groups' gaze spaces; success = "
+             "optimised; min dist to others leaves out the target group's members (whom the "
+             "robot approaches on purpose); gaze = path length inside other groups' gaze "
+             "spaces; success = "
              "exact solution, no gaze entry, never closer than D_thres to a person.", ""]
     for scen, recs in results.items():
         q = queries[scen]
         lines += [f"## {scen}: robot ({q.start[0]:.2f}, {q.start[1]:.2f}) -> G{q.group + 1}'s "
                   f"OOP ({q.goal[0]:.2f}, {q.goal[1]:.2f})", "",
                   "| Algorithm | Time (s) | Path Length (m) | Node | VMD cost | "
-                  "Min dist to person (m) | Gaze length (m) | Solved | Success |",
-                  "|---|---|---|---|---|---|---|---|---|"]
+                  "Min dist to person (m) | Min dist to others (m) | Gaze length (m) | "
+                  "Solved | Success |",
+                  "|---|---|---|---|---|---|---|---|---|---|"]
         order: list[str] = []
         for r in recs:
             if r["planner"] not in order:
@@ -335,6 +341,7 @@ def format_table(results: dict[str, list[dict]], queries: dict[str, BenchQuery],
                 f"| {_ms([_f(r, 'graph states INTEGER') for r in solved], '{:.0f}')} "
                 f"| {_ms([_f(r, 'vmd cost REAL') for r in solved], '{:.1f}')} "
                 f"| {_ms([_f(r, 'min person distance REAL') for r in solved])} "
+                f"| {_ms([_f(r, 'min other distance REAL') for r in solved])} "
                 f"| {_ms([_f(r, 'gaze length REAL') for r in solved])} "
                 f"| {len(solved)}/{len(rs)} "
                 f"| {sum(_f(r, 'social success BOOLEAN') == 1 for r in rs)}/{len(rs)} |")

@@ -27,7 +27,6 @@ OMPL glue (DESIGN.md section 5, measured with the OMPL 2.0.1 nanobind bindings):
 from __future__ import annotations
 
 import contextlib
-import gc
 import logging
 import math
 import time as _time
@@ -981,7 +980,6 @@ def plan_path(scene: PlanningScene | SceneAnalysis, start: ArrayLike, goal: Arra
             p.release()
         ss.clear()
         del ss, p, length_obj, si
-        gc.collect()
     vmd = VMDCostModel.for_scene(scene, spacing)
     terms = vmd.path_terms(path)
     first = state["t_first"] - t0 if not math.isnan(state["t_first"]) else math.nan
