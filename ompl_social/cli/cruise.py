@@ -112,7 +112,7 @@ def run(args: argparse.Namespace) -> int:
         from ..plotting_cruise import cruise_animation
 
         try:
-            n = cruise_animation(sc, res, args.gif, frame_dt=max(1.0, res.duration / 90))
+            n = cruise_animation(sc, res, args.gif, frame_dt=max(1.0, res.duration / 40))
         except OSError as exc:
             raise OmplSocialError(f"cannot write {args.gif}: {exc.strerror}") from None
         print(f"wrote {args.gif} ({n} frames)")
