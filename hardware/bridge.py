@@ -107,8 +107,9 @@ class BridgeConfig:
         Compute everything, send nothing (no MAVLink link is needed).
     arm : bool
         Arm the vehicle after the mode change.
-    forward_pose : bool
-        Send the robot's mocap pose as VISION_POSITION_ESTIMATE every tick.
+    forward_pose : {None, "vision", "odometry"}
+        Send the robot's mocap pose to the vehicle every tick as
+        VISION_POSITION_ESTIMATE or ODOMETRY (None: do not).
     connect_timeout, pose_timeout : float
         Seconds to wait for the vehicle's heartbeat / the first robot pose.
     px4_prestream : float
@@ -123,7 +124,7 @@ class BridgeConfig:
     autopilot: str = "auto"
     dry_run: bool = False
     arm: bool = True
-    forward_pose: bool = False
+    forward_pose: str | None = None
     connect_timeout: float = 10.0
     pose_timeout: float = 5.0
     px4_prestream: float = 1.5
@@ -138,6 +139,8 @@ class BridgeConfig:
         for name in ("connect_timeout", "pose_timeout", "command_timeout"):
             if not getattr(self, name) > 0:
                 raise BridgeError(f"{name} must be positive")
+        if self.forward_pose not in (None, "vision", "odometry"):
+            raise BridgeError(f"forward_pose {self.forward_pose!r}: expected vision or odometry")
         if not self.px4_prestream > 1.0:
             raise BridgeError("px4_prestream must exceed 1 s (PX4 rejects OFFBOARD otherwise)")
 
@@ -496,7 +499,10 @@ class Bridge:
             self._stream_started = now
         self._send(sp)
         if link is not None and self.config.forward_pose and robot is not None and fresh:
-            link.send_vision_pose(robot.x, robot.y, robot.heading)
+            if self.config.forward_pose == "odometry":
+                link.send_odometry(robot.x, robot.y, robot.heading)
+            else:
+                link.send_vision_pose(robot.x, robot.y, robot.heading)
         since = worker.answered_at if worker.answered_at is not None else self._t_engage
         v = link.vehicle if link is not None else None
         self.status = BridgeStatus(

@@ -83,8 +83,10 @@ def add_bridge_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="listen for a UDP 'ESTOP' datagram on 127.0.0.1:PORT")
     p.add_argument("--tlog", type=Path, default=None,
                    help="telemetry log (default runs/bridge-<time>.tlog)")
-    p.add_argument("--forward-pose", action="store_true",
-                   help="send the mocap pose to the vehicle (VISION_POSITION_ESTIMATE)")
+    p.add_argument("--forward-pose", nargs="?", const="vision", default=None,
+                   choices=("vision", "odometry"),
+                   help="send the mocap pose to the vehicle as VISION_POSITION_ESTIMATE "
+                   "(default when given) or ODOMETRY")
     p.add_argument("--planner", metavar="FILE.py:FACTORY", default=None,
                    help="planner plug-in: FACTORY(scenario) returns planner(robot, people); "
                    "default: the online cruise (ompl_social.cruise)")

@@ -364,6 +364,22 @@ class MavlinkLink:
         self.send(self.conn.mav.vision_position_estimate_encode(
             int(time.time() * 1e6), y, x, -z, 0.0, 0.0, yaw))
 
+    def send_odometry(self, x: float, y: float, heading: float, z: float = 0.0) -> None:
+        """Forward a world ENU pose as ODOMETRY (MAVLink 2), for autopilots that prefer it.
+
+        Position and yaw as :meth:`send_vision_pose`, in MAV_FRAME_LOCAL_FRD with child
+        frame MAV_FRAME_BODY_FRD and estimator type MOCAP. Velocities are unknown: NaN, with
+        NaN as the first velocity-covariance element, as the message definition asks.
+        """
+        yaw = math.pi / 2 - heading
+        yaw = math.atan2(math.sin(yaw), math.cos(yaw))
+        q = [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
+        nan = float("nan")
+        self.send(self.conn.mav.odometry_encode(
+            int(time.time() * 1e6), mavlink.MAV_FRAME_LOCAL_FRD, mavlink.MAV_FRAME_BODY_FRD,
+            y, x, -z, q, nan, nan, nan, nan, nan, nan, [0.0] * 21, [nan] + [0.0] * 20,
+            0, mavlink.MAV_ESTIMATOR_TYPE_MOCAP, 100))
+
     def time_boot_ms(self) -> int:
         return int((time.monotonic() - self._boot) * 1000) & 0xFFFFFFFF
 

@@ -237,6 +237,19 @@ def test_sim_vehicle_bad_listen_url():
     assert_one_line_error(hw_run("sim-vehicle", "--listen", "serial"), "connection 'serial'")
 
 
+def test_ompl_social_cli_has_both_commands_with_one_line_errors():
+    """The lead's ``ompl-social`` entry point wires in bridge and sim-vehicle."""
+    res = subprocess.run([sys.executable, "-m", "ompl_social", "bridge", "--connect", "bogus",
+                          "--mocap", "udp:127.0.0.1:0", "--scenario", "default", "--planner",
+                          PLUGIN], capture_output=True, text=True, timeout=60,
+                         stdin=subprocess.DEVNULL)
+    assert res.returncode == 2
+    assert res.stderr.strip().count("\n") == 0 and "error: connection 'bogus'" in res.stderr
+    res = subprocess.run([sys.executable, "-m", "ompl_social", "sim-vehicle", "--help"],
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0 and "--guid-timeout" in res.stdout
+
+
 def test_subparsers_plug_into_any_cli():
     parser = argparse.ArgumentParser(prog="ompl-social")
     sub = parser.add_subparsers(dest="command")

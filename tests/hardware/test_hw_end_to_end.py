@@ -147,7 +147,7 @@ def test_cruise_to_waypoints_through_mavproxy(rig):
     wps = [(2.5, 1.0), (2.5, 2.5), (1.2, 2.5)]
     planner = StraightLinePlanner(wps, tol=0.25)
     t0 = time.time()
-    rig.start(planner, forward_pose=True)
+    rig.start(planner, forward_pose="vision")
     final = rig.join(40.0)
     assert final.state == "done", final
     traj = rig.obs.since(0.0)

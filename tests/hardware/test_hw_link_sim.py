@@ -170,12 +170,13 @@ def test_tlog_has_both_directions_and_mavlogdump_reads_it(rig):
     assert link.set_mode(ROVER_MODES["GUIDED"]).accepted
     link.heartbeat_if_due()
     link.send_vision_pose(1.0, 2.0, 0.0)
+    link.send_odometry(1.0, 2.0, math.pi / 2)  # facing north: NED yaw 0
     time.sleep(0.3)
     link.tlog.flush()
     msgs = read_tlog(tlog)
     ours = {m.get_type() for m in msgs if m.get_srcComponent() == 191}
     theirs = {m.get_type() for m in msgs if m.get_srcComponent() == 1}
-    assert {"HEARTBEAT", "COMMAND_LONG", "VISION_POSITION_ESTIMATE"} <= ours
+    assert {"HEARTBEAT", "COMMAND_LONG", "VISION_POSITION_ESTIMATE", "ODOMETRY"} <= ours
     assert {"HEARTBEAT", "COMMAND_ACK", "LOCAL_POSITION_NED", "ATTITUDE"} <= theirs
     hb = next(m for m in msgs if m.get_type() == "HEARTBEAT" and m.get_srcComponent() == 191)
     assert hb.type == mavlink.MAV_TYPE_ONBOARD_CONTROLLER
@@ -184,6 +185,10 @@ def test_tlog_has_both_directions_and_mavlogdump_reads_it(rig):
     # ENU (1, 2, 0) heading 0 (east) -> NED n=2, e=1, yaw=pi/2
     assert (vis.x, vis.y, vis.z) == pytest.approx((2.0, 1.0, 0.0))
     assert vis.yaw == pytest.approx(math.pi / 2)
+    odo = next(m for m in msgs if m.get_type() == "ODOMETRY")
+    assert (odo.x, odo.y, odo.z) == pytest.approx((2.0, 1.0, 0.0))
+    assert odo.q == pytest.approx([1.0, 0.0, 0.0, 0.0])
+    assert odo.estimator_type == mavlink.MAV_ESTIMATOR_TYPE_MOCAP
     ts = [m._timestamp for m in msgs]
     assert all(abs(t - time.time()) < 60 for t in ts)
     dump = subprocess.run([sys.executable, str(Path(sys.executable).parent / "mavlogdump.py"),
