@@ -167,9 +167,12 @@ class MavlinkLink:
         device, baud = check_connection_string(url)
         self.url = url
         try:
+            # TCP: autoreconnect, otherwise pymavlink spins on a closed socket; a failed
+            # reconnect raises in the receive thread, which records it as a link error.
             self.conn: Any = mavutil.mavlink_connection(
                 device, baud=baud, source_system=source_system,
-                source_component=source_component, autoreconnect=False)
+                source_component=source_component, autoreconnect=device.startswith("tcp:"),
+                retries=1, reconnect_delay=0.2)
         except Exception as exc:  # noqa: BLE001 - socket / serial errors of many kinds
             raise BridgeError(f"cannot open MAVLink connection {url!r}: {exc}") from exc
         self.source_system, self.source_component = source_system, source_component

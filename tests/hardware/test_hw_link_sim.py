@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hw_helpers import PoseObserver, free_udp_port, read_tlog, wait_until
+from hw_helpers import PoseObserver, free_tcp_port, free_udp_port, read_tlog, wait_until
 from ompl_social.hardware.errors import BridgeError
 from ompl_social.hardware.mavlink_link import (
     ROVER_MODES,
@@ -222,3 +222,24 @@ def test_bridge_reports_a_vehicle_that_refuses_to_arm(tmp_path):
         link.close()
         sim.stop()
         src.close()
+
+
+def test_tcp_link_and_a_clear_message_when_it_drops():
+    port = free_tcp_port()
+    sim = SimVehicle(SimVehicleConfig(listen=f"tcpin:127.0.0.1:{port}")).start()
+    time.sleep(0.2)
+    link = MavlinkLink(f"tcp:127.0.0.1:{port}")
+    try:
+        assert link.wait_vehicle(5.0).autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
+        assert link.set_mode(ROVER_MODES["GUIDED"]).accepted and link.arm(True).accepted
+        sim.stop()  # the vehicle end of the TCP link goes away
+        assert wait_until(lambda: link.error is not None, 2.0)
+        assert f"MAVLink link 'tcp:127.0.0.1:{port}' failed" in link.error
+        assert "\n" not in link.error
+    finally:
+        link.close()
+
+
+def test_tcp_connect_refused_is_a_clear_error():
+    with pytest.raises(BridgeError, match="cannot open MAVLink connection 'tcp:127.0.0.1:"):
+        MavlinkLink(f"tcp:127.0.0.1:{free_tcp_port()}")
