@@ -401,3 +401,11 @@ def test_cli_plan_errors_are_one_line(args, msg):
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and msg in lines[0], out.stderr
     assert "Traceback" not in out.stderr and "leaked" not in out.stderr
+
+
+@pytest.mark.parametrize("planner", ["BITstar", "RRTConnect", "VMDRRTstar-uninformed"])
+def test_cli_plan_never_prints_leaks(planner):
+    out = _cli("plan", "default", "--to", "G3", "--planner", planner, "--time", "0.2")
+    assert out.returncode == 0, out.stderr
+    assert "leaked" not in out.stderr and out.stderr.strip() == ""
+    assert f"{planner} on default" in out.stdout

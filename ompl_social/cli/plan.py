@@ -60,6 +60,19 @@ def run(args: argparse.Namespace) -> int:
         except OSError as exc:
             raise OmplSocialError(f"cannot write {args.out}: {exc.strerror}") from None
         print(f"wrote {args.out}")
+    if name == "BITstar":
+        # OMPL's BITstar keeps its graph (and so our Python checker and validator) alive
+        # until exit, where nanobind would report "leaked instances" (DESIGN.md 5): end
+        # the process here, after flushing, as the benchmark's BITstar child does.
+        import gc
+        import os
+        import sys
+
+        del res, scene, an
+        gc.collect()
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(0)
     return 0
 
 
