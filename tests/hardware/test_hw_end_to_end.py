@@ -328,3 +328,5 @@ def test_stale_planner_stops_the_base(rig):
     assert "planner silent" in rig.bridge.reason
     assert rig.bridge.status.planner_age > SAFETY.planner_timeout
     assert_clean_stream(rig.messages())
+    print(f"stale planner: base stopped {lat:.2f} s after the planner hung "
+          f"(planner_timeout {SAFETY.planner_timeout} s)")
