@@ -34,14 +34,21 @@ def _moving(result: CruiseResult) -> np.ndarray:
     return np.hypot(*(p[:, :, :2].max(axis=0) - p[:, :, :2].min(axis=0)).T) > 0.05
 
 
-def _draw_gaze(ax: Axes, scene: Any) -> None:
-    """Each group's gaze space (dotted circle) and its current best OOP (small star)."""
+def _draw_gaze(ax: Axes, scene: Any, result: CruiseResult) -> None:
+    """Each final group's gaze space (dotted circle) and OOP (small star): the candidate
+    the robot reached when it visited the group, else the current best one (a group's gaze
+    radius depends on which OOP is used, eq 19)."""
     from matplotlib.patches import Circle as CirclePatch
 
-    for cands in scene.oops:
+    reached = {a.group: np.array(a.oop) for a in result.arrivals if a.visited}
+    ids = scene.scenario.ids
+    for k, cands in enumerate(scene.oops):
         if not cands:
             continue
+        key = tuple(sorted(ids[i] for i in scene.members(k)))
         c = cands[0]
+        if key in reached:
+            c = min(cands, key=lambda o: float(np.hypot(*(o.position - reached[key]))))
         col = plotting.group_colour(c.group)
         ax.add_patch(CirclePatch(tuple(c.gaze_centre), c.gaze_radius, fill=False, ec=col,
                                  ls=":", lw=1.2, zorder=5))
@@ -60,7 +67,7 @@ def draw_cruise(ax: Axes, scenario: Scenario, result: CruiseResult, *,
     labels = scene.labels if scene is not None else None
     draw_scene(ax, scenario, poses, labels, robot=result.robot[-1])
     if scene is not None:
-        _draw_gaze(ax, scene)
+        _draw_gaze(ax, scene, result)
     for i in np.flatnonzero(_moving(result)):
         tr = result.people[:, i, :2]
         ax.plot(tr[:, 0], tr[:, 1], ls=":", color="k", lw=1.3, zorder=5)
@@ -91,7 +98,7 @@ def draw_cruise(ax: Axes, scenario: Scenario, result: CruiseResult, *,
     handles, _ = ax.get_legend_handles_labels()
     handles += [Line2D([], [], ls=":", color="k", label="walking person's track"),
                 Line2D([], [], ls="none", marker="*", mfc="white", mec="k", ms=9,
-                       label="current best OOP (final scene)")]
+                       label="OOP and gaze space (final scene)")]
     ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.06), ncol=3,
               fontsize=7.5, framealpha=0.9)
     return ax
