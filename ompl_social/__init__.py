@@ -8,6 +8,9 @@ positions and gaze spaces (eqs 13-19), order the visits, and plan with VMD-RRT*.
 from __future__ import annotations
 
 from .analysis import GazeSpace, SceneAnalysis, analyse_scene
+
+# ``cruise`` is both a submodule and a function: import it eagerly so the function wins.
+from .cruise import CruiseOptions, CruiseResult, cruise
 from .errors import DataError, OmplSocialError, PlanningError, ScenarioError
 from .geometry import Circle, Polygon
 from .grouping import (
@@ -21,10 +24,53 @@ from .observation import OOP, arrive_rate, damping, gaze_centre, observation_pos
 from .params import SocialParams
 from .proxemics import ProxemicsField
 from .scenario import Person, Robot, Scenario, Waypoint, builtin_scenarios, load_scenario
+from .tour import visit_order
 
 __version__ = "0.1.0"
 
+#: Names served lazily (PEP 562) so that ``import ompl_social`` and the numerics stay free
+#: of OMPL until a planner is asked for.
+_LAZY = {
+    "plan": "planning",
+    "plan_path": "planning",
+    "PlanResult": "planning",
+    "PlanningScene": "planning",
+    "VMDRRTstar": "planning",
+    "SocialValidityChecker": "planning",
+    "SocialMotionValidator": "planning",
+    "PLANNERS": "planning",
+    "VMDObjective": "objectives.vmd",
+}
+
+
+def __getattr__(name: str) -> object:
+    mod = _LAZY.get(name)
+    if mod is None:
+        raise AttributeError(f"module 'ompl_social' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(f"{__name__}.{mod}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
 __all__ = [
+    "PLANNERS",
+    "CruiseOptions",
+    "CruiseResult",
+    "PlanResult",
+    "PlanningScene",
+    "SocialMotionValidator",
+    "SocialValidityChecker",
+    "VMDObjective",
+    "VMDRRTstar",
+    "cruise",
+    "plan",
+    "plan_path",
+    "visit_order",
     "OOP",
     "Circle",
     "ClusterKind",
