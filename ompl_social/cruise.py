@@ -140,6 +140,17 @@ class CruiseOptions:
         Time step (s) at which distances and gaze spaces are checked along the motion.
     max_plan_failures : int
         A group whose planning fails this many times is given up (recorded).
+    rank_from : {"start", "robot"}
+        Position from which :func:`~ompl_social.analysis.analyse_scene` ranks each group's
+        OOP candidates. A group's gaze space is that of its best-ranked candidate (eq 19:
+        R_k = |gamma_k - O_k|), so ranking from the moving robot makes gaze spaces grow and
+        shrink as it drives (sealing pockets, making OOPs flicker). "start" (default) ranks
+        from the robot's start pose, so each group keeps one gaze space; the goal is still
+        the candidate nearest the robot.
+    relax_when_stuck : bool
+        When no OOP of the target is reachable with gaze spaces grown by the robot radius,
+        plan again keeping only the robot's centre out of them (a pocket between two gaze
+        spaces may be reachable only that way; the OOPs themselves lie on gaze circles).
     gaze_tolerance : float
         Depth (m) inside a gaze disc that counts as an entry (the robot moving into or
         deeper into it; a group forming around the standing robot is not an entry).
@@ -165,6 +176,8 @@ class CruiseOptions:
     wait_step: float = 1.0
     sample_dt: float = 0.1
     max_plan_failures: int = 3
+    relax_when_stuck: bool = True
+    rank_from: str = "start"
     gaze_tolerance: float = 0.05
     tour_time: float = 0.2
 
@@ -194,6 +207,9 @@ class CruiseOptions:
                 isinstance(self.improve_time, (int, float)) and self.improve_time >= 0):
             raise ValueError(f"CruiseOptions.improve_time must be None or >= 0, got "
                              f"{self.improve_time!r}")
+        if self.rank_from not in ("start", "robot"):
+            raise ValueError(f"CruiseOptions.rank_from must be 'start' or 'robot', got "
+                             f"{self.rank_from!r}")
         if not isinstance(self.planner, str) or not self.planner:
             raise ValueError(f"CruiseOptions.planner must be a planner name, got "
                              f"{self.planner!r}")
@@ -233,22 +249,23 @@ def make_planner(name: str = "VMDRRTstar", time: float = 0.1, **plan_kw: Any) ->
     from . import planning
 
     planning.resolve_planner_name(name)  # PlanningError for an unknown name, up front
-    cache: dict[str, Any] = {"key": None, "scenes": {}}
+    cache: dict[str, Any] = {"field": None, "grid": None, "scenes": {}}
 
     def plan(analysis: SceneAnalysis, start_xy: NDArray[np.float64],
              goal_xy: NDArray[np.float64], seed: int, target: int) -> Any:
         # a static scene perceived without noise gives the same analysis every cycle:
-        # reuse its planning scenes (validity grid, field cost grid) instead of rebuilding
-        key = (analysis.poses.tobytes(), analysis.labels.tobytes(),
+        # reuse its field cost grid and planning scenes instead of rebuilding them
+        fkey = analysis.poses.tobytes()
+        if cache["field"] != fkey:
+            cache["field"], cache["scenes"] = fkey, {}
+            cache["grid"] = planning.PlanningScene.from_analysis(analysis).cost_grid
+        key = (analysis.labels.tobytes(), target,
                tuple((g.group, *g.centre.tolist(), g.radius) for g in analysis.gaze_spaces))
-        if cache["key"] != key:
-            cache["key"], cache["scenes"] = key, {}
         scenes = cache["scenes"]
-        if target not in scenes:
-            base = next(iter(scenes.values()), None)
-            scenes[target] = (base.with_target(target) if base is not None
-                              else planning.PlanningScene.from_analysis(analysis, target))
-        scene = scenes[target]
+        if key not in scenes:
+            scenes[key] = planning.PlanningScene.from_analysis(analysis, target,
+                                                               cost_grid=cache["grid"])
+        scene = scenes[key]
         start = np.asarray(start_xy, dtype=float)
         lead = escape_point(scene, start)
         if lead is None:
@@ -638,6 +655,33 @@ class _Recorder:
                     self.gaze_entries.append((round(t, 4), key, round(depth, 4)))
 
 
+def _nearest(cands: list[OOP], pose: NDArray[np.float64]) -> OOP:
+    return min(cands, key=lambda c: float(np.hypot(*(c.position - pose[:2]))))
+
+
+def _relax_gaze(scene: SceneAnalysis, robot_xy: NDArray[np.float64], robot_r: float,
+                target: int, every: bool = False) -> SceneAnalysis:
+    """``scene`` with the gaze spaces the robot stands on shrunk by its radius.
+
+    The planner grows every non-target gaze disc by the robot radius. Right after a visit
+    the robot stands on that group's gaze circle, inside the grown disc; growing it would
+    trap the robot in pockets it reached legitimately (with the disc open as the target).
+    For such discs (robot centre outside the raw disc but inside the grown one) the robot
+    centre is kept out of the raw disc instead, exactly as on the way in. With ``every``,
+    all non-target gaze discs get that treatment (used when no OOP is reachable otherwise:
+    the robot body may then graze a gaze circle, its centre never enters).
+    """
+    out, changed = [], False
+    for gs in scene.gaze_spaces:
+        d = float(np.hypot(*(robot_xy - gs.centre)))
+        if gs.group != target and gs.radius - 1e-6 <= d and (every or d < gs.radius + robot_r):
+            out.append(dataclasses.replace(gs, radius=gs.radius - robot_r))
+            changed = True
+        else:
+            out.append(gs)
+    return dataclasses.replace(scene, gaze_spaces=tuple(out)) if changed else scene
+
+
 def _group_key(scene: SceneAnalysis, k: int) -> GroupKey:
     ids = scene.scenario.ids
     return tuple(sorted(ids[i] for i in scene.members(k)))
@@ -729,7 +773,8 @@ def _cruise(scenario: Scenario, params: SocialParams, opts: CruiseOptions, plan_
             poses = poses.copy()
             poses[:, :2] += rng.normal(0.0, opts.noise_xy, (len(poses), 2))
             poses[:, 2] += rng.normal(0.0, opts.noise_heading, len(poses))
-        return analyse_scene(scenario, t, poses=poses, velocities=vels, robot=pose,
+        ref = scenario.robot_pose if opts.rank_from == "start" else pose
+        return analyse_scene(scenario, t, poses=poses, velocities=vels, robot=ref,
                              params=params)
 
     def gaze_list(scene: SceneAnalysis, target_oop: OOP | None
@@ -737,8 +782,6 @@ def _cruise(scenario: Scenario, params: SocialParams, opts: CruiseOptions, plan_
         out = []
         for gs in scene.gaze_spaces:
             radius = gs.radius
-            if target_oop is not None and gs.group == target_oop.group:
-                radius = target_oop.gaze_radius
             out.append((_group_key(scene, gs.group), scene.members(gs.group), radius))
         return out
 
@@ -827,7 +870,7 @@ def _cruise(scenario: Scenario, params: SocialParams, opts: CruiseOptions, plan_
             break
 
         # decide: the first group of the open tour over the unvisited groups' OOPs
-        goals = np.array([scene.oops[groups[key]][0].position for key in todo])
+        goals = np.array([_nearest(scene.oops[groups[key]], pose).position for key in todo])
         order = visit_order(pose[:2], goals, time_limit=opts.tour_time)
         new_target = todo[order[0]]
         tddm = int(new_target != target)
@@ -841,35 +884,46 @@ def _cruise(scenario: Scenario, params: SocialParams, opts: CruiseOptions, plan_
         # plan to the target's best candidate OOP, then the others
         path = None
         chosen: OOP | None = None
-        cands = list(scene.oops[groups[target]])
+        cands = sorted(scene.oops[groups[target]],
+                       key=lambda c: float(np.hypot(*(c.position - pose[:2]))))
         bad = failed_goals.get(target, [])
         # candidates that failed before go last (a narrow approach the budget misses)
         cands.sort(key=lambda c: any(np.hypot(*(c.position - b)) < 0.3 for b in bad))
-        for ci, cand in enumerate(cands):
-            seed = (opts.seed * 1_000_003 + cycles * 101 + ci) % (2**31 - 1)
-            t0 = _time.perf_counter()
-            try:
-                res = plan_fn(scene, pose[:2].copy(), cand.position.copy(), seed,
-                              groups[target])
-                err = None
-            except OmplSocialError as exc:
-                res, err = None, str(exc)
-            wall = _time.perf_counter() - t0
-            p = None if res is None else np.asarray(getattr(res, "path", []), dtype=float)
-            status = err if res is None else str(getattr(res, "status", "ok"))
-            ok = p is not None and p.ndim == 2 and len(p) >= 2 and bool(
-                getattr(res, "solved", True))
-            length = float(np.hypot(*np.diff(p, axis=0).T).sum()) if ok else 0.0
-            plans.append(PlanRecord(round(t, 4), target, (float(pose[0]), float(pose[1])),
-                                    (float(cand.position[0]), float(cand.position[1])),
-                                    wall, int(getattr(res, "vertices", 0) or 0), status,
-                                    length, float(getattr(res, "cost", length) or 0.0)))
-            if opts.count_planning_time:
-                stand(wall, gaze_list(scene, cand))
-            if ok:
-                path, chosen = p, cand
+        # first with gaze spaces grown by the robot radius (the planner's rule, except the
+        # circles the robot stands on); if no candidate is reachable, once more with every
+        # other gaze space kept clear of the robot's centre only (see _relax_gaze)
+        for relax_all in (False, True):
+            plan_scene = _relax_gaze(scene, pose[:2], scenario.robot.radius, groups[target],
+                                     every=relax_all)
+            for ci, cand in enumerate(cands):
+                seed = (opts.seed * 1_000_003 + cycles * 101 + ci) % (2**31 - 1)
+                t0 = _time.perf_counter()
+                try:
+                    res = plan_fn(plan_scene, pose[:2].copy(), cand.position.copy(), seed,
+                                  groups[target])
+                    err = None
+                except OmplSocialError as exc:
+                    res, err = None, str(exc)
+                wall = _time.perf_counter() - t0
+                p = None if res is None else np.asarray(getattr(res, "path", []), dtype=float)
+                status = err if res is None else str(getattr(res, "status", "ok"))
+                if relax_all:
+                    status += " (gaze spaces relaxed)"
+                ok = p is not None and p.ndim == 2 and len(p) >= 2 and bool(
+                    getattr(res, "solved", True))
+                length = float(np.hypot(*np.diff(p, axis=0).T).sum()) if ok else 0.0
+                plans.append(PlanRecord(round(t, 4), target, (float(pose[0]), float(pose[1])),
+                                        (float(cand.position[0]), float(cand.position[1])),
+                                        wall, int(getattr(res, "vertices", 0) or 0), status,
+                                        length, float(getattr(res, "cost", length) or 0.0)))
+                if opts.count_planning_time:
+                    stand(wall, gaze_list(scene, cand))
+                if ok:
+                    path, chosen = p, cand
+                    break
+                failed_goals.setdefault(target, []).append(cand.position.copy())
+            if path is not None or not opts.relax_when_stuck:
                 break
-            failed_goals.setdefault(target, []).append(cand.position.copy())
         if path is None or chosen is None:
             fail_count[target] = fail_count.get(target, 0) + 1
             failures.append(Failure(round(t, 4), "planning", target,
