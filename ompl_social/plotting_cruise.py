@@ -34,21 +34,15 @@ def _moving(result: CruiseResult) -> np.ndarray:
     return np.hypot(*(p[:, :, :2].max(axis=0) - p[:, :, :2].min(axis=0)).T) > 0.05
 
 
-def _draw_gaze(ax: Axes, scene: Any, result: CruiseResult) -> None:
-    """Each final group's gaze space (dotted circle) and OOP (small star): the candidate
-    the robot reached when it visited the group, else the current best one (a group's gaze
-    radius depends on which OOP is used, eq 19)."""
+def _draw_gaze(ax: Axes, scene: Any) -> None:
+    """Each final group's gaze space as the cruise used it (dotted circle; that of the
+    group's best-ranked OOP, eq 19) and that OOP (small star)."""
     from matplotlib.patches import Circle as CirclePatch
 
-    reached = {a.group: np.array(a.oop) for a in result.arrivals if a.visited}
-    ids = scene.scenario.ids
-    for k, cands in enumerate(scene.oops):
+    for cands in scene.oops:
         if not cands:
             continue
-        key = tuple(sorted(ids[i] for i in scene.members(k)))
         c = cands[0]
-        if key in reached:
-            c = min(cands, key=lambda o: float(np.hypot(*(o.position - reached[key]))))
         col = plotting.group_colour(c.group)
         ax.add_patch(CirclePatch(tuple(c.gaze_centre), c.gaze_radius, fill=False, ec=col,
                                  ls=":", lw=1.2, zorder=5))
@@ -67,7 +61,7 @@ def draw_cruise(ax: Axes, scenario: Scenario, result: CruiseResult, *,
     labels = scene.labels if scene is not None else None
     draw_scene(ax, scenario, poses, labels, robot=result.robot[-1])
     if scene is not None:
-        _draw_gaze(ax, scene, result)
+        _draw_gaze(ax, scene)
     for i in np.flatnonzero(_moving(result)):
         tr = result.people[:, i, :2]
         ax.plot(tr[:, 0], tr[:, 1], ls=":", color="k", lw=1.3, zorder=5)

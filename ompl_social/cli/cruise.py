@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import sys
 
 from ..errors import OmplSocialError
@@ -90,15 +89,16 @@ def run(args: argparse.Namespace) -> int:
         if path and path != "-":
             _check_writable(path)
     res = cruise(sc, params, opts)
-    if args.json != "-":
-        print(format_summary(res))
+    # with --json - stdout carries only the JSON; the summary and notes go to stderr
+    say = sys.stderr if args.json == "-" else sys.stdout
+    print(format_summary(res), file=say)
     if args.json:
         text = res.to_json(indent=1)
         if args.json == "-":
             sys.stdout.write(text + "\n")
         else:
             _write(args.json, text)
-            print(f"wrote {args.json}")
+            print(f"wrote {args.json}", file=say)
     if args.out:
         from .. import plotting
         from ..plotting_cruise import cruise_figure
@@ -107,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
             plotting.save(cruise_figure(sc, res), args.out)
         except OSError as exc:
             raise OmplSocialError(f"cannot write {args.out}: {exc.strerror}") from None
-        print(f"wrote {args.out}")
+        print(f"wrote {args.out}", file=say)
     if args.gif:
         from ..plotting_cruise import cruise_animation
 
@@ -115,7 +115,7 @@ def run(args: argparse.Namespace) -> int:
             n = cruise_animation(sc, res, args.gif, frame_dt=max(1.0, res.duration / 40))
         except OSError as exc:
             raise OmplSocialError(f"cannot write {args.gif}: {exc.strerror}") from None
-        print(f"wrote {args.gif} ({n} frames)")
+        print(f"wrote {args.gif} ({n} frames)", file=say)
     return 0
 
 
@@ -158,7 +158,3 @@ def format_summary(res) -> str:  # noqa: ANN001 - CruiseResult
     for f in res.failures:
         lines.append(f"  note t={f.time:.1f}s {f.kind} {'+'.join(f.group)}: {f.message}")
     return "\n".join(lines)
-
-
-def dump(obj) -> str:  # noqa: ANN001
-    return json.dumps(obj, indent=1)
