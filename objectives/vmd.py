@@ -45,6 +45,7 @@ raw field of any person.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -135,6 +136,21 @@ class CostGrid:
             k = s * params.delta_dir * params.l
             cached = (a.tolist(), (k * np.asarray(self.ux)).tolist(),
                       (k * np.asarray(self.uy)).tolist())
+            self._tables[key] = cached
+        return cached
+
+    def padded_tables(self, params: SocialParams) -> tuple[int, list[float], list[complex]]:
+        """(row stride, ``A``, ``Bx + i By``) with one extra (repeated) column and row.
+
+        Any point of the grid's closed bounds then maps to a valid cell by plain truncation,
+        and one complex addition sums both direction components. Cached per weights.
+        """
+        key = ("padded", params.delta_dis, params.delta_dir, params.delta_mag, params.w,
+               params.l)
+        cached = self._tables.get(key)
+        if cached is None:
+            a, bx, by = self.scaled_tables(params)
+            cached = _padded_tables(self, a, bx, by)
             self._tables[key] = cached
         return cached
 
@@ -230,6 +246,124 @@ def path_cost_terms(grid: CostGrid, params: SocialParams, path: ArrayLike,
     return (tot[0], tot[1], tot[2])
 
 
+_Cost = ob.Cost
+
+#: Reverse-edge costs parked by :meth:`VMDObjective.motionCost` (cleared when full).
+_REV_CACHE = 4096
+
+
+def _padded_tables(grid: CostGrid, a: list[float], bx: list[float],
+                   by: list[float]) -> tuple[int, list[float], list[complex]]:
+    """See :meth:`CostGrid.padded_tables`."""
+    nx, ny = grid.nx, grid.ny
+    aa = np.asarray(a).reshape(ny, nx)
+    zz = (np.asarray(bx) + 1j * np.asarray(by)).reshape(ny, nx)
+    aa = np.pad(aa, ((0, 1), (0, 1)), mode="edge")
+    zz = np.pad(zz, ((0, 1), (0, 1)), mode="edge")
+    return nx + 1, aa.ravel().tolist(), zz.ravel().tolist()
+
+
+def _edge_pair(grid: CostGrid, a_: list[float], bx_: list[float], by_: list[float],
+               stride: int, pa: list[float], pz: list[complex], inv_spacing: float,
+               x1: float, y1: float, x2: float, y2: float) -> tuple[float, float]:
+    """Forward and reverse cost of one edge (see :meth:`VMDObjective._pair`)."""
+    dx = x2 - x1
+    dy = y2 - y1
+    length = math.sqrt(dx * dx + dy * dy)
+    if length == 0.0:
+        return (0.0, 0.0)
+    x0, y0, xm, ym = grid.bounds
+    n = int(length * inv_spacing) + 1
+    inv = 1.0 / grid.resolution
+    sx = dx * inv / n
+    sy = dy * inv / n
+    fx = (x1 - x0) * inv + 0.5 * sx
+    fy = (y1 - y0) * inv + 0.5 * sy
+    a = b = 0.0
+    if x0 <= x1 <= xm and x0 <= x2 <= xm and y0 <= y1 <= ym and y0 <= y2 <= ym:
+        # inside the grid (every state of the space): the padded tables carry one extra
+        # column and row, so no cell index needs clamping
+        for _ in range(n):
+            k = int(fy) * stride + int(fx)
+            a += pa[k]
+            b += pz[k]
+            fx += sx
+            fy += sy
+    else:
+        nx = grid.nx
+        mx = nx - 1
+        my = grid.ny - 1
+        for _ in range(n):
+            k = min(max(int(fy), 0), my) * nx + min(max(int(fx), 0), mx)
+            a += a_[k]
+            b += complex(bx_[k], by_[k])
+            fx += sx
+            fy += sy
+    la = length * a
+    d = dx * b.real + dy * b.imag
+    return ((la - d) / n, (la + d) / n)
+
+
+def _motion_cost_fn(obj: VMDObjective, rev: dict) -> Callable[[ob.State, ob.State], ob.Cost]:
+    """``motionCost`` as a closure, caching reverse-edge costs in ``rev``.
+
+    RRT* asks for ``C(nbr -> new)`` for every neighbour, then (the cost being asymmetric)
+    for ``C(new -> nbr)`` while rewiring. Both come from the same midpoint samples (the
+    reverse edge flips the sign of the direction sum), so the first call computes both and
+    parks the reverse cost until OMPL asks for it. Same sums as :meth:`VMDObjective._pair`.
+    """
+    x0, y0, xm, ym = obj.grid.bounds
+    inv = 1.0 / obj.grid.resolution
+    ispc = obj._inv_spacing
+    stride = obj._stride
+    a_ = obj._pa
+    z_ = obj._pz
+    slow = (obj.grid, obj._a, obj._bx, obj._by, stride, a_, z_, ispc)  # no ref to obj
+    pop = rev.pop
+    sqrt = math.sqrt
+    cost = _Cost
+    cap = _REV_CACHE
+
+    def motion_cost(s1: ob.State, s2: ob.State) -> ob.Cost:
+        x1 = s1[0]
+        y1 = s1[1]
+        x2 = s2[0]
+        y2 = s2[1]
+        c = pop((x1, y1, x2, y2), None)
+        if c is not None:
+            return cost(c)
+        if x0 <= x1 <= xm and x0 <= x2 <= xm and y0 <= y1 <= ym and y0 <= y2 <= ym:
+            dx = x2 - x1
+            dy = y2 - y1
+            length = sqrt(dx * dx + dy * dy)
+            if length == 0.0:
+                return cost(0.0)
+            n = int(length * ispc) + 1
+            sx = dx * inv / n
+            sy = dy * inv / n
+            fx = (x1 - x0) * inv + 0.5 * sx
+            fy = (y1 - y0) * inv + 0.5 * sy
+            a = b = 0.0
+            for _ in range(n):
+                k = int(fy) * stride + int(fx)
+                a += a_[k]
+                b += z_[k]
+                fx += sx
+                fy += sy
+            la = length * a
+            d = dx * b.real + dy * b.imag
+            fwd = (la - d) / n
+            bwd = (la + d) / n
+        else:
+            fwd, bwd = _edge_pair(*slow, x1, y1, x2, y2)
+        if len(rev) >= cap:
+            rev.clear()
+        rev[(x2, y2, x1, y1)] = bwd
+        return cost(fwd)
+
+    return motion_cost
+
+
 class VMDObjective(ob.OptimizationObjective):
     """VMD-RRT*'s objective (eqs 20-24, DESIGN.md 5) for 2-D real-vector states.
 
@@ -270,27 +404,35 @@ class VMDObjective(ob.OptimizationObjective):
         self.spacing = float(spacing)
         self.kappa = kappa(self.params)
         self._a, self._bx, self._by = grid.scaled_tables(self.params)
-        self._inv = 1.0 / grid.resolution
-        self._x0 = grid.bounds[0]
-        self._y0 = grid.bounds[1]
+        self._inv_spacing = 1.0 / self.spacing
+        self._stride, self._pa, self._pz = grid.padded_tables(self.params)
+        self._rev: dict[tuple[float, float, float, float], float] = {}
         self.goal = goal
+        # OMPL's trampoline finds an instance attribute first: the hot callback is a
+        # closure over its tables (no attribute lookups per call).
+        self.motionCost = _motion_cost_fn(self, self._rev)
 
     # --- OMPL overrides --------------------------------------------------------------
     def stateCost(self, s: ob.State) -> ob.Cost:  # noqa: N802
-        return ob.Cost(0.0)
+        return _Cost(0.0)
 
     def motionCost(self, s1: ob.State, s2: ob.State) -> ob.Cost:  # noqa: N802
-        return ob.Cost(self.edge_cost(s1[0], s1[1], s2[0], s2[1]))
+        # Shadowed per instance by the closure of _motion_cost_fn (same value, faster).
+        return _Cost(self.edge_cost(s1[0], s1[1], s2[0], s2[1]))
 
     def motionCostHeuristic(self, s1: ob.State, s2: ob.State) -> ob.Cost:  # noqa: N802
-        d = math.hypot(s1[0] - s2[0], s1[1] - s2[1])
+        x2 = s2[0]
+        y2 = s2[1]
+        d = math.hypot(s1[0] - x2, s1[1] - y2)
         g = self.goal
         if g is not None:
-            d += max(0.0, math.hypot(s2[0] - g[0], s2[1] - g[1]) - g[2])
-        return ob.Cost(self.kappa * d)
+            e = math.hypot(x2 - g[0], y2 - g[1]) - g[2]
+            if e > 0.0:
+                d += e
+        return _Cost(self.kappa * d)
 
     def motionCostBestEstimate(self, s1: ob.State, s2: ob.State) -> ob.Cost:  # noqa: N802
-        return ob.Cost(self.kappa * math.hypot(s1[0] - s2[0], s1[1] - s2[1]))
+        return _Cost(self.kappa * math.hypot(s1[0] - s2[0], s1[1] - s2[1]))
 
     def isSymmetric(self) -> bool:  # noqa: N802
         return False
@@ -302,41 +444,16 @@ class VMDObjective(ob.OptimizationObjective):
 
     def edge_cost(self, x1: float, y1: float, x2: float, y2: float) -> float:
         """VMD cost of the straight motion (x1, y1) -> (x2, y2)."""
-        dx = x2 - x1
-        dy = y2 - y1
-        length = math.sqrt(dx * dx + dy * dy)
-        if length == 0.0:
-            return 0.0
-        n = 1 + int(length / self.spacing)
-        inv = self._inv
-        sx = dx * inv / n
-        sy = dy * inv / n
-        fx = (x1 - self._x0) * inv + 0.5 * sx
-        fy = (y1 - self._y0) * inv + 0.5 * sy
-        grid = self.grid
-        nx = grid.nx
-        mx = nx - 1
-        my = grid.ny - 1
-        a_, bx_, by_ = self._a, self._bx, self._by
-        a = b = c = 0.0
-        for _ in range(n):
-            ix = int(fx)
-            iy = int(fy)
-            if ix > mx:
-                ix = mx
-            elif ix < 0:
-                ix = 0
-            if iy > my:
-                iy = my
-            elif iy < 0:
-                iy = 0
-            k = iy * nx + ix
-            a += a_[k]
-            b += bx_[k]
-            c += by_[k]
-            fx += sx
-            fy += sy
-        return (length * a - dx * b - dy * c) / n
+        return self._pair(x1, y1, x2, y2)[0]
+
+    def _pair(self, x1: float, y1: float, x2: float, y2: float) -> tuple[float, float]:
+        """(cost of (x1, y1) -> (x2, y2), cost of the reverse edge), from one midpoint sum.
+
+        The reverse edge has the same midpoints and the opposite tangent: only the sign of
+        the direction sum changes.
+        """
+        return _edge_pair(self.grid, self._a, self._bx, self._by, self._stride, self._pa,
+                          self._pz, self._inv_spacing, x1, y1, x2, y2)
 
     def terms(self, x1: float, y1: float, x2: float, y2: float) -> tuple[float, float, float]:
         """(dis, dir, mag) VMD terms of one edge; their sum is :meth:`edge_cost`."""

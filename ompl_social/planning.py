@@ -295,19 +295,20 @@ class PlanningScene:
 
     def segment_valid(self, x1: float, y1: float, x2: float, y2: float) -> bool:
         """Exact check of the straight motion (x1, y1) -> (x2, y2) for the robot disc."""
-        if not (self.is_valid(x1, y1) and self.is_valid(x2, y2)):
-            return False
         dx = x2 - x1
         dy = y2 - y1
         half = 0.5 * math.sqrt(dx * dx + dy * dy)
-        mx = x1 + 0.5 * dx
-        my = y1 + 0.5 * dy
         h = self.clear_res
-        ix = int((mx - self.bounds[0]) / h)
-        iy = int((my - self.bounds[1]) / h)
+        ix = int((x1 + 0.5 * dx - self.bounds[0]) / h)
+        iy = int((y1 + 0.5 * dy - self.bounds[1]) / h)
         if 0 <= ix < self._cnx and 0 <= iy < self._cny:
+            # the clearance is 1-Lipschitz: the disc of radius ``half`` around the midpoint
+            # (it holds the whole segment, endpoints included) is free when the midpoint's
+            # cell-centre clearance exceeds half + the cell's half-diagonal
             if self._clear[iy * self._cnx + ix] - 0.7072 * h >= half:
-                return True  # the disc around the midpoint holding the segment is free
+                return True
+        if not (self.is_valid(x1, y1) and self.is_valid(x2, y2)):
+            return False
         # endpoints are in the (convex) shrunk map, so the segment is
         lo_x = min(x1, x2)
         hi_x = max(x1, x2)
@@ -470,6 +471,10 @@ class SocialMotionValidator(ob.MotionValidator):
 #: accurate (measured on ``default``: more iterations/s than OMPL's 0.2 x diagonal).
 DEFAULT_RANGE = 1.5
 
+#: Piece length (m) of the edge integrals VMD-RRT* optimises (reported costs,
+#: :class:`PlanResult` and the benchmark, use ``plan_path(spacing=)``, 0.1 m).
+DEFAULT_PLAN_SPACING = 0.1
+
 
 class VMDRRTstar(ob.Planner):
     """VMD-RRT* (Algorithm 1) as an OMPL planner: (Informed)RRT* with the VMD objective.
@@ -494,7 +499,7 @@ class VMDRRTstar(ob.Planner):
     range : float
         RRT* steering range (m); 0 lets OMPL choose (0.2 x the map's diagonal).
     spacing : float
-        Sample spacing of the edge integrals (m).
+        Longest piece (m) of the edge integrals it optimises (:data:`DEFAULT_PLAN_SPACING`).
     knearest : bool
         k-nearest rewiring (OMPL's default) instead of the r-disc whose radius is capped
         by ``range``; the r-disc keeps edges short, so each ``motionCost`` is cheap.
@@ -509,7 +514,7 @@ class VMDRRTstar(ob.Planner):
     def __init__(self, si: ob.SpaceInformation, field: ProxemicsField,
                  params: SocialParams | None = None, *, informed: bool = True,
                  grid: CostGrid | None = None, range: float = DEFAULT_RANGE,
-                 spacing: float = 0.1, knearest: bool = False,
+                 spacing: float = DEFAULT_PLAN_SPACING, knearest: bool = False,
                  name: str | None = None) -> None:
         super().__init__(si, name or ("VMDRRTstar" if informed else "VMDRRTstar-uninformed"))
         self._si = si
@@ -627,7 +632,7 @@ def _vmd(informed: bool) -> PlannerFactory:
     def make(si: ob.SpaceInformation, scene: PlanningScene, opts: dict[str, Any]) -> ob.Planner:
         return VMDRRTstar(si, scene.field, scene.params, informed=informed,
                           grid=scene.cost_grid, range=opts.get("range") or DEFAULT_RANGE,
-                          spacing=opts.get("spacing", 0.1))
+                          spacing=opts.get("spacing") or DEFAULT_PLAN_SPACING)
     make.__doc__ = ("VMD-RRT*: InformedRRTstar with the VMD objective" if informed
                     else "RRTstar with the VMD objective, no informed sampling")
     return make
@@ -861,6 +866,7 @@ def plan_path(scene: PlanningScene | SceneAnalysis, start: ArrayLike, goal: Arra
               *, planner: str = "VMDRRTstar", time: float = 1.0, seed: int = 0,
               goal_radius: float = 0.1, improve_time: float | None = None,
               iterations: int | None = None, steer_range: float = 0.0, spacing: float = 0.1,
+              plan_spacing: float | None = None,
               with_tree: bool = False, simplify: bool = False) -> PlanResult:
     """Plan from ``start`` (x, y) to ``goal`` (x, y; default: the target group's OOP).
 
@@ -887,6 +893,11 @@ def plan_path(scene: PlanningScene | SceneAnalysis, start: ArrayLike, goal: Arra
         reproducible budgets independent of the machine's speed.
     steer_range : float
         Steering range (m); 0 lets OMPL choose.
+    spacing : float
+        Longest piece (m) of the edge integrals of the reported VMD cost.
+    plan_spacing : float, optional
+        Longest piece (m) of the integrals VMD-RRT* optimises (default
+        :data:`DEFAULT_PLAN_SPACING`).
     with_tree : bool
         Also return the planner's tree.
     simplify : bool
@@ -925,7 +936,7 @@ def plan_path(scene: PlanningScene | SceneAnalysis, start: ArrayLike, goal: Arra
     si = ss.getSpaceInformation()
     length_obj = ob.PathLengthOptimizationObjective(si)
     ss.setOptimizationObjective(length_obj)
-    p = make_planner(name, si, scene, range=steer_range, spacing=spacing)
+    p = make_planner(name, si, scene, range=steer_range, spacing=plan_spacing)
     ss.setPlanner(p)
     try:
         with quiet_ompl(ou.LogLevel.LOG_ERROR):
