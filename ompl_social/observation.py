@@ -268,8 +268,9 @@ def observation_positions(
     A candidate is admissible when the robot's disc there is inside the map, outside every
     obstacle's reactive boundary, at least ``personal_radius`` from everyone, and not inside
     another group's gaze space (the disc of centre gamma_j and radius R_j of that group's
-    best candidate). Because gaze spaces depend on the chosen OOPs, the filter is iterated
-    to a fixed point.
+    best candidate). Because gaze spaces depend on the chosen OOPs, the filter is iterated:
+    candidates are removed (never restored) until none lies in another group's gaze space,
+    removing first from groups that have alternatives.
     """
     if params is None:
         params = scenario.params if scenario is not None else SocialParams()
@@ -303,26 +304,28 @@ def observation_positions(
         found.sort(key=lambda c: (float(np.linalg.norm(c.position - ref)), c.position.tolist()))
         cands.append(found)
 
-    # exclude candidates inside another group's gaze space; iterate to a fixed point
+    # exclude candidates inside another group's gaze space. Removal is monotone (a removed
+    # candidate never returns), so the loop ends; in a mutual conflict, candidates of groups
+    # that have alternatives go first, so a group does not lose its last OOP needlessly.
     kept = cands
-    for _ in range(2 * n_groups + 1):
+    while True:
         best = [c[0] if c else None for c in kept]
-        new = []
-        for k, group_cands in enumerate(cands):
-            ok = []
-            for c in group_cands:
-                inside = any(
-                    b is not None and j != k
-                    and np.linalg.norm(c.position - b.gaze_centre) < b.gaze_radius + robot_r
-                    for j, b in enumerate(best)
-                )
-                if not inside:
-                    ok.append(c)
-            new.append(ok)
-        if all(len(a) == len(b) for a, b in zip(new, kept, strict=True)):
+        bad = [[_inside_other_gaze(c, k, best, robot_r) for c in group]
+               for k, group in enumerate(kept)]
+        spare = [any(b) and len(g) > 1 for g, b in zip(kept, bad, strict=True)]
+        if not any(any(b) for b in bad):
             break
-        kept = new
+        kept = [[c for c, is_bad in zip(g, b, strict=True)
+                 if not (is_bad and (spare[k] or not any(spare)))]
+                for k, (g, b) in enumerate(zip(kept, bad, strict=True))]
     return kept
+
+
+def _inside_other_gaze(c: OOP, k: int, best: list[OOP | None], robot_r: float) -> bool:
+    """Whether candidate ``c`` of group ``k`` puts the robot's disc in another gaze space."""
+    return any(b is not None and j != k
+               and float(np.linalg.norm(c.position - b.gaze_centre)) < b.gaze_radius + robot_r
+               for j, b in enumerate(best))
 
 
 def _static_admissible(o: FloatArray, poses: FloatArray, params: SocialParams,

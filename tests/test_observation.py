@@ -151,3 +151,22 @@ def test_oops_rotate_translate_and_permute_with_the_scene(angle, dx, dy, seed):
             assert abs(math.remainder(cb.heading - ca.heading - angle, 2 * math.pi)) < 1e-6
             assert cb.gaze_radius == pytest.approx(ca.gaze_radius, abs=1e-6)
             assert sorted(perm[list(cb.members)].tolist()) == list(ca.members)
+
+
+def test_mutual_gaze_conflict_keeps_every_group_observable():
+    """At t = 60 s on `default`, seen from (12.1, 11.1), G2's nearest candidate and m2's only
+    OOP lie in each other's gaze spaces; G2 has alternatives, so it gives way."""
+    sc = load_scenario("default")
+    robot = np.array([12.1, 11.1, 0.0])
+    a = analyse_scene(sc, t=60.0, robot=robot)
+    b = analyse_scene(sc, t=60.0, robot=robot)
+    assert all(a.oops), [len(c) for c in a.oops]
+    for ca, cb in zip(a.oops, b.oops, strict=True):
+        assert [c.position.tolist() for c in ca] == [c.position.tolist() for c in cb]
+    best = [c[0] for c in a.oops]
+    for k, cands in enumerate(a.oops):
+        for c in cands:
+            for j, other in enumerate(best):
+                if j != k:
+                    assert np.linalg.norm(c.position - other.gaze_centre) >= (
+                        other.gaze_radius + sc.robot.radius)
