@@ -1,6 +1,8 @@
 """Throughput benchmark: VMDRRTstar's iterations/s over RRTstar's (C++ path-length objective).
 
-Run: ``python benchmarks/throughput.py [TIME_S]`` (same as ``ompl-social bench --throughput``).
+Run: ``python benchmarks/throughput.py [TIME_S [ROUNDS]]`` (defaults 2 s, 3 rounds; same as
+``ompl-social bench --throughput``). Each round solves once with each planner (VMDRRTstar,
+RRTstar with OMPL's defaults, RRTstar with VMDRRTstar's settings) in alternating order.
 """
 
 import gc
@@ -11,7 +13,8 @@ from ompl_social.throughput import format_throughput, measure_throughput
 
 def main() -> int:
     time = float(sys.argv[1]) if len(sys.argv) > 1 else 2.0
-    print(format_throughput(measure_throughput(time=time)))
+    rounds = int(sys.argv[2]) if len(sys.argv) > 2 else 3
+    print(format_throughput(measure_throughput(time=time, rounds=rounds)))
     gc.collect()
     return 0
 

@@ -1,11 +1,22 @@
 """Throughput of VMD-RRT* against RRT* with OMPL's C++ path-length objective.
 
 One run on one scene (``default``, robot to the farthest group's OOP), with the same
-validity checker and motion validator, the same seed and the same time budget: the ratio
-of iterations per second, VMDRRTstar / RRTstar, once with RRTstar given VMDRRTstar's
-steering settings (range 1.5 m, r-disc rewiring) and once with OMPL's defaults. Also the
-median time to a first solution from the robot to the first group's OOP, and to the
-farthest group's OOP, over seeds. Speed is measured here, never asserted in unit tests.
+validity checker and motion validator, the same seed and the same time budget per solve:
+the ratio of iterations per second, VMDRRTstar / RRTstar, against two RRT* set-ups:
+
+* ``RRTstar, OMPL defaults``: ``og.RRTstar`` as OMPL configures it (k-nearest rewiring,
+  range 0.2 x the map's diagonal), the issue's reference;
+* ``RRTstar, same settings``: ``og.RRTstar`` given VMDRRTstar's own OMPL settings (range
+  1.5 m, r-disc rewiring), the strictest comparison: the two planners then differ only by
+  the objective (a Python callback per edge, twice per neighbour since the VMD cost is
+  asymmetric, against C++ path length).
+
+The three planners are run in ``rounds`` rounds in alternating order (A B C, C B A, ...),
+each solve with the full time budget, so that a change of the machine's load during the
+run hits all of them alike; rates are pooled (all iterations over all solve time) and the
+per-round ratios are reported too. Also the median time to a first solution from the robot
+to the first group's OOP, and to the farthest group's OOP, over seeds. Speed is measured
+here, never asserted in unit tests.
 """
 
 from __future__ import annotations
@@ -13,11 +24,14 @@ from __future__ import annotations
 import statistics
 from typing import Any
 
-__all__ = ["measure_throughput", "format_throughput"]
+__all__ = ["measure_throughput", "format_throughput", "TARGET"]
+
+#: The issue's target for VMDRRTstar's iterations/s over RRTstar's.
+TARGET = 0.5
 
 
 def measure_throughput(time: float = 2.0, seed: int = 1, first_seeds: int = 21,
-                       scenario: str = "default") -> dict[str, Any]:
+                       scenario: str = "default", rounds: int = 3) -> dict[str, Any]:
     from ompl import geometric as og
 
     from .benchmark import bench_query
@@ -32,14 +46,15 @@ def measure_throughput(time: float = 2.0, seed: int = 1, first_seeds: int = 21,
         p.setKNearest(False)
         return p
 
+    names = {"vmd": "VMDRRTstar", "same": "_RRTstar-same-settings", "default": "RRTstar"}
+    order = list(names)
+    runs: dict[str, list[Any]] = {k: [] for k in names}
     PLANNERS["_RRTstar-same-settings"] = rrtstar_same
     try:
-        vmd = plan_path(scene, query.start, query.goal, planner="VMDRRTstar", time=time,
-                        seed=seed)
-        same = plan_path(scene, query.start, query.goal, planner="_RRTstar-same-settings",
-                         time=time, seed=seed)
-        dflt = plan_path(scene, query.start, query.goal, planner="RRTstar", time=time,
-                         seed=seed)
+        for r in range(max(1, int(rounds))):
+            for k in (order if r % 2 == 0 else order[::-1]):
+                runs[k].append(plan_path(scene, query.start, query.goal, planner=names[k],
+                                         time=time, seed=seed))
     finally:
         del PLANNERS["_RRTstar-same-settings"]
     from .analysis import analyse_scene
@@ -51,33 +66,49 @@ def measure_throughput(time: float = 2.0, seed: int = 1, first_seeds: int = 21,
         sc_g = PlanningScene.from_analysis(an, target=group, cost_grid=scene.cost_grid)
         ts = []
         for s in range(first_seeds):
-            r = plan_path(sc_g, sc.robot_pose[:2], None, planner="VMDRRTstar", time=1.0,
-                          seed=s, improve_time=0.0)
-            ts.append(r.first_solution_time)
+            res = plan_path(sc_g, sc.robot_pose[:2], None, planner="VMDRRTstar", time=1.0,
+                            seed=s, improve_time=0.0)
+            ts.append(res.first_solution_time)
         first[label] = statistics.median(ts)
-    rate = {k: r.iterations / r.solve_time for k, r in
-            (("vmd", vmd), ("same", same), ("default", dflt))}
+    rate = {k: sum(x.iterations for x in v) / sum(x.solve_time for x in v)
+            for k, v in runs.items()}
+    per_round = {k: [v.iterations / v.solve_time for v in vs] for k, vs in runs.items()}
+    ratios = {c: [a / b for a, b in zip(per_round["vmd"], per_round[c], strict=True)]
+              for c in ("same", "default")}
     return {"scenario": scenario, "query": query, "time": time, "seed": seed,
-            "rate": rate, "ratio_same": rate["vmd"] / rate["same"],
-            "ratio_default": rate["vmd"] / rate["default"], "first": first,
-            "first_seeds": first_seeds, "costs": {"vmd": vmd.cost, "same": same.cost,
-                                                  "default": dflt.cost}}
+            "rounds": len(runs["vmd"]), "rate": rate, "per_round": per_round,
+            "ratio_same": rate["vmd"] / rate["same"],
+            "ratio_default": rate["vmd"] / rate["default"], "round_ratios": ratios,
+            "first": first, "first_seeds": first_seeds,
+            "costs": {k: statistics.mean(x.cost for x in v) for k, v in runs.items()}}
 
 
 def format_throughput(m: dict[str, Any]) -> str:
     q = m["query"]
     r = m["rate"]
+    c = m["costs"]
+
+    def verdict(x: float) -> str:
+        return "met" if x >= TARGET else "NOT met"
+
+    def spread(k: str) -> str:
+        v = m["round_ratios"][k]
+        return f"rounds {min(v):.2f}-{max(v):.2f}"
+
+    n = m["rounds"]
     lines = [
-        f"throughput on {m['scenario']} (robot -> G{q.group + 1}'s OOP), {m['time']:g} s, "
-        f"seed {m['seed']}, same validity checker and motion validator:",
-        f"  VMDRRTstar              {r['vmd']:9.0f} iterations/s "
-        f"(VMD cost {m['costs']['vmd']:.1f})",
-        f"  RRTstar, same settings  {r['same']:9.0f} iterations/s (VMD cost of its path "
-        f"{m['costs']['same']:.1f})",
+        f"throughput on {m['scenario']} (robot -> G{q.group + 1}'s OOP), {n} x {m['time']:g} s "
+        f"per planner in alternating order, seed {m['seed']}, same validity checker and "
+        "motion validator:",
+        f"  VMDRRTstar              {r['vmd']:9.0f} iterations/s (VMD cost {c['vmd']:.1f})",
         f"  RRTstar, OMPL defaults  {r['default']:9.0f} iterations/s (VMD cost of its path "
-        f"{m['costs']['default']:.1f})",
-        f"  ratio VMDRRTstar / RRTstar: {m['ratio_same']:.2f} (same settings), "
-        f"{m['ratio_default']:.2f} (OMPL defaults); target >= 0.5",
+        f"{c['default']:.1f})",
+        f"  RRTstar, same settings  {r['same']:9.0f} iterations/s (VMD cost of its path "
+        f"{c['same']:.1f}; range and r-disc rewiring as VMDRRTstar)",
+        f"  ratio VMDRRTstar / RRTstar, OMPL defaults: {m['ratio_default']:.2f} "
+        f"({spread('default')}); target >= {TARGET:g} {verdict(m['ratio_default'])}",
+        f"  ratio VMDRRTstar / RRTstar, same settings: {m['ratio_same']:.2f} "
+        f"({spread('same')}); target >= {TARGET:g} {verdict(m['ratio_same'])}",
     ]
     for label, t in m["first"].items():
         lines.append(f"  median time to a first solution, robot -> {label}'s OOP "

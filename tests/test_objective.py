@@ -156,3 +156,30 @@ def test_more_field_costs_more(setup):
     weak = obj.terms(7.5, 1.0, 7.5, 2.0)[2]  # open floor at the bottom
     assert strong > weak > 0
     assert mag.max() > mag.min()
+
+
+def test_reverse_edge_costs_match_direct_sums(setup):
+    """motionCost(b, a) right after motionCost(a, b) (answered from the same samples)."""
+    sc, an, si, obj = setup
+    a, b = _segments(300, seed=4)
+    for p, q in zip(a, b, strict=True):
+        s1, s2 = _states(si, p, q)
+        fwd = obj.motionCost(s1, s2).value()
+        bwd = obj.motionCost(s2, s1).value()
+        assert fwd == pytest.approx(sum(obj.terms(*p, *q)), rel=1e-9, abs=1e-12)
+        assert bwd == pytest.approx(sum(obj.terms(*q, *p)), rel=1e-9, abs=1e-12)
+        assert bwd == pytest.approx(obj.edge_cost(*q, *p), rel=1e-9, abs=1e-12)
+
+
+def test_edges_leaving_the_grid_use_the_border_cells(setup):
+    """Outside the grid's bounds every sample takes the nearest border cell (as terms)."""
+    sc, an, si, obj = setup
+    # generic coordinates: a sample exactly on a cell border may fall either side of it
+    for p, q in (((-1.013, 3.021), (2.017, 3.513)), ((13.011, 12.987), (15.023, 14.519)),
+                 ((7.009, -0.513), (7.213, 1.019))):
+        s1, s2 = _states(si, p, q)
+        c = obj.motionCost(s1, s2).value()
+        assert math.isfinite(c)
+        assert c == pytest.approx(sum(obj.terms(*p, *q)), rel=1e-9)
+        assert obj.motionCost(s2, s1).value() == pytest.approx(sum(obj.terms(*q, *p)),
+                                                               rel=1e-9)
