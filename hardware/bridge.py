@@ -11,8 +11,8 @@ Three threads with one job each:
   setpoint stream never pauses, as PX4's OFFBOARD switch requires.
 
 The planner is any callable ``planner(robot, people) -> path``, with ``robot`` a
-:class:`~ompl_social.hardware.poses.PoseSample`, ``people`` an ndarray of shape (n, 3)
-(x, y, heading in the world frame) and ``path`` an ndarray of shape (k, 2) of waypoints,
+:class:`~ompl_social.hardware.poses.PoseSample`, ``people`` a mapping of each person's
+mocap body name to (x, y, heading) in the world frame, and ``path`` an ndarray of shape (k, 2) of waypoints,
 or None when there is nothing (left) to do. :class:`CruisePlanner` adapts the online
 cruise (``ompl_social.cruise``).
 """
@@ -52,7 +52,7 @@ log = logging.getLogger(__name__)
 class Planner(Protocol):
     """What the bridge calls for sub-paths (see the module docstring)."""
 
-    def __call__(self, robot: PoseSample, people: NDArray[np.float64]
+    def __call__(self, robot: PoseSample, people: dict[str, tuple[float, float, float]]
                  ) -> NDArray[np.float64] | None: ...
 
 
@@ -61,7 +61,8 @@ class CruisePlanner:
 
     Expects ``ompl_social.cruise`` to provide ``OnlineCruise(scenario)`` with a method
     ``step(robot, people, t) -> ndarray of shape (k, 2) or None``: ``robot`` an ndarray
-    (3,) = (x, y, heading), ``people`` an ndarray (n, 3), ``t`` seconds since the start;
+    (3,) = (x, y, heading), ``people`` a mapping of mocap body name (the person's id) to
+    (x, y, heading), ``t`` seconds since the start;
     it returns the next sub-path to follow (world frame) or None when the tour is done.
     The module is imported when the adapter is made (not when the bridge is imported), so
     the bridge works without it (e.g. in tests) and a missing cruise is a clear error.
@@ -87,7 +88,7 @@ class CruisePlanner:
                 f"this installation: {exc}") from exc
         return factory(self.scenario)
 
-    def __call__(self, robot: PoseSample, people: NDArray[np.float64]
+    def __call__(self, robot: PoseSample, people: dict[str, tuple[float, float, float]]
                  ) -> NDArray[np.float64] | None:
         pose = np.array([robot.x, robot.y, robot.heading])
         return self._cruise.step(pose, people, time.monotonic() - self._t0)
@@ -194,7 +195,7 @@ class _PlannerWorker:
         self._thread = threading.Thread(target=self._run, name="planner", daemon=True)
         self._thread.start()
 
-    def submit(self, robot: PoseSample, people: NDArray[np.float64]) -> None:
+    def submit(self, robot: PoseSample, people: dict[str, tuple[float, float, float]]) -> None:
         with self._cond:
             self._pending = (robot, people)
             self._cond.notify()
@@ -467,7 +468,8 @@ class Bridge:
         robot = snap.robot
         fresh = snap.robot_age(now) <= self.safety.mocap_timeout
         if robot is not None and fresh:
-            worker.submit(robot, snap.people_array())
+            worker.submit(robot, {name: (p.x, p.y, p.heading)
+                                  for name, p in snap.people.items()})
         fault = self._fault(now, snap, worker)
         if fault is None and dt > self.safety.loop_timeout:
             fault = f"setpoint loop stalled for {dt:.1f} s"

@@ -63,6 +63,7 @@ __all__ = [
     "cruise",
     "subgoal_on_circle",
     "make_planner",
+    "OnlineCruise",
 ]
 
 log = logging.getLogger(__name__)
@@ -1022,3 +1023,216 @@ def _unicycle_follow(sub: NDArray[np.float64], u: UnicycleOptions, sample_dt: fl
             acc = 0.0
     if acc > 0:
         emit(np.array([x, y]), th, acc)
+
+
+# ----------------------------------------------------------------------------------------
+# Online cruise: the same decisions driven by live poses (hardware bridge)
+# ----------------------------------------------------------------------------------------
+
+
+class OnlineCruise:
+    """The Fig. 6 loop driven by live poses, one :meth:`step` per perception.
+
+    Where :func:`cruise` simulates the world, this class is told where the robot and the
+    people are (motion capture) and answers with the sub-path to follow next. It keeps the
+    tour state: which groups (by member ids, so a re-formed group is new) are visited, the
+    current target and sub-path. It re-decides at every sub-goal, like :func:`cruise`, and
+    also after ``replan_period`` seconds on the same sub-path, so a path that people walked
+    into is replaced soon.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Map, obstacles, robot radius and parameters; its people are replaced by the live
+        ones at every step.
+    params : SocialParams, optional
+    options : CruiseOptions, optional
+        Planner and budgets (``planner``, ``plan_time``, ``improve_time``, ``seed``).
+    planner : Planner, optional
+        A custom planner callable (see :class:`Planner`).
+    arrive_radius : float
+        The robot counts as arrived at an OOP within this distance (m). The bridge's
+        tracker follows positions only, so the arrive rate A_r of eq 25 is recorded but
+        the heading term is not required.
+    replan_period : float
+        Seconds after which the current sub-path is re-planned even if not finished.
+
+    Examples
+    --------
+    ``hardware`` calls it as ``OnlineCruise(scenario).step(robot, people, t)``; ``people``
+    is a mapping of person id to (x, y, heading), or an (n, 3) array in scenario order.
+    """
+
+    def __init__(self, scenario: Scenario, params: SocialParams | None = None,
+                 options: CruiseOptions | None = None, *, planner: Planner | None = None,
+                 arrive_radius: float = 0.25, replan_period: float = 1.0) -> None:
+        self.params = params or scenario.params
+        self.scenario = dataclasses.replace(scenario, params=self.params)
+        self.options = options or CruiseOptions()
+        opts = self.options
+        if planner is not None:
+            self._plan = planner
+        elif opts.plan_iterations is not None:
+            self._plan = make_planner(opts.planner, opts.plan_time,
+                                      iterations=opts.plan_iterations)
+        else:
+            self._plan = make_planner(opts.planner, opts.plan_time,
+                                      improve_time=opts.improve_time)
+        if not (arrive_radius > 0 and replan_period > 0):
+            raise ValueError("arrive_radius and replan_period must be > 0")
+        self.arrive_radius = float(arrive_radius)
+        self.replan_period = float(replan_period)
+        self.visited: dict[GroupKey, None] = {}
+        self.arrivals: list[Arrival] = []
+        self.decisions: list[Decision] = []
+        self.plans: list[PlanRecord] = []
+        self.failures: list[Failure] = []
+        self.target: GroupKey | None = None
+        self._goal: OOP | None = None
+        self._sub: NDArray[np.float64] | None = None
+        self._sub_t = -math.inf
+        self._prev: tuple[float, dict[str, NDArray[np.float64]]] | None = None
+        self._steps = 0
+
+    # -- perception ----------------------------------------------------------------------
+
+    def _people(self, people: Any) -> dict[str, NDArray[np.float64]]:
+        if isinstance(people, dict):
+            out = {str(k): np.asarray(v, dtype=float).reshape(-1)[:3] for k, v in people.items()}
+        else:
+            arr = np.asarray(people, dtype=float).reshape(-1, 3)
+            ids = self.scenario.ids
+            if len(arr) != len(ids):
+                raise ValueError(f"got {len(arr)} people for a scenario of {len(ids)}; pass a "
+                                 "mapping of id to (x, y, heading) instead")
+            out = dict(zip(ids, arr, strict=True))
+        for pid, pose in out.items():
+            if pose.shape != (3,) or not np.all(np.isfinite(pose)):
+                raise ValueError(f"person {pid!r}: pose must be 3 finite numbers, got {pose}")
+        return out
+
+    def _perceive(self, robot: NDArray[np.float64], people: dict[str, NDArray[np.float64]],
+                  t: float) -> SceneAnalysis:
+        from .scenario import Person
+
+        ids = sorted(people)
+        poses = np.array([people[i] for i in ids]).reshape(-1, 3)
+        vels = np.zeros((len(ids), 2))
+        if self._prev is not None and t > self._prev[0]:
+            dt = t - self._prev[0]
+            for j, pid in enumerate(ids):
+                old = self._prev[1].get(pid)
+                if old is not None:
+                    vels[j] = (poses[j, :2] - old[:2]) / dt
+        self._prev = (t, {i: people[i].copy() for i in ids})
+        live = dataclasses.replace(
+            self.scenario,
+            people=tuple(Person(i, float(p[0]), float(p[1]), float(p[2])) for i, p in
+                         zip(ids, poses, strict=True)),
+            robot=dataclasses.replace(self.scenario.robot, x=float(robot[0]),
+                                      y=float(robot[1]), heading=float(robot[2])))
+        return analyse_scene(live, t, poses=poses, velocities=vels,
+                             robot=self.scenario.robot_pose, params=self.params)
+
+    # -- the step ------------------------------------------------------------------------
+
+    def step(self, robot: Any, people: Any, t: float) -> NDArray[np.float64] | None:
+        """Perceive, decide and plan; return the sub-path to follow, or None when done.
+
+        Parameters
+        ----------
+        robot : array_like of shape (3,)
+            Robot x, y (m) and heading (rad) in the scenario's frame.
+        people : mapping of str to (x, y, heading), or array_like of shape (n, 3)
+        t : float
+            Seconds since the start (monotonic).
+
+        Returns
+        -------
+        ndarray of shape (k, 2) or None
+            From the robot's position to the next sub-goal (on the circle of radius
+            ``r_rob`` or the target's OOP). A path of two equal points means "stay" (no
+            path found this time); None means every observable group is visited.
+        """
+        pose = np.asarray(robot, dtype=float).reshape(-1)[:3]
+        if pose.shape != (3,) or not np.all(np.isfinite(pose)):
+            raise ValueError(f"robot pose must be 3 finite numbers, got {robot!r}")
+        t = float(t)
+        self._steps += 1
+        scene = self._perceive(pose, self._people(people), t)
+        groups = {_group_key(scene, k): k for k in range(scene.n_groups)}
+
+        # arrival: near an OOP of the target (the group as it is now)
+        if self.target is not None and self.target in groups:
+            cands = scene.oops[groups[self.target]]
+            if cands:
+                c = _nearest(cands, pose)
+                if float(np.hypot(*(c.position - pose[:2]))) <= self.arrive_radius:
+                    ar = arrive_rate(pose, c)
+                    self.arrivals.append(Arrival(round(t, 4), self.target,
+                                                 (float(c.position[0]), float(c.position[1])),
+                                                 float(c.heading), float(ar), True))
+                    self.visited.setdefault(self.target, None)
+                    log.info("t=%.1f visited %s (A_r=%.3f)", t, "+".join(self.target), ar)
+                    self._sub = None
+
+        todo = [key for key, k in groups.items() if key not in self.visited and scene.oops[k]]
+        if not todo:
+            self.target, self._sub = None, None
+            return None
+
+        # keep following the current sub-path until its end or the re-plan period
+        if self._sub is not None and self.target in todo and t - self._sub_t < self.replan_period:
+            if float(np.hypot(*(self._sub[-1] - pose[:2]))) > 0.15:
+                return self._remaining(pose[:2])
+
+        goals = np.array([_nearest(scene.oops[groups[key]], pose).position for key in todo])
+        order = visit_order(pose[:2], goals, time_limit=self.options.tour_time)
+        new_target = todo[order[0]]
+        self.decisions.append(Decision(round(t, 4), new_target, int(new_target != self.target),
+                                       tuple(todo[i] for i in order)))
+        self.target = new_target
+        k = groups[new_target]
+        cands = sorted(scene.oops[k], key=lambda c: float(np.hypot(*(c.position - pose[:2]))))
+        for relax_all in (False, True):
+            plan_scene = _relax_gaze(scene, pose[:2], self.scenario.robot.radius, k,
+                                     every=relax_all)
+            for ci, cand in enumerate(cands):
+                seed = (self.options.seed * 1_000_003 + self._steps * 101 + ci) % (2**31 - 1)
+                t0 = _time.perf_counter()
+                try:
+                    res, err = self._plan(plan_scene, pose[:2].copy(), cand.position.copy(),
+                                          seed, k), None
+                except OmplSocialError as exc:
+                    res, err = None, str(exc)
+                wall = _time.perf_counter() - t0
+                path = None if res is None else np.asarray(res.path, dtype=float)
+                self.plans.append(PlanRecord(
+                    round(t, 4), new_target, (float(pose[0]), float(pose[1])),
+                    (float(cand.position[0]), float(cand.position[1])), wall,
+                    int(getattr(res, "vertices", 0) or 0),
+                    err if res is None else str(getattr(res, "status", "ok")),
+                    0.0 if path is None else float(np.hypot(*np.diff(path, axis=0).T).sum()),
+                    float(getattr(res, "cost", 0.0) or 0.0)))
+                if path is not None and path.ndim == 2 and len(path) >= 2:
+                    path[0] = pose[:2]
+                    self._sub, _ = subgoal_on_circle(path, self.params.r_rob)
+                    self._sub_t = t
+                    self._goal = cand
+                    return self._sub.copy()
+        self.failures.append(Failure(round(t, 4), "planning", new_target,
+                                     f"no path to any OOP ({self.plans[-1].status})"))
+        self._sub = None
+        return np.array([pose[:2], pose[:2]])
+
+    def _remaining(self, xy: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The current sub-path from the point nearest the robot on, starting at the robot."""
+        sub = self._sub
+        assert sub is not None
+        seg = np.diff(sub, axis=0)
+        ap = xy[None, :] - sub[:-1]
+        den = np.maximum(np.einsum("ij,ij->i", seg, seg), 1e-12)
+        u = np.clip(np.einsum("ij,ij->i", ap, seg) / den, 0.0, 1.0)
+        d = np.hypot(*(sub[:-1] + u[:, None] * seg - xy).T)
+        i = int(np.argmin(d))
+        return np.vstack([xy, sub[i + 1:]])

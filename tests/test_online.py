@@ -1,0 +1,88 @@
+"""OnlineCruise: the cruise decisions driven by live poses, as the hardware bridge uses it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ompl_social import CruiseOptions, load_scenario
+from ompl_social.cruise import OnlineCruise
+
+OPTS = CruiseOptions(plan_time=0.2, plan_iterations=3000, seed=3)
+
+
+def follow(sub: np.ndarray, pose: np.ndarray, dist: float) -> np.ndarray:
+    """Move ``dist`` metres along ``sub`` from its start (perfect path following)."""
+    left = dist
+    p = sub[0].copy()
+    heading = pose[2]
+    for a, b in zip(sub[:-1], sub[1:], strict=True):
+        seg = float(np.hypot(*(b - a)))
+        if seg < 1e-12:
+            continue
+        heading = float(np.arctan2(*(b - a)[::-1]))
+        if left <= seg:
+            p = a + (b - a) * (left / seg)
+            return np.array([p[0], p[1], heading])
+        left -= seg
+        p = b.copy()
+    return np.array([p[0], p[1], heading])
+
+
+def drive(name: str, max_steps: int = 400, dt: float = 0.5, speed: float = 0.5):
+    sc = load_scenario(name)
+    oc = OnlineCruise(sc, options=OPTS)
+    pose = sc.robot_pose.astype(float)
+    t = 0.0
+    nearest = []
+    # people's scheduled motion ends here; before that "nothing to do" means "wait"
+    t_end = max((p.waypoints[-1].t for p in sc.people if p.waypoints), default=0.0)
+    for _ in range(max_steps):
+        people = {p.id: pose_ for p, pose_ in zip(sc.people, sc.poses(t), strict=True)}
+        sub = oc.step(pose, people, t)
+        if sub is None:
+            if t > t_end:
+                return sc, oc, nearest, True
+            t += dt
+            continue
+        assert sub.shape[1] == 2 and np.all(np.isfinite(sub))
+        assert np.allclose(sub[0], pose[:2])
+        pose = follow(sub, pose, speed * dt)
+        t += dt
+        poses = sc.poses(t)
+        nearest.append(float(np.hypot(*(poses[:, :2] - pose[:2]).T).min()) - sc.robot.radius)
+    return sc, oc, nearest, False
+
+
+def test_static_scene_visits_every_group_then_says_done():
+    sc, oc, nearest, done = drive("sta6_dyn0")
+    assert done
+    assert len(oc.visited) == 4
+    assert {tuple(sorted(k)) for k in oc.visited} == {("p1", "p2"), ("p3", "p4"), ("p5",),
+                                                     ("p6",)}
+    assert min(nearest) >= sc.params.d_thres
+    assert all(a.visited for a in oc.arrivals)
+    assert sum(d.tddm for d in oc.decisions) >= 4  # the target changed at least per group
+
+
+def test_dynamic_scene_revisits_reformed_groups():
+    sc, oc, nearest, done = drive("fig14", max_steps=600)
+    assert done
+    assert min(nearest) >= sc.params.d_thres
+    # every group that exists at the end was visited in its final membership
+    from ompl_social import analyse_scene
+
+    final = analyse_scene(sc, t=1e6)
+    keys = {tuple(sorted(sc.ids[i] for i in final.members(k))) for k in range(final.n_groups)
+            if final.oops[k]}
+    assert keys <= set(oc.visited)
+
+
+def test_bad_live_input_is_a_clear_error():
+    oc = OnlineCruise(load_scenario("sta6_dyn0"), options=OPTS)
+    with pytest.raises(ValueError, match="robot pose"):
+        oc.step([np.nan, 0.0, 0.0], {}, 0.0)
+    with pytest.raises(ValueError, match="person 'x'"):
+        oc.step([1.0, 1.0, 0.0], {"x": (1.0, np.inf, 0.0)}, 0.0)
+    with pytest.raises(ValueError, match="mapping"):
+        oc.step([1.0, 1.0, 0.0], np.zeros((2, 3)), 0.0)
