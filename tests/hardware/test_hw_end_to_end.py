@@ -44,7 +44,7 @@ STOP_EPS = 0.03  # m/s: "stopped"
 
 
 class Rig:
-    def __init__(self, tmp_path) -> None:
+    def __init__(self, tmp_path, people=None) -> None:
         vport, bport = free_udp_port(), free_udp_port()
         self.tmp = tmp_path
         self.source = UdpPoseSource("127.0.0.1", 0).start()
@@ -52,7 +52,8 @@ class Rig:
         self.obs = PoseObserver()
         self.sim = SimVehicle(SimVehicleConfig(
             listen=f"udpin:127.0.0.1:{vport}", start=(1.0, 1.0, 0.0), guid_timeout=GUID_TIMEOUT,
-            mocap_to=(("127.0.0.1", self.relay.port), ("127.0.0.1", self.obs.port)))).start()
+            mocap_to=(("127.0.0.1", self.relay.port), ("127.0.0.1", self.obs.port))),
+            people=people).start()
         self.router = MavproxyRouter(f"udpout:127.0.0.1:{vport}", [f"udpout:127.0.0.1:{bport}"],
                                      tmp_path / "mavproxy")
         self.tlog = tmp_path / "bridge.tlog"
@@ -173,6 +174,59 @@ def test_cruise_to_waypoints_through_mavproxy(rig):
     # GUIDED then arm were acknowledged
     acks = [(m.command, m.result) for m in msgs if m.get_type() == "COMMAND_ACK"]
     assert acks[:2] == [(176, 0), (400, 0)]
+
+
+SMALL = """\
+name: small_lab
+angle_unit: deg
+map: {bounds: [0, 0, 6, 6]}
+obstacles:
+  - circle: {x: 4.6, y: 4.6, radius: 0.3}
+    margin: 0.1
+robot: {x: 1.0, y: 1.0, heading: 0, radius: 0.2}
+people:
+  - {id: a, x: 1.4, y: 4.6, heading: 0}
+  - {id: b, x: 2.6, y: 4.6, heading: 180}
+  - {id: c, x: 5.0, y: 1.6, heading: 180}
+"""
+
+
+def test_real_cruise_visits_every_oop_through_mavproxy(tmp_path):
+    """The real online cruise (VMD-RRT*, OR-Tools tour) drives the emulated rover through
+    MAVProxy to the OOP of every group, with people and robot from the emulator's mocap."""
+    from ompl_social import analyse_scene, load_scenario
+    from ompl_social.hardware.bridge import CruisePlanner
+
+    path = tmp_path / "small.yaml"
+    path.write_text(SMALL)
+    sc = load_scenario(path)
+
+    def people(t: float):
+        return [(p.id, float(x), float(y), float(h))
+                for p, (x, y, h) in zip(sc.people, sc.poses(t), strict=True)]
+
+    rig = Rig(tmp_path, people=people)
+    try:
+        planner = CruisePlanner(sc)
+        rig.start(planner, duration=90.0, bounds=sc.bounds)
+        final = rig.join(100.0)
+        assert final.state == "done", final
+        cruise = planner._cruise
+        assert len(cruise.visited) == 2, cruise.visited
+        traj = rig.obs.since(0.0)
+        scene = analyse_scene(sc)
+        for cands in scene.oops:  # the true pose reached an OOP of every group
+            d = min(np.min(np.hypot(traj[:, 1] - c.position[0], traj[:, 2] - c.position[1]))
+                    for c in cands)
+            assert d < cruise.arrive_radius + 0.1
+        people_xy = sc.poses()[:, :2]
+        nearest = np.min(np.hypot(traj[:, 1, None] - people_xy[None, :, 0],
+                                  traj[:, 2, None] - people_xy[None, :, 1]), axis=1)
+        assert nearest.min() - sc.robot.radius >= sc.params.d_thres
+        assert rig.sim.mode == 4  # left in HOLD
+        assert_clean_stream(rig.messages())
+    finally:
+        rig.close()
 
 
 def test_vehicle_link_lost_vehicle_stops_and_bridge_stops(rig):
