@@ -7,6 +7,7 @@ Paths are checked by an independent geometric test written with ``ompl_social.ge
 from __future__ import annotations
 
 import dataclasses
+import re
 import json
 import subprocess
 import sys
@@ -314,13 +315,13 @@ def test_unknown_planner_lists_names(default):
 
 
 @pytest.mark.parametrize("goal, what", [
-    ((6.3, 1.5), "obstacle 1"),
+    ((6.3, 1.5), "obstacles[0]"),
     ((9.6, 11.0), "gaze space of G2"),
     ((0.1, 5.0), "outside the map"),
 ])
 def test_unreachable_goal(default, goal, what):
     sc, an = default
-    with pytest.raises(PlanningError, match=what):
+    with pytest.raises(PlanningError, match=re.escape(what)):
         plan(sc, goal, time=0.1, analysis=an)
 
 
@@ -391,7 +392,7 @@ def test_cli_plan_writes_json_and_figure(tmp_path):
 
 @pytest.mark.parametrize("args, msg", [
     (("--planner", "nope"), "unknown planner 'nope'"),
-    (("--to", "6.3,1.5"), "obstacle 1"),
+    (("--to", "6.3,1.5"), "obstacles[0]"),
     (("--to", "9.6,11"), "gaze space of G2"),
     (("--to", "G42"), "unknown group 'G42'"),
 ])
