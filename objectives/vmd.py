@@ -40,6 +40,13 @@ Numerics: the field is sampled once per scene on a grid (:class:`CostGrid`); an 
 integrals are composite midpoint sums over pieces no longer than ``spacing`` with
 nearest-cell lookups in plain Python lists, so a ``motionCost`` call never evaluates the
 raw field of any person.
+
+Speed (``motionCost`` is called ~40 times per RRT* iteration; each C++ -> Python call costs
+~0.4 us before any work, measured): ``motionCost`` is a per-instance closure (OMPL's
+trampoline finds instance attributes first) over tables padded by one cell (no clamping)
+holding ``A`` and ``Bx + i By`` (one float and one complex addition per sample); the
+reverse edge's cost comes from the same samples and answers RRT*'s rewiring query
+(:func:`_batch_motion_cost_fn`).
 """
 
 from __future__ import annotations
@@ -248,10 +255,6 @@ def path_cost_terms(grid: CostGrid, params: SocialParams, path: ArrayLike,
 
 _Cost = ob.Cost
 
-#: Reverse-edge costs parked by :meth:`VMDObjective.motionCost` (cleared when full).
-_REV_CACHE = 4096
-
-
 def _padded_tables(grid: CostGrid, a: list[float], bx: list[float],
                    by: list[float]) -> tuple[int, list[float], list[complex]]:
     """See :meth:`CostGrid.padded_tables`."""
@@ -304,13 +307,18 @@ def _edge_pair(grid: CostGrid, a_: list[float], bx_: list[float], by_: list[floa
     return ((la - d) / n, (la + d) / n)
 
 
-def _motion_cost_fn(obj: VMDObjective, rev: dict) -> Callable[[ob.State, ob.State], ob.Cost]:
-    """``motionCost`` as a closure, caching reverse-edge costs in ``rev``.
+def _batch_motion_cost_fn(obj: VMDObjective) -> Callable[[ob.State, ob.State], ob.Cost]:
+    """``motionCost`` as a closure that answers RRT*'s rewiring queries from its own sums.
 
-    RRT* asks for ``C(nbr -> new)`` for every neighbour, then (the cost being asymmetric)
-    for ``C(new -> nbr)`` while rewiring. Both come from the same midpoint samples (the
-    reverse edge flips the sign of the direction sum), so the first call computes both and
-    parks the reverse cost until OMPL asks for it. Same sums as :meth:`VMDObjective._pair`.
+    One RRT* iteration asks, for the new state ``x``, ``C(p -> x)`` for its nearest state
+    ``p`` (steering), then ``C(n_i -> x)`` for every neighbour ``n_i`` (``p`` again among
+    them), then, the cost being asymmetric, ``C(x -> n_i)`` in the same order (skipping the
+    chosen parent) while rewiring. A reverse edge has the same midpoint samples as its
+    forward edge and the opposite tangent (only the sign of the direction sum changes), so
+    each incoming call computes both costs and keeps the reverse one, in call order, for
+    the rewiring call that follows; the repeated ``C(p -> x)`` is answered from the first.
+    Any other call (or order) is computed directly: answers never depend on the order.
+    Same sums as :meth:`VMDObjective._pair`.
     """
     x0, y0, xm, ym = obj.grid.bounds
     inv = 1.0 / obj.grid.resolution
@@ -319,46 +327,81 @@ def _motion_cost_fn(obj: VMDObjective, rev: dict) -> Callable[[ob.State, ob.Stat
     a_ = obj._pa
     z_ = obj._pz
     slow = (obj.grid, obj._a, obj._bx, obj._by, stride, a_, z_, ispc)  # no ref to obj
-    pop = rev.pop
     sqrt = math.sqrt
     cost = _Cost
-    cap = _REV_CACHE
+    nan = math.nan
+    # current batch: target state (cx, cy); first incoming edge (hx, hy) with its forward
+    # and reverse costs; the other incoming edges' sources and reverse costs, in order
+    cx = cy = hx = hy = hf = hb = nan
+    bx: list[float] = []
+    by: list[float] = []
+    bc: list[float] = []
+    ptr = 0
 
     def motion_cost(s1: ob.State, s2: ob.State) -> ob.Cost:
+        nonlocal cx, cy, hx, hy, hf, hb, ptr
         x1 = s1[0]
         y1 = s1[1]
         x2 = s2[0]
         y2 = s2[1]
-        c = pop((x1, y1, x2, y2), None)
-        if c is not None:
-            return cost(c)
+        keep = False
+        if x1 == cx and y1 == cy:  # rewiring: x -> n_i
+            i = ptr
+            n = len(bx)
+            while i < n:
+                if bx[i] == x2 and by[i] == y2:
+                    ptr = i + 1
+                    return cost(bc[i])
+                i += 1
+            if x2 == hx and y2 == hy:
+                return cost(hb)
+        elif x2 == cx and y2 == cy:  # incoming: n_i -> x
+            if x1 == hx and y1 == hy:
+                return cost(hf)
+            keep = True
+        else:  # a new state: a new batch
+            cx = x2
+            cy = y2
+            hx = x1
+            hy = y1
+            hf = hb = nan
+            bx.clear()
+            by.clear()
+            bc.clear()
+            ptr = 0
         if x0 <= x1 <= xm and x0 <= x2 <= xm and y0 <= y1 <= ym and y0 <= y2 <= ym:
             dx = x2 - x1
             dy = y2 - y1
             length = sqrt(dx * dx + dy * dy)
             if length == 0.0:
-                return cost(0.0)
-            n = int(length * ispc) + 1
-            sx = dx * inv / n
-            sy = dy * inv / n
-            fx = (x1 - x0) * inv + 0.5 * sx
-            fy = (y1 - y0) * inv + 0.5 * sy
-            a = b = 0.0
-            for _ in range(n):
-                k = int(fy) * stride + int(fx)
-                a += a_[k]
-                b += z_[k]
-                fx += sx
-                fy += sy
-            la = length * a
-            d = dx * b.real + dy * b.imag
-            fwd = (la - d) / n
-            bwd = (la + d) / n
+                fwd = bwd = 0.0
+            else:
+                n = int(length * ispc) + 1
+                r = inv / n
+                sx = dx * r
+                sy = dy * r
+                fx = (x1 - x0) * inv + 0.5 * sx
+                fy = (y1 - y0) * inv + 0.5 * sy
+                a = b = 0.0
+                for _ in range(n):
+                    k = int(fy) * stride + int(fx)
+                    a += a_[k]
+                    b += z_[k]
+                    fx += sx
+                    fy += sy
+                la = length * a
+                d = dx * b.real + dy * b.imag
+                fwd = (la - d) / n
+                bwd = (la + d) / n
         else:
             fwd, bwd = _edge_pair(*slow, x1, y1, x2, y2)
-        if len(rev) >= cap:
-            rev.clear()
-        rev[(x2, y2, x1, y1)] = bwd
+        if keep:
+            bx.append(x1)
+            by.append(y1)
+            bc.append(bwd)
+        elif hf != hf and x1 == hx and y1 == hy and x2 == cx and y2 == cy:
+            hf = fwd
+            hb = bwd
         return cost(fwd)
 
     return motion_cost
@@ -406,18 +449,17 @@ class VMDObjective(ob.OptimizationObjective):
         self._a, self._bx, self._by = grid.scaled_tables(self.params)
         self._inv_spacing = 1.0 / self.spacing
         self._stride, self._pa, self._pz = grid.padded_tables(self.params)
-        self._rev: dict[tuple[float, float, float, float], float] = {}
         self.goal = goal
         # OMPL's trampoline finds an instance attribute first: the hot callback is a
         # closure over its tables (no attribute lookups per call).
-        self.motionCost = _motion_cost_fn(self, self._rev)
+        self.motionCost = _batch_motion_cost_fn(self)
 
     # --- OMPL overrides --------------------------------------------------------------
     def stateCost(self, s: ob.State) -> ob.Cost:  # noqa: N802
         return _Cost(0.0)
 
     def motionCost(self, s1: ob.State, s2: ob.State) -> ob.Cost:  # noqa: N802
-        # Shadowed per instance by the closure of _motion_cost_fn (same value, faster).
+        # Shadowed per instance by the closure of _batch_motion_cost_fn (same value).
         return _Cost(self.edge_cost(s1[0], s1[1], s2[0], s2[1]))
 
     def motionCostHeuristic(self, s1: ob.State, s2: ob.State) -> ob.Cost:  # noqa: N802

@@ -183,3 +183,20 @@ def test_edges_leaving_the_grid_use_the_border_cells(setup):
         assert c == pytest.approx(sum(obj.terms(*p, *q)), rel=1e-9)
         assert obj.motionCost(s2, s1).value() == pytest.approx(sum(obj.terms(*q, *p)),
                                                                rel=1e-9)
+
+
+def test_rrtstar_call_order_is_answered_exactly(setup):
+    """RRT*'s order: C(p -> x), C(n_i -> x) (p again), C(x -> n_i) minus the parent."""
+    sc, an, si, obj = setup
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        x = rng.uniform(2.0, 12.0, size=2)
+        nbrs = x + rng.uniform(-1.2, 1.2, size=(8, 2))
+        p = nbrs[3]
+        calls = [(p, x)] + [(n, x) for n in nbrs]
+        calls += [(x, n) for i, n in enumerate(nbrs) if i != 5]  # nbrs[5] is the parent
+        calls += [(x, nbrs[5]), (nbrs[0], nbrs[1]), (x, p)]  # out of order: computed
+        for a, b in calls:
+            s1, s2 = _states(si, a, b)
+            assert obj.motionCost(s1, s2).value() == pytest.approx(
+                sum(obj.terms(*a, *b)), rel=1e-9, abs=1e-12)
