@@ -95,7 +95,7 @@ class PlanningScene:
     discs : tuple of (x, y, R)
         Every disc: grown circle obstacles, gaze spaces, personal discs.
     disc_labels : tuple of str
-        What each disc is ("obstacle 3", "gaze space of G2", "personal disc of p4").
+        What each disc is ("obstacles[2]", "gaze space of G2", "personal disc of p4").
     polygons : tuple of (vertices, grow)
         Polygon obstacles (vertices tuple of (x, y)) and margin + robot radius.
     polygon_labels : tuple of str
@@ -177,10 +177,10 @@ class PlanningScene:
         for i, o in enumerate(obstacles):
             if isinstance(o, Circle):
                 discs.append((o.x, o.y, o.radius + o.margin + rr))
-                dl.append(f"obstacle {i + 1}")
+                dl.append(f"obstacles[{i}]")
             elif isinstance(o, Polygon):
                 polys.append((tuple((float(x), float(y)) for x, y in o.vertices), o.margin + rr))
-                pl.append(f"obstacle {i + 1}")
+                pl.append(f"obstacles[{i}]")
         for x, y, r, g in gaze:
             if g == target:
                 discs.append((x, y, r - gaze_tol))

@@ -7,8 +7,8 @@ Paths are checked by an independent geometric test written with ``ompl_social.ge
 from __future__ import annotations
 
 import dataclasses
-import re
 import json
+import re
 import subprocess
 import sys
 
