@@ -894,10 +894,12 @@ def plan_path(scene: PlanningScene | SceneAnalysis, start: ArrayLike, goal: Arra
     steer_range : float
         Steering range (m); 0 lets OMPL choose.
     spacing : float
-        Longest piece (m) of the edge integrals of the reported VMD cost.
+        Longest piece (m) of the edge integrals of the reported VMD cost and of those
+        VMD-RRT* optimises.
     plan_spacing : float, optional
-        Longest piece (m) of the integrals VMD-RRT* optimises (default
-        :data:`DEFAULT_PLAN_SPACING`).
+        Longest piece (m) of the integrals VMD-RRT* optimises, when it should differ from
+        ``spacing`` (0.2 m: ~15 % more iterations/s, ~0.3 % higher VMD cost of the returned
+        paths, docs/planning.md).
     with_tree : bool
         Also return the planner's tree.
     simplify : bool
@@ -936,7 +938,8 @@ def plan_path(scene: PlanningScene | SceneAnalysis, start: ArrayLike, goal: Arra
     si = ss.getSpaceInformation()
     length_obj = ob.PathLengthOptimizationObjective(si)
     ss.setOptimizationObjective(length_obj)
-    p = make_planner(name, si, scene, range=steer_range, spacing=plan_spacing)
+    p = make_planner(name, si, scene, range=steer_range,
+                     spacing=spacing if plan_spacing is None else plan_spacing)
     ss.setPlanner(p)
     try:
         with quiet_ompl(ou.LogLevel.LOG_ERROR):
