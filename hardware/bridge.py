@@ -12,9 +12,9 @@ Three threads with one job each:
 
 The planner is any callable ``planner(robot, people) -> path``, with ``robot`` a
 :class:`~ompl_social.hardware.poses.PoseSample`, ``people`` a mapping of each person's
-mocap body name to (x, y, heading) in the world frame, and ``path`` an ndarray of shape (k, 2) of waypoints,
-or None when there is nothing (left) to do. :class:`CruisePlanner` adapts the online
-cruise (``ompl_social.cruise``).
+mocap body name to (x, y, heading) in the world frame, and ``path`` an ndarray of shape
+(k, 2) of waypoints, or None when there is nothing (left) to do. :class:`CruisePlanner`
+adapts the online cruise (``ompl_social.cruise.OnlineCruise``).
 """
 
 from __future__ import annotations

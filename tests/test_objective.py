@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 from ompl import base as ob
-from ompl_social.objectives.vmd import CostGrid, VMDObjective, kappa
 
 from ompl_social.analysis import analyse_scene
+from ompl_social.objectives.vmd import CostGrid, VMDObjective, kappa
 from ompl_social.proxemics import ProxemicsField
 from ompl_social.scenario import load_scenario
 

@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+
 from ompl_social.hardware.mavlink_link import mavutil
 
 

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import pytest
 from hw_helpers import PoseObserver, free_udp_port, read_tlog, wait_until
+
 from ompl_social.hardware.cli import add_bridge_parser, add_sim_vehicle_parser
 from ompl_social.hardware.safety import EStop, KeyEStopListener
 

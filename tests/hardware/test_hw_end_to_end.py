@@ -28,6 +28,7 @@ from hw_helpers import (
     read_tlog,
     wait_until,
 )
+
 from ompl_social.hardware.bridge import Bridge, BridgeConfig
 from ompl_social.hardware.mavlink_link import MavlinkLink, mavlink
 from ompl_social.hardware.poses import UdpPoseSource

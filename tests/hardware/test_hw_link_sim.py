@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from hw_helpers import PoseObserver, free_tcp_port, free_udp_port, read_tlog, wait_until
+
 from ompl_social.hardware.errors import BridgeError
 from ompl_social.hardware.mavlink_link import (
     ROVER_MODES,

@@ -12,6 +12,8 @@ import pytest
 from hw_helpers import wait_until
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+from ompl_social.errors import OmplSocialError
 from ompl_social.hardware.errors import BridgeError
 from ompl_social.hardware.poses import (
     FrameConvention,
@@ -21,8 +23,6 @@ from ompl_social.hardware.poses import (
     UdpPoseSource,
     open_pose_source,
 )
-
-from ompl_social.errors import OmplSocialError
 
 
 def test_bridge_error_is_the_projects_base_error():

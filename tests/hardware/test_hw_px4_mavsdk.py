@@ -20,6 +20,7 @@ from hw_helpers import StraightLinePlanner, free_udp_port, read_tlog, wait_until
 from mavsdk import ComponentType, Configuration, Mavsdk
 from mavsdk.plugins.action_server import ActionServer, AllowableFlightModes, FlightMode
 from mavsdk.plugins.mavlink_direct_server import MavlinkDirectServer
+
 from ompl_social.hardware.bridge import Bridge, BridgeConfig
 from ompl_social.hardware.errors import BridgeError
 from ompl_social.hardware.mavlink_link import MavlinkLink
