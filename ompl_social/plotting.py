@@ -14,13 +14,16 @@ import numpy as np
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
+    from numpy.typing import NDArray
 
+    from .evaluation import Frame
     from .observation import OOP
+    from .params import SocialParams
     from .proxemics import ProxemicsField
     from .scenario import Scenario
 
 __all__ = ["draw_scene", "draw_field_direction", "draw_field_magnitude", "draw_oops",
-           "draw_path", "scene_figure", "save"]
+           "draw_path", "scene_figure", "groups_figure", "save"]
 
 _GROUP_COLOURS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b",
                   "#e377c2", "#17becf", "#bcbd22", "#7f7f7f"]
@@ -195,3 +198,103 @@ def save(fig: Figure, path: str) -> None:
     os.makedirs(d, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+# ---- labelled frames: true and predicted groups side by side (ompl-social groups --png)
+
+def _pick_frames(frames: Sequence[Frame], n: int) -> list[int]:
+    """n frames spread over the recording: cut the frames with true groups (all frames if
+    unlabelled) into n chunks and take the most crowded frame of each."""
+    def has_group(f: Frame) -> bool:
+        return f.groups is not None and len(np.unique(f.groups)) < len(f.groups)
+
+    pool = [i for i, f in enumerate(frames) if has_group(f)] or list(range(len(frames)))
+    n = max(1, min(n, len(pool)))
+    chunks = np.array_split(np.asarray(pool), n)
+    return [int(c[np.argmax([len(frames[i].ids) for i in c])]) for c in chunks]
+
+
+def _colours(labels: NDArray[np.int64], ref: NDArray[np.int64] | None) -> list[Any]:
+    """Colour per person: members of a group share a colour, singletons are grey. With
+    ``ref`` (true labels), a predicted group takes the colour of the true group most of
+    its members belong to, so matching groups look alike side by side."""
+
+    out: list[Any] = []
+    for g in labels:
+        members = labels == g
+        if members.sum() == 1:
+            out.append("0.6")
+        elif ref is None:
+            out.append(group_colour(int(g)))
+        else:
+            vals, counts = np.unique(ref[members], return_counts=True)
+            out.append(group_colour(int(vals[np.argmax(counts)])))
+    return out
+
+
+def groups_figure(frames: Sequence[Frame], predicted: Sequence[NDArray[np.int64]],
+                  params: SocialParams, method: str, n: int = 4) -> Any:
+    """Figure: one row per chosen frame, true groups left, predicted groups right."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    picks = _pick_frames(frames, n)
+    labelled = frames[0].groups is not None
+    ncol = 2 if labelled else 1
+    fig, axes = plt.subplots(len(picks), ncol, figsize=(4.6 * ncol, 4.2 * len(picks)),
+                             squeeze=False)
+    for row, fi in enumerate(picks):
+        f = frames[fi]
+        panels = ([("true groups", f.groups, None)] if labelled else []) + [
+            (f"predicted ({method})", predicted[fi], f.groups)]
+        xy = f.poses[:, :2]
+        pad = 1.0
+        lo, hi = xy.min(axis=0) - pad, xy.max(axis=0) + pad
+        span = max(hi - lo)
+        mid = (lo + hi) / 2
+        for col, (title, lab, ref) in enumerate(panels):
+            ax = axes[row, col]
+            colours = _colours(np.asarray(lab), None if ref is None else np.asarray(ref))
+            _draw_frame(ax, f, np.asarray(lab), colours, arrow=0.08 * span)
+            ax.set_xlim(mid[0] - span / 2, mid[0] + span / 2)
+            ax.set_ylim(mid[1] - span / 2, mid[1] + span / 2)
+            ax.set_aspect("equal")
+            ax.grid(alpha=0.3)
+            extra = ""
+            if ref is not None:
+                from .evaluation import _groups_of, match_groups
+
+                tp, fp, fn = match_groups(_groups_of(np.asarray(lab)), _groups_of(ref), 2 / 3)
+                extra = f"  TP {tp} FP {fp} FN {fn}"
+            ax.set_title(f"frame {f.frame}: {title}{extra}", fontsize=9)
+            if col == 0:
+                ax.set_ylabel("y (m)")
+            if row == len(picks) - 1:
+                ax.set_xlabel("x (m)")
+    sep = "; " if ncol == 2 else "\n"
+    fig.suptitle(f"grey = alone, one colour per group{sep}arrows = heading, "
+                 f"a_thres {params.a_thres:g}", fontsize=10, y=0.995)
+    fig.tight_layout(rect=(0, 0, 1, 1 - (0.3 if ncol == 2 else 0.5) / fig.get_figheight()))
+    return fig
+
+
+def _draw_frame(ax: Any, f: Frame, labels: NDArray[np.int64], colours: list[Any],
+                arrow: float) -> None:
+    """People as dots with heading arrows of length ``arrow`` (m), members joined to their
+    group's centre."""
+    xy = f.poses[:, :2]
+    th = f.poses[:, 2]
+    for g in np.unique(labels):
+        members = np.flatnonzero(labels == g)
+        if len(members) < 2:
+            continue
+        # a line from each member to the group's centre shows membership at a glance
+        c = xy[members].mean(axis=0)
+        for k in members:
+            ax.plot([xy[k, 0], c[0]], [xy[k, 1], c[1]], "-", color=colours[k], lw=1.2,
+                    alpha=0.6, zorder=1)
+    ax.scatter(xy[:, 0], xy[:, 1], s=60, c=colours, edgecolors="k", linewidths=0.6, zorder=3)
+    ax.quiver(xy[:, 0], xy[:, 1], np.cos(th), np.sin(th), color=colours, angles="xy",
+              scale_units="xy", scale=1.0 / arrow, width=0.006, zorder=2)
