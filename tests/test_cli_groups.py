@@ -123,3 +123,11 @@ def test_calibrate_then_groups_with_params(party, tmp_path):
     p = run("groups", party, "--params", out, "--out", tmp_path / "x.csv", cwd=tmp_path)
     assert p.returncode == 0, p.stderr
     assert f"a_thres {fitted:g}" in p.stdout
+
+
+def test_calibrate_checks_the_output_folder_before_fitting(party, tmp_path):
+    p = run("calibrate", str(party), "--out", str(tmp_path / "missing" / "p.yaml"),
+            cwd=tmp_path)
+    assert_one_line_error(p)
+    assert "not a writable folder" in p.stderr
+    assert "fitted" not in p.stdout  # refused before any fitting

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
 
 from ..errors import DataError, OmplSocialError
@@ -41,6 +42,10 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.resolve() == Path(args.file).resolve():
         raise OmplSocialError(f"refusing to overwrite the input {args.file}")
+    parent = out.resolve().parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK):
+        # say so before minutes of fitting, not after
+        raise OmplSocialError(f"cannot write {args.out}: {parent} is not a writable folder")
     frames, _, _, params = load(args)
     if frames[0].groups is None:
         raise DataError(f"{args.file}: no 'group' column; calibration needs ground truth")
