@@ -279,6 +279,7 @@ class Bridge:
         self.status: BridgeStatus | None = None
         self.stopped_at: float | None = None
         self._stop_requested = threading.Event()
+        self._interrupt_requested = threading.Event()
         self._commander: threading.Thread | None = None
         self._command_error: str | None = None
         self._engaged = threading.Event()
@@ -400,6 +401,20 @@ class Bridge:
         """Ask :meth:`run` to stop the base and return (thread-safe)."""
         self._stop_requested.set()
 
+    @property
+    def looping(self) -> bool:
+        """Whether :meth:`run` has reached its setpoint loop (after connect and first pose)."""
+        return self._worker is not None
+
+    def interrupt(self) -> None:
+        """Like :meth:`request_stop`, recorded as "interrupted" (a Ctrl-C handler calls it).
+
+        Safe from a signal handler: it only sets events, so no lock can be left held, which
+        a KeyboardInterrupt raised at an arbitrary point of the loop could do.
+        """
+        self._interrupt_requested.set()
+        self._stop_requested.set()
+
     def run(self, duration: float | None = None) -> BridgeStatus:
         """Engage the vehicle and run the loop until done, stopped, or ``duration`` s.
 
@@ -454,6 +469,7 @@ class Bridge:
         except KeyboardInterrupt:
             interrupted = True
         finally:
+            interrupted = interrupted or self._interrupt_requested.is_set()
             self._shutdown(interrupted, worker)
         if error:
             raise BridgeError(error)

@@ -182,10 +182,23 @@ def run_bridge(args: argparse.Namespace) -> int:
         if bridge_box:
             bridge_box[0].request_stop()
 
+    interrupted_early = threading.Event()
+
+    def on_int(signum: int, _frame: Any) -> None:
+        # Ctrl-C while connecting: nothing is streamed yet, abort at once. Once the setpoint
+        # loop runs: a flag it reads every tick, never an exception mid-tick (which could
+        # leave a lock held and the base without its stop sequence)
+        stop_now.set()
+        interrupted_early.set()
+        if not bridge_box or not bridge_box[0].looping:
+            raise KeyboardInterrupt
+        bridge_box[0].interrupt()
+
     old = []
     if threading.current_thread() is threading.main_thread():
         old.append((signal.SIGUSR1, estop.install_signal(signal.SIGUSR1)))
         old.append((signal.SIGTERM, signal.signal(signal.SIGTERM, on_term)))
+        old.append((signal.SIGINT, signal.signal(signal.SIGINT, on_int)))
     try:
         validator = None
         if args.mocap.split(":", 1)[0] not in MOCAP_BACKENDS:
@@ -221,7 +234,9 @@ def run_bridge(args: argparse.Namespace) -> int:
                         safety=safety, config=config, estop=estop,
                         geofence_margin=args.fence_margin, on_status=show)
         bridge_box.append(bridge)
-        if stop_now.is_set():
+        if interrupted_early.is_set():
+            bridge.interrupt()
+        elif stop_now.is_set():
             bridge.request_stop()
         final = bridge.run(duration=args.duration)
         if tty and not args.quiet:
