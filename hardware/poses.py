@@ -407,6 +407,8 @@ class UdpPoseSource(PoseSource):
 
     def __init__(self, host: str = "127.0.0.1", port: int = 0, **kwargs: Any) -> None:
         super().__init__(**kwargs)
+        if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
+            raise BridgeError(f"mocap udp port {port!r}: expected an integer in 0..65535")
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             self._sock.bind((host, port))

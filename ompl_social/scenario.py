@@ -114,10 +114,12 @@ class Scenario:
 
     def poses(self, t: float = 0.0) -> NDArray[np.float64]:
         """Poses of all people at time ``t`` (s): ndarray of shape (n, 3) of x, y, heading."""
+        _check_time(t)
         return np.array([_pose_at(p, t, self.bounds)[0] for p in self.people]).reshape(-1, 3)
 
     def velocities(self, t: float = 0.0) -> NDArray[np.float64]:
         """Velocities of all people at time ``t``: ndarray of shape (n, 2) in m/s."""
+        _check_time(t)
         return np.array([_pose_at(p, t, self.bounds)[1] for p in self.people]).reshape(-1, 2)
 
     @property
@@ -134,6 +136,11 @@ class Scenario:
             & (p[:, 1] >= ymin + pad)
             & (p[:, 1] <= ymax - pad)
         )
+
+
+def _check_time(t: float) -> None:
+    if not (isinstance(t, (int, float, np.floating)) and math.isfinite(t) and t >= 0):
+        raise ValueError(f"scene time must be a finite number of seconds >= 0, got {t!r}")
 
 
 def _pose_at(

@@ -131,3 +131,16 @@ def test_calibrate_checks_the_output_folder_before_fitting(party, tmp_path):
     assert_one_line_error(p)
     assert "not a writable folder" in p.stderr
     assert "fitted" not in p.stdout  # refused before any fitting
+
+
+@pytest.mark.parametrize("args, match", [
+    (("groups", "--frame-time", "-1"), "--frame-time must be > 0"),
+    (("groups", "--png-frames", "0"), "--png-frames must be >= 1"),
+    (("calibrate", "--blocks", "0"), "--blocks must be >= 2"),
+    (("calibrate", "--maxiter", "-1"), "--maxiter must be >= 1"),
+])
+def test_bad_option_values_are_one_line_errors(party, tmp_path, args, match):
+    cmd, *opts = args
+    extra = ("--out", str(tmp_path / "p.yaml")) if cmd == "calibrate" else ()
+    p = run(cmd, str(party), *opts, *extra, cwd=tmp_path)
+    assert match in assert_one_line_error(p)

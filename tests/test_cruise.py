@@ -311,3 +311,27 @@ def test_cli_demo(tmp_path):
     assert "G1" in p.stdout and "cruise default:" in p.stdout
     for name in ("scene.png", "cruise.png", "cruise.json"):
         assert (tmp_path / "out" / name).stat().st_size > 1000
+
+
+WALLED = """\
+name: walled
+map: {bounds: [0, 0, 8, 8]}
+obstacles:
+  - rectangle: {x: 4.0, y: 4.0, width: 3.8, height: 0.2}
+  - rectangle: {x: 4.0, y: 7.6, width: 3.8, height: 0.2}
+  - rectangle: {x: 4.0, y: 4.0, width: 0.2, height: 3.8}
+  - rectangle: {x: 7.6, y: 4.0, width: 0.2, height: 3.8}
+robot: {x: 1.0, y: 1.0}
+people:
+  - {id: free, x: 2.0, y: 4.0, heading: 0}
+  - {id: boxed, x: 6.6, y: 5.9, heading: 3.14159}
+"""
+
+
+def test_cli_cruise_exits_1_when_a_group_cannot_be_reached(tmp_path):
+    path = tmp_path / "walled.yaml"
+    path.write_text(WALLED)
+    p = _cli("cruise", str(path), "--iterations", "200", "--max-cycles", "8")
+    assert p.returncode == 1, p.stderr
+    assert "FAILED" in p.stdout
+    assert "Traceback" not in p.stderr and "leaked" not in p.stderr

@@ -165,3 +165,12 @@ def test_cli_bad_scenario_exits_2_with_one_line(tmp_path, cli):
     assert "Traceback" not in r.stderr
     r = cli("show", str(tmp_path / "missing.yaml"))
     assert r.returncode == 2 and "file not found" in r.stderr
+
+
+def test_scene_time_must_be_finite_and_non_negative(cli):
+    sc = load_scenario("default")
+    for bad in (float("nan"), -1.0, float("inf")):
+        with pytest.raises(ValueError, match="scene time"):
+            sc.poses(bad)
+    r = cli("show", "default", "--time", "nan")
+    assert r.returncode == 2 and "scene time" in r.stderr and "Traceback" not in r.stderr

@@ -40,6 +40,10 @@ def run(args: argparse.Namespace) -> int:
     from ..calibration import calibrate, write_params_file
 
     out = Path(args.out)
+    if args.blocks < 2:
+        raise OmplSocialError(f"--blocks must be >= 2 (train and test), got {args.blocks}")
+    if args.maxiter < 1:
+        raise OmplSocialError(f"--maxiter must be >= 1, got {args.maxiter}")
     if out.resolve() == Path(args.file).resolve():
         raise OmplSocialError(f"refusing to overwrite the input {args.file}")
     parent = out.resolve().parent

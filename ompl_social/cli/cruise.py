@@ -65,7 +65,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("cruise", help="auto-cruise among the groups of a scenario",
                        description="Perceive, order the groups (OR-Tools tour), plan to the "
                        "next OOP, drive to the sub-goal on the r_rob circle, repeat (paper "
-                       "Fig. 6). Prints the summary; draws Fig. 8 over Fig. 9.")
+                       "Fig. 6). Prints the summary; draws Fig. 8 over Fig. 9. Exit status 0 "
+                       "when the cruise succeeds, 1 when it fails, 2 on bad input.")
     p.add_argument("scenario", help="a scenario file or built-in name (e.g. default, fig14)")
     p.add_argument("--seed", type=int, default=0, help="seed of planner and noise (default 0)")
     p.add_argument("--r-rob", type=float, default=None, metavar="R",
@@ -116,7 +117,8 @@ def run(args: argparse.Namespace) -> int:
         except OSError as exc:
             raise OmplSocialError(f"cannot write {args.gif}: {exc.strerror}") from None
         print(f"wrote {args.gif} ({n} frames)", file=say)
-    return 0
+    # outputs are written either way; the status tells scripts whether the cruise succeeded
+    return 0 if res.success else 1
 
 
 def _check_writable(path: str) -> None:

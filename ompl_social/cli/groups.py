@@ -45,6 +45,9 @@ def load(args: argparse.Namespace) -> tuple[list[Frame], list[dict[str, str]], l
     """Read the frames (estimating velocities if asked) and the parameters."""
     from ..calibration import read_params_file
 
+    if args.frame_time is not None and not args.frame_time > 0:
+        raise OmplSocialError(f"--frame-time must be > 0 (seconds per frame-id unit), got "
+                              f"{args.frame_time:g}")
     params = read_params_file(args.params) if args.params else SocialParams()
     frames, rows, columns = read_frames(args.file)
     if not frames:
@@ -86,6 +89,8 @@ def _out_path(args: argparse.Namespace) -> Path:
 def run(args: argparse.Namespace) -> int:
     from ..calibration import predict_frames
 
+    if args.png_frames < 1:
+        raise OmplSocialError(f"--png-frames must be >= 1, got {args.png_frames}")
     out = _out_path(args)
     frames, rows, columns, params = load(args)
     method = args.method or ("motion" if frames[0].velocities is not None else "paper")

@@ -194,3 +194,8 @@ def test_open_pose_source_builds_each_kind(tmp_path):
     assert isinstance(open_pose_source("mock:robot(0,0,0,1,0,0,0)"), MotionCapturePoseSource)
     with pytest.raises(BridgeError, match="no such file"):
         open_pose_source(f"replay:{tmp_path / 'missing.csv'}")
+
+
+def test_udp_port_out_of_range_is_a_clear_error():
+    with pytest.raises(BridgeError, match="expected an integer in 0..65535"):
+        UdpPoseSource("127.0.0.1", 99999)
