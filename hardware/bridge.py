@@ -13,7 +13,8 @@ Three threads with one job each:
 The planner is any callable ``planner(robot, people) -> path``, with ``robot`` a
 :class:`~ompl_social.hardware.poses.PoseSample`, ``people`` a mapping of each person's
 mocap body name to (x, y, heading) in the world frame, and ``path`` an ndarray of shape
-(k, 2) of waypoints, or None when there is nothing (left) to do. :class:`CruisePlanner`
+(k, 2) of waypoints (or a tuple ``(path, heading)``: turn in place to ``heading`` at the
+end), or None when there is nothing (left) to do. :class:`CruisePlanner`
 adapts the online cruise (``ompl_social.cruise.OnlineCruise``).
 """
 
@@ -91,7 +92,9 @@ class CruisePlanner:
     def __call__(self, robot: PoseSample, people: dict[str, tuple[float, float, float]]
                  ) -> NDArray[np.float64] | None:
         pose = np.array([robot.x, robot.y, robot.heading])
-        return self._cruise.step(pose, people, time.monotonic() - self._t0)
+        path = self._cruise.step(pose, people, time.monotonic() - self._t0)
+        heading = getattr(self._cruise, "goal_heading", None)
+        return path if path is None or heading is None else (path, heading)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -187,6 +190,7 @@ class _PlannerWorker:
         self._cond = threading.Condition()
         self._pending: tuple[PoseSample, NDArray[np.float64]] | None = None
         self.answer: NDArray[np.float64] | None = None
+        self.answer_heading: float | None = None
         self.answered_at: float | None = None
         self.answered = False
         self.errors = 0
@@ -211,6 +215,10 @@ class _PlannerWorker:
                 self._pending = None
             try:
                 path = self.planner(robot, people)
+                heading = None
+                if isinstance(path, tuple):  # (sub-path, heading to face at its end)
+                    path, heading = path
+                    heading = None if heading is None else float(heading)
                 if path is not None:
                     path = np.asarray(path, dtype=float)
                     if path.ndim != 2 or path.shape[1] != 2 or path.shape[0] == 0 \
@@ -224,6 +232,7 @@ class _PlannerWorker:
                 continue
             with self._cond:
                 self.answer, self.answered_at, self.answered = path, time.monotonic(), True
+                self.answer_heading = heading
 
     def close(self) -> None:
         with self._cond:
@@ -501,7 +510,7 @@ class Bridge:
                 sp = self.shaper.stop()
             elif worker.answer is not None:
                 pose = (robot.x, robot.y, robot.heading)
-                raw = pure_pursuit(worker.answer, pose, self.tracker)
+                raw = pure_pursuit(worker.answer, pose, self.tracker, worker.answer_heading)
                 sp = self.shaper.shape(raw, dt)
                 if not self.fence.allows(pose, sp):
                     self.fence_stops += 1

@@ -38,6 +38,9 @@ class TrackerConfig:
         Heading error beyond which the robot turns on the spot, radians.
     heading_gain : float
         Turn rate per radian of heading error when turning on the spot, 1/s.
+    heading_tolerance : float
+        At the goal, a final heading (when the planner gives one) counts as reached within
+        this many radians.
     """
 
     lookahead: float = 0.6
@@ -48,10 +51,11 @@ class TrackerConfig:
     goal_tolerance: float = 0.15
     turn_in_place: float = math.radians(75.0)
     heading_gain: float = 1.5
+    heading_tolerance: float = 0.1
 
     def __post_init__(self) -> None:
         for name in ("lookahead", "max_speed", "max_yaw_rate", "max_accel", "max_yaw_accel",
-                     "goal_tolerance", "turn_in_place", "heading_gain"):
+                     "goal_tolerance", "turn_in_place", "heading_gain", "heading_tolerance"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise BridgeError(f"tracker {name} must be a positive finite number, got {v!r}")
@@ -73,7 +77,7 @@ STOP = Setpoint(0.0, 0.0)
 
 
 def pure_pursuit(path: NDArray[np.float64], pose: tuple[float, float, float],
-                 cfg: TrackerConfig) -> Setpoint:
+                 cfg: TrackerConfig, final_heading: float | None = None) -> Setpoint:
     """Pure-pursuit command towards a polyline.
 
     Parameters
@@ -84,11 +88,14 @@ def pure_pursuit(path: NDArray[np.float64], pose: tuple[float, float, float],
         Robot (x, y, heading).
     cfg : TrackerConfig
         Gains and limits (speeds here are not yet rate-limited).
+    final_heading : float, optional
+        Heading (rad) to turn to in place once at the goal (an OOP's required heading).
 
     Returns
     -------
     Setpoint
-        ``STOP`` at the goal or for an empty / non-finite path.
+        ``STOP`` at the goal (facing ``final_heading`` within ``heading_tolerance`` when
+        given) or for an empty / non-finite path.
     """
     pts = np.asarray(path, dtype=float).reshape(-1, 2)
     x, y, th = pose
@@ -99,7 +106,13 @@ def pure_pursuit(path: NDArray[np.float64], pose: tuple[float, float, float],
     goal = pts[-1]
     dist_goal = float(np.hypot(*(goal - p)))
     if dist_goal <= cfg.goal_tolerance:
-        return STOP
+        if final_heading is None or not math.isfinite(final_heading):
+            return STOP
+        err = math.atan2(math.sin(final_heading - th), math.cos(final_heading - th))
+        if abs(err) <= cfg.heading_tolerance:
+            return STOP
+        return Setpoint(0.0, float(np.clip(cfg.heading_gain * err, -cfg.max_yaw_rate,
+                                           cfg.max_yaw_rate)))
     # Closest point on the polyline, then walk forward by the look-ahead distance.
     if pts.shape[0] == 1:
         target = goal

@@ -1051,9 +1051,10 @@ class OnlineCruise:
     planner : Planner, optional
         A custom planner callable (see :class:`Planner`).
     arrive_radius : float
-        The robot counts as arrived at an OOP within this distance (m). The bridge's
-        tracker follows positions only, so the arrive rate A_r of eq 25 is recorded but
-        the heading term is not required.
+        Distance (m) from an OOP within which the arrive rate A_r (eq 25) is checked; the
+        group is visited once A_r >= ``arrive_threshold``. While the current sub-path ends
+        at an OOP, :attr:`goal_heading` is that OOP's required heading, which the bridge's
+        tracker turns to on arrival.
     replan_period : float
         Seconds after which the current sub-path is re-planned even if not finished.
 
@@ -1088,6 +1089,8 @@ class OnlineCruise:
         self.plans: list[PlanRecord] = []
         self.failures: list[Failure] = []
         self.target: GroupKey | None = None
+        #: heading (rad) to face at the end of the current sub-path when it ends at an OOP
+        self.goal_heading: float | None = None
         self._goal: OOP | None = None
         self._sub: NDArray[np.float64] | None = None
         self._sub_t = -math.inf
@@ -1167,19 +1170,25 @@ class OnlineCruise:
             cands = scene.oops[groups[self.target]]
             if cands:
                 c = _nearest(cands, pose)
-                if float(np.hypot(*(c.position - pose[:2]))) <= self.arrive_radius:
-                    ar = arrive_rate(pose, c)
+                ar = arrive_rate(pose, c)
+                if float(np.hypot(*(c.position - pose[:2]))) <= self.arrive_radius \
+                        and ar >= self.params.arrive_threshold:
                     self.arrivals.append(Arrival(round(t, 4), self.target,
                                                  (float(c.position[0]), float(c.position[1])),
                                                  float(c.heading), float(ar), True))
                     self.visited.setdefault(self.target, None)
                     log.info("t=%.1f visited %s (A_r=%.3f)", t, "+".join(self.target), ar)
-                    self._sub = None
+                    self._sub, self.goal_heading = None, None
 
         todo = [key for key, k in groups.items() if key not in self.visited and scene.oops[k]]
         if not todo:
-            self.target, self._sub = None, None
+            self.target, self._sub, self.goal_heading = None, None, None
             return None
+
+        # at the target's OOP: hold position while the tracker turns to the required heading
+        if (self._goal is not None and self.goal_heading is not None and self.target in todo
+                and float(np.hypot(*(self._goal.position - pose[:2]))) <= self.arrive_radius):
+            return np.array([pose[:2], self._goal.position])
 
         # keep following the current sub-path until its end or the re-plan period
         if self._sub is not None and self.target in todo and t - self._sub_t < self.replan_period:
@@ -1216,13 +1225,14 @@ class OnlineCruise:
                     float(getattr(res, "cost", 0.0) or 0.0)))
                 if path is not None and path.ndim == 2 and len(path) >= 2:
                     path[0] = pose[:2]
-                    self._sub, _ = subgoal_on_circle(path, self.params.r_rob)
+                    self._sub, at_oop = subgoal_on_circle(path, self.params.r_rob)
                     self._sub_t = t
                     self._goal = cand
+                    self.goal_heading = float(cand.heading) if at_oop else None
                     return self._sub.copy()
         self.failures.append(Failure(round(t, 4), "planning", new_target,
                                      f"no path to any OOP ({self.plans[-1].status})"))
-        self._sub = None
+        self._sub, self.goal_heading = None, None
         return np.array([pose[:2], pose[:2]])
 
     def _remaining(self, xy: NDArray[np.float64]) -> NDArray[np.float64]:

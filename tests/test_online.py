@@ -48,6 +48,8 @@ def drive(name: str, max_steps: int = 400, dt: float = 0.5, speed: float = 0.5):
         assert sub.shape[1] == 2 and np.all(np.isfinite(sub))
         assert np.allclose(sub[0], pose[:2])
         pose = follow(sub, pose, speed * dt)
+        if oc.goal_heading is not None and np.hypot(*(sub[-1] - pose[:2])) < 1e-9:
+            pose[2] = oc.goal_heading  # the tracker turns in place at the OOP
         t += dt
         poses = sc.poses(t)
         nearest.append(float(np.hypot(*(poses[:, :2] - pose[:2]).T).min()) - sc.robot.radius)
@@ -62,6 +64,7 @@ def test_static_scene_visits_every_group_then_says_done():
                                                      ("p6",)}
     assert min(nearest) >= sc.params.d_thres
     assert all(a.visited for a in oc.arrivals)
+    assert all(a.arrive_rate >= sc.params.arrive_threshold for a in oc.arrivals)
     assert sum(d.tddm for d in oc.decisions) >= 4  # the target changed at least per group
 
 

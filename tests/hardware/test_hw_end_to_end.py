@@ -214,6 +214,8 @@ def test_real_cruise_visits_every_oop_through_mavproxy(tmp_path):
         assert final.state == "done", final
         cruise = planner._cruise
         assert len(cruise.visited) == 2, cruise.visited
+        # visited means A_r >= 0.9 (eq 25): position and heading, turned to on arrival
+        assert all(a.arrive_rate >= sc.params.arrive_threshold for a in cruise.arrivals)
         traj = rig.obs.since(0.0)
         scene = analyse_scene(sc)
         for cands in scene.oops:  # the true pose reached an OOP of every group

@@ -93,3 +93,18 @@ def test_configs_validate():
         Geofence(bounds=(0.0, 0.0, math.nan, 1.0))
     with pytest.raises(BridgeError, match="no room"):
         Geofence(bounds=(0.0, 0.0, 0.3, 5.0), margin=0.2)
+
+
+def test_at_the_goal_a_final_heading_turns_in_place_then_stops():
+    path = np.array([[0.0, 0.0], [1.0, 0.0]])
+    at_goal = (1.0, 0.0, 0.0)
+    assert pure_pursuit(path, at_goal, CFG) == STOP  # no heading asked: stop
+    sp = pure_pursuit(path, at_goal, CFG, final_heading=math.pi / 2)
+    assert sp.forward == 0.0 and 0.0 < sp.yaw_rate <= CFG.max_yaw_rate  # turn left
+    sp = pure_pursuit(path, at_goal, CFG, final_heading=-math.pi / 2)
+    assert sp.forward == 0.0 and sp.yaw_rate < 0.0  # turn right
+    facing = (1.0, 0.0, math.pi / 2 - 0.5 * CFG.heading_tolerance)
+    assert pure_pursuit(path, facing, CFG, final_heading=math.pi / 2) == STOP
+    # away from the goal the final heading changes nothing
+    start = (0.0, 0.0, 0.0)
+    assert pure_pursuit(path, start, CFG, final_heading=2.0) == pure_pursuit(path, start, CFG)
