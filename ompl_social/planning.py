@@ -820,7 +820,9 @@ def parse_goal(goal: Any, n_groups: int) -> tuple[int | None, tuple[float, float
         t = s[1:] if s[:1] in "Gg" else s
         if t.isdigit() and 1 <= int(t) <= n_groups:
             return int(t) - 1, None
-        raise PlanningError(f"unknown group {goal!r}; accepted: G1..G{n_groups} or a point X,Y")
+        accepted = (f"G1..G{n_groups} or a point X,Y" if n_groups
+                    else "a point X,Y (this scene has no groups)")
+        raise PlanningError(f"unknown group {goal!r}; accepted: {accepted}")
     try:
         x, y = (float(v) for v in goal)
     except (TypeError, ValueError):

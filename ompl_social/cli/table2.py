@@ -47,7 +47,9 @@ def check_common(args: argparse.Namespace) -> int:
 def progress_bar(total: int, desc: str) -> tuple[Callable[[int, int], None], Callable[[], None]]:
     from tqdm import tqdm
 
-    bar = tqdm(total=total, desc=desc, unit="cruise", file=sys.stderr, dynamic_ncols=True)
+    # on a terminal only: redirected logs get no carriage-return noise
+    bar = tqdm(total=total, desc=desc, unit="cruise", file=sys.stderr, dynamic_ncols=True,
+               disable=None)
 
     def update(done: int, _total: int) -> None:
         bar.update(done - bar.n)
