@@ -79,8 +79,8 @@ def draw_scene(ax: Axes, scenario: Scenario, poses: np.ndarray | None = None,
     if labels is not None:
         for g in np.unique(lab):
             m = p[lab == g, :2]
-            c = m.mean(axis=0)
-            ax.text(c[0], c[1] + 0.55, f"G{int(g) + 1}", ha="center", fontsize=8,
+            c = m.mean(axis=0)  # above the group's topmost member, clear of the heads
+            ax.text(c[0], m[:, 1].max() + 0.6, f"G{int(g) + 1}", ha="center", fontsize=8,
                     fontweight="bold", color=group_colour(int(g)), zorder=8)
     r = scenario.robot_pose if robot is None else np.asarray(robot)
     ax.add_patch(CirclePatch((r[0], r[1]), scenario.robot.radius, fc="#6baed6", ec="#08519c",
