@@ -28,7 +28,6 @@ import logging
 import math
 import multiprocessing as mp
 import queue
-import socket
 import threading
 import time
 from collections import Counter
@@ -40,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from .errors import BridgeError
+from .udp import bind_udp
 
 __all__ = [
     "FrameConvention",
@@ -407,15 +407,7 @@ class UdpPoseSource(PoseSource):
 
     def __init__(self, host: str = "127.0.0.1", port: int = 0, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
-            raise BridgeError(f"mocap udp port {port!r}: expected an integer in 0..65535")
-        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        try:
-            self._sock.bind((host, port))
-        except OSError as exc:
-            self._sock.close()
-            raise BridgeError(f"cannot listen for mocap on udp {host}:{port}: {exc}") from exc
-        self._sock.settimeout(0.1)
+        self._sock = bind_udp(host, port, "mocap")
         self.port: int = self._sock.getsockname()[1]
 
     def _run(self) -> None:

@@ -6,7 +6,6 @@ import json
 import logging
 import math
 import signal
-import socket
 import sys
 import threading
 import time
@@ -14,6 +13,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from .errors import BridgeError
+from .udp import bind_udp
 
 __all__ = ["SafetyConfig", "EStop", "UdpEStopListener", "KeyEStopListener", "ESTOP_MESSAGE"]
 
@@ -96,13 +96,7 @@ class UdpEStopListener:
 
     def __init__(self, estop: EStop, host: str = "127.0.0.1", port: int = 0) -> None:
         self.estop = estop
-        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        try:
-            self._sock.bind((host, port))
-        except OSError as exc:
-            self._sock.close()
-            raise BridgeError(f"cannot listen for e-stop on udp {host}:{port}: {exc}") from exc
-        self._sock.settimeout(0.1)
+        self._sock = bind_udp(host, port, "e-stop")
         self.port: int = self._sock.getsockname()[1]
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="estop-udp", daemon=True)

@@ -199,3 +199,10 @@ def test_open_pose_source_builds_each_kind(tmp_path):
 def test_udp_port_out_of_range_is_a_clear_error():
     with pytest.raises(BridgeError, match="expected an integer in 0..65535"):
         UdpPoseSource("127.0.0.1", 99999)
+
+
+def test_estop_port_out_of_range_is_a_clear_error():
+    from ompl_social.hardware.safety import EStop, UdpEStopListener
+
+    with pytest.raises(BridgeError, match="e-stop udp port 99999"):
+        UdpEStopListener(EStop(), "127.0.0.1", 99999)
