@@ -8,7 +8,7 @@ RRTstar with OMPL's defaults, RRTstar with VMDRRTstar's settings) in alternating
 import gc
 import sys
 
-from ompl_social.throughput import format_throughput, measure_throughput
+from ompl_social.experiments.throughput import format_throughput, measure_throughput
 
 
 def main() -> int:

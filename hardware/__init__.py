@@ -8,10 +8,10 @@ emulator) and :mod:`.cli` (the ``bridge`` and ``sim-vehicle`` subcommands). See
 ``hardware/README.md``.
 """
 
-from .bridge import Bridge, BridgeConfig, BridgeStatus, CruisePlanner, Planner
-from .errors import BridgeError
-from .mavlink_link import MavlinkLink, TlogWriter
-from .poses import (
+from ompl_social.hardware.bridge import Bridge, BridgeConfig, BridgeStatus, CruisePlanner, Planner
+from ompl_social.hardware.errors import BridgeError
+from ompl_social.hardware.mavlink_link import MavlinkLink, TlogWriter
+from ompl_social.hardware.poses import (
     FrameConvention,
     MotionCapturePoseSource,
     PoseSample,
@@ -22,9 +22,15 @@ from .poses import (
     UdpPoseSource,
     open_pose_source,
 )
-from .safety import EStop, SafetyConfig, UdpEStopListener
-from .sim_vehicle import SimVehicle, SimVehicleConfig
-from .tracker import Geofence, Setpoint, SetpointShaper, TrackerConfig, pure_pursuit
+from ompl_social.hardware.safety import EStop, SafetyConfig, UdpEStopListener
+from ompl_social.hardware.sim_vehicle import SimVehicle, SimVehicleConfig
+from ompl_social.hardware.tracker import (
+    Geofence,
+    Setpoint,
+    SetpointShaper,
+    TrackerConfig,
+    pure_pursuit,
+)
 
 __all__ = [
     "Bridge",

@@ -2,6 +2,6 @@
 
 import sys
 
-from .cli import main
+from ompl_social.hardware.cli import main
 
 sys.exit(main())

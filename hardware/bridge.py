@@ -15,7 +15,7 @@ The planner is any callable ``planner(robot, people) -> path``, with ``robot`` a
 mocap body name to (x, y, heading) in the world frame, and ``path`` an ndarray of shape
 (k, 2) of waypoints (or a tuple ``(path, heading)``: turn in place to ``heading`` at the
 end), or None when there is nothing (left) to do. :class:`CruisePlanner`
-adapts the online cruise (``ompl_social.cruise.OnlineCruise``).
+adapts the online cruise (``ompl_social.cruising.OnlineCruise``).
 """
 
 from __future__ import annotations
@@ -32,11 +32,24 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import BridgeError
-from .mavlink_link import PX4_HOLD, PX4_OFFBOARD, ROVER_MODES, MavlinkLink, mavlink
-from .poses import PoseSample, PoseSnapshot, PoseSource
-from .safety import EStop, SafetyConfig
-from .tracker import STOP, Geofence, Setpoint, SetpointShaper, TrackerConfig, pure_pursuit
+from ompl_social.hardware.errors import BridgeError
+from ompl_social.hardware.mavlink_link import (
+    PX4_HOLD,
+    PX4_OFFBOARD,
+    ROVER_MODES,
+    MavlinkLink,
+    mavlink,
+)
+from ompl_social.hardware.poses import PoseSample, PoseSnapshot, PoseSource
+from ompl_social.hardware.safety import EStop, SafetyConfig
+from ompl_social.hardware.tracker import (
+    STOP,
+    Geofence,
+    Setpoint,
+    SetpointShaper,
+    TrackerConfig,
+    pure_pursuit,
+)
 
 __all__ = [
     "Planner",
@@ -58,9 +71,9 @@ class Planner(Protocol):
 
 
 class CruisePlanner:
-    """Adapter from the online cruise (``ompl_social.cruise``) to the :class:`Planner` protocol.
+    """Adapter from the online cruise (``ompl_social.cruising``) to the :class:`Planner` protocol.
 
-    Expects ``ompl_social.cruise`` to provide ``OnlineCruise(scenario)`` with a method
+    Expects ``ompl_social.cruising`` to provide ``OnlineCruise(scenario)`` with a method
     ``step(robot, people, t) -> ndarray of shape (k, 2) or None``: ``robot`` an ndarray
     (3,) = (x, y, heading), ``people`` a mapping of mocap body name (the person's id) to
     (x, y, heading), ``t`` seconds since the start;
@@ -81,11 +94,11 @@ class CruisePlanner:
 
     def _load(self) -> Any:
         try:
-            cruise = importlib.import_module("ompl_social.cruise")
+            cruise = importlib.import_module("ompl_social.cruising.loop")
             factory = cruise.OnlineCruise
         except (ImportError, AttributeError) as exc:
             raise BridgeError(
-                "the online cruise (ompl_social.cruise.OnlineCruise) is not available in "
+                "the online cruise (ompl_social.cruising.OnlineCruise) is not available in "
                 f"this installation: {exc}") from exc
         return factory(self.scenario)
 

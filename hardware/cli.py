@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from .errors import BridgeError
+from ompl_social.hardware.errors import BridgeError
 
 __all__ = ["add_bridge_parser", "add_sim_vehicle_parser", "main"]
 
@@ -89,7 +89,7 @@ def add_bridge_parser(subparsers: Any) -> argparse.ArgumentParser:
                    "(default when given) or ODOMETRY")
     p.add_argument("--planner", metavar="FILE.py:FACTORY", default=None,
                    help="planner plug-in: FACTORY(scenario) returns planner(robot, people); "
-                   "default: the online cruise (ompl_social.cruise)")
+                   "default: the online cruise (ompl_social.cruising)")
     p.add_argument("--connect-timeout", type=float, default=10.0,
                    help="s to wait for the vehicle's heartbeat (default 10)")
     p.add_argument("--pose-timeout", type=float, default=5.0,
@@ -126,14 +126,14 @@ def add_sim_vehicle_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 def _load_scenario(name: str) -> Any:
     try:
-        from ompl_social.scenario import load_scenario
+        from ompl_social.scene.scenario import load_scenario
     except ImportError as exc:  # pragma: no cover - the lead's module
         raise BridgeError(f"cannot load scenarios: {exc}") from exc
     return load_scenario(name)
 
 
 def _load_planner(spec: str | None, scenario: Any) -> Any:
-    from .bridge import CruisePlanner
+    from ompl_social.hardware.bridge import CruisePlanner
 
     if spec is None:
         return CruisePlanner(scenario)
@@ -153,11 +153,16 @@ def _load_planner(spec: str | None, scenario: Any) -> Any:
 
 def run_bridge(args: argparse.Namespace) -> int:
     """``bridge`` entry point: 0 done / duration over, 1 stopped by a fault, 130 Ctrl-C."""
-    from .bridge import Bridge, BridgeConfig, format_status
-    from .mavlink_link import MavlinkLink
-    from .poses import MOCAP_BACKENDS, FrameConvention, SampleValidator, open_pose_source
-    from .safety import EStop, KeyEStopListener, SafetyConfig, UdpEStopListener
-    from .tracker import TrackerConfig
+    from ompl_social.hardware.bridge import Bridge, BridgeConfig, format_status
+    from ompl_social.hardware.mavlink_link import MavlinkLink
+    from ompl_social.hardware.poses import (
+        MOCAP_BACKENDS,
+        FrameConvention,
+        SampleValidator,
+        open_pose_source,
+    )
+    from ompl_social.hardware.safety import EStop, KeyEStopListener, SafetyConfig, UdpEStopListener
+    from ompl_social.hardware.tracker import TrackerConfig
 
     if not args.dry_run and not args.connect:
         raise BridgeError("--connect URL is required (or give --dry-run)")
@@ -256,7 +261,7 @@ def run_bridge(args: argparse.Namespace) -> int:
 
 def run_sim_vehicle(args: argparse.Namespace) -> int:
     """``sim-vehicle`` entry point: serves until Ctrl-C / SIGTERM / --duration, returns 0."""
-    from .sim_vehicle import SimVehicle, SimVehicleConfig
+    from ompl_social.hardware.sim_vehicle import SimVehicle, SimVehicleConfig
 
     start = args.start
     people = None

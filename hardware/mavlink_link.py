@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .errors import BridgeError
+from ompl_social.hardware.errors import BridgeError
 
 # MAVLink 2 from the first byte: COMMAND_ACK's target fields are v2 extensions. Must be
 # set before pymavlink picks its dialect (pymavlink also switches on hearing a v2 peer).

@@ -38,8 +38,8 @@ from typing import Any
 
 import numpy as np
 
-from .errors import BridgeError
-from .udp import bind_udp
+from ompl_social.hardware.errors import BridgeError
+from ompl_social.hardware.udp import bind_udp
 
 __all__ = [
     "FrameConvention",

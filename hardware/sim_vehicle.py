@@ -23,9 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import BridgeError
-from .mavlink_link import ROVER_MODES, check_connection_string, mavlink, mavutil
-from .poses import encode_frame
+from ompl_social.hardware.errors import BridgeError
+from ompl_social.hardware.mavlink_link import ROVER_MODES, check_connection_string, mavlink, mavutil
+from ompl_social.hardware.poses import encode_frame
 
 __all__ = ["SimVehicleConfig", "SimVehicle"]
 

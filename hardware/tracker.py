@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import BridgeError
+from ompl_social.hardware.errors import BridgeError
 
 __all__ = ["TrackerConfig", "Setpoint", "Geofence", "pure_pursuit", "SetpointShaper", "STOP"]
 

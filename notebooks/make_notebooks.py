@@ -14,9 +14,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from ompl_social import analyse_scene, load_scenario
-from ompl_social.cruise import CruiseOptions, cruise
-from ompl_social import plotting, plotting_cruise
+from ompl_social import CruiseOptions, analyse_scene, cruise, load_scenario
+from ompl_social.viz import cruise as plotting_cruise, scene as plotting
 
 # the same seed and planner iteration budget give the same cruise on any machine
 OPTS = CruiseOptions(seed=0, plan_iterations=400, plan_time=5.0)"""
@@ -93,7 +92,7 @@ fig = plotting_cruise.cruise_figure(sc, res)"""),
                "full table (see docs/cruise.md for measured numbers)."),
         ("code", SETUP),
         ("code", """\
-from ompl_social.tables import TABLE2_SCENARIOS, table2, table2_markdown
+from ompl_social.experiments.tables import TABLE2_SCENARIOS, table2, table2_markdown
 
 trials = table2(TABLE2_SCENARIOS, r_robs=(1.9,), trials=1,
                 options=CruiseOptions(plan_iterations=300, plan_time=5.0), workers=2)
@@ -106,7 +105,7 @@ assert len(trials) == 4"""),
                "full table."),
         ("code", SETUP),
         ("code", """\
-from ompl_social.tables import TABLE3_PLANNERS, table3, table3_markdown
+from ompl_social.experiments.tables import TABLE3_PLANNERS, table3, table3_markdown
 
 trials = table3("fig14", TABLE3_PLANNERS, trials=1,
                 options=CruiseOptions(plan_iterations=300, plan_time=5.0), workers=2)

@@ -59,8 +59,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from ompl import base as ob
 
-from ompl_social.params import SocialParams
-from ompl_social.proxemics import ProxemicsField
+from ompl_social.model.params import SocialParams
+from ompl_social.model.proxemics import ProxemicsField
 
 __all__ = ["CostGrid", "VMDObjective", "edge_terms", "path_cost_terms", "kappa"]
 

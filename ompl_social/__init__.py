@@ -7,24 +7,35 @@ positions and gaze spaces (eqs 13-19), order the visits, and plan with VMD-RRT*.
 
 from __future__ import annotations
 
-from .analysis import GazeSpace, SceneAnalysis, analyse_scene
-
-# ``cruise`` is both a submodule and a function: import it eagerly so the function wins.
-from .cruise import CruiseOptions, CruiseResult, cruise
-from .errors import DataError, OmplSocialError, PlanningError, ScenarioError
-from .geometry import Circle, Polygon
-from .grouping import (
+from ompl_social.cruising import CruiseOptions, CruiseResult, cruise
+from ompl_social.cruising.tour import visit_order
+from ompl_social.errors import DataError, OmplSocialError, PlanningError, ScenarioError
+from ompl_social.model.geometry import Circle, Polygon
+from ompl_social.model.grouping import (
     ClusterKind,
     cluster_groups,
     cluster_kinds,
     social_relevance,
     spatial_confidence,
 )
-from .observation import OOP, arrive_rate, damping, gaze_centre, observation_positions
-from .params import SocialParams
-from .proxemics import ProxemicsField
-from .scenario import Person, Robot, Scenario, Waypoint, builtin_scenarios, load_scenario
-from .tour import visit_order
+from ompl_social.model.observation import (
+    OOP,
+    arrive_rate,
+    damping,
+    gaze_centre,
+    observation_positions,
+)
+from ompl_social.model.params import SocialParams
+from ompl_social.model.proxemics import ProxemicsField
+from ompl_social.scene.analysis import GazeSpace, SceneAnalysis, analyse_scene
+from ompl_social.scene.scenario import (
+    Person,
+    Robot,
+    Scenario,
+    Waypoint,
+    builtin_scenarios,
+    load_scenario,
+)
 
 __version__ = "0.1.0"
 

@@ -6,7 +6,7 @@ import sqlite3
 import subprocess
 import sys
 
-from ompl_social.benchmark import run_benchmark
+from ompl_social.experiments.benchmark import run_benchmark
 
 
 def test_run_benchmark_writes_log_db_and_table(tmp_path):

@@ -8,15 +8,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ompl_social.calibration import (
+from ompl_social.errors import DataError
+from ompl_social.experiments.calibration import (
     calibrate,
     read_params_file,
     split_frames,
     write_params_file,
 )
-from ompl_social.errors import DataError
-from ompl_social.evaluation import read_frames
-from ompl_social.params import SocialParams
+from ompl_social.experiments.evaluation import read_frames
+from ompl_social.model.params import SocialParams
 
 
 def data_dir() -> Path:

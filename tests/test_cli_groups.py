@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from ompl_social.calibration import read_params_file
+from ompl_social.experiments.calibration import read_params_file
 
 
 def data_dir() -> Path:

@@ -11,7 +11,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from ompl_social.cruise import (
+from ompl_social.cruising.loop import (
     CruiseOptions,
     UnicycleOptions,
     cruise,
@@ -19,7 +19,7 @@ from ompl_social.cruise import (
     subgoal_on_circle,
 )
 from ompl_social.errors import PlanningError
-from ompl_social.scenario import load_scenario, parse_scenario
+from ompl_social.scene.scenario import load_scenario, parse_scenario
 
 
 def straight_line_planner(analysis, start_xy, goal_xy, seed, target):  # noqa: ARG001

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from ompl_social.errors import DataError
-from ompl_social.evaluation import (
+from ompl_social.experiments.evaluation import (
     estimate_velocities,
     match_groups,
     read_frames,

@@ -11,8 +11,8 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from ompl_social.evaluation import read_frames, score_frames
-from ompl_social.grouping import (
+from ompl_social.experiments.evaluation import read_frames, score_frames
+from ompl_social.model.grouping import (
     ClusterKind,
     canonical_labels,
     cluster_groups,
@@ -22,7 +22,7 @@ from ompl_social.grouping import (
     social_relevance,
     spatial_confidence,
 )
-from ompl_social.params import SocialParams
+from ompl_social.model.params import SocialParams
 
 P = SocialParams()
 

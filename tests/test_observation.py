@@ -19,7 +19,7 @@ from ompl_social import (
     load_scenario,
     observation_positions,
 )
-from ompl_social.observation import gaze_points, oop_residual
+from ompl_social.model.observation import gaze_points, oop_residual
 
 
 def rot(a: float) -> np.ndarray:

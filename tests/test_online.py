@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ompl_social import CruiseOptions, load_scenario
-from ompl_social.cruise import OnlineCruise
+from ompl_social.cruising.loop import OnlineCruise
 
 OPTS = CruiseOptions(plan_time=0.2, plan_iterations=3000, seed=3)
 

@@ -1,6 +1,6 @@
 """VMD-RRT* on OMPL: validity, goals, drop-in use, reproducibility, bad input, social effect.
 
-Paths are checked by an independent geometric test written with ``ompl_social.geometry``
+Paths are checked by an independent geometric test written with ``ompl_social.model.geometry``
 (not the checker under test). Speed is never asserted here (see benchmarks/).
 """
 
@@ -18,10 +18,9 @@ from ompl import base as ob
 from ompl import geometric as og
 from ompl import tools as ot
 
-from ompl_social.analysis import analyse_scene
 from ompl_social.errors import PlanningError
-from ompl_social.geometry import obstacle_clearance, segment_point_distance
-from ompl_social.planning import (
+from ompl_social.model.geometry import obstacle_clearance, segment_point_distance
+from ompl_social.planning.query import (
     PLANNERS,
     PlanningScene,
     SocialMotionValidator,
@@ -34,7 +33,8 @@ from ompl_social.planning import (
     plan_path,
     resolve_planner_name,
 )
-from ompl_social.scenario import builtin_scenarios, load_scenario, parse_scenario
+from ompl_social.scene.analysis import analyse_scene
+from ompl_social.scene.scenario import builtin_scenarios, load_scenario, parse_scenario
 
 TOL = 1e-6
 
@@ -127,7 +127,7 @@ def test_close_to_straight_segment_where_it_is_valid(default):
     start = sc.robot_pose[:2]
     goal = an.oops[0][0].position
     assert scene.segment_valid(*start, *goal)
-    from ompl_social.planning import VMDCostModel
+    from ompl_social.planning.query import VMDCostModel
 
     straight = VMDCostModel.for_scene(scene).path_cost(np.array([start, goal]))
     res = plan_path(scene, start, goal, planner="VMDRRTstar", time=1.0, seed=0)
@@ -204,7 +204,7 @@ def test_same_seed_same_path_in_process(default):
 
 _REPRO = """
 import json, sys
-from ompl_social.planning import plan
+from ompl_social.planning.query import plan
 r = plan("default", "G2", planner="VMDRRTstar", time=5, seed=7, iterations=1500)
 print(json.dumps(r.path.tolist()))
 """

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ompl_social import ProxemicsField, SocialParams
-from ompl_social.proxemics import dipole
+from ompl_social.model.proxemics import dipole
 
 LITERAL = SocialParams(length_scale=1.0, personal_radius=0.05)
 

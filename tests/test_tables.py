@@ -10,8 +10,8 @@ import sys
 import numpy as np
 import pytest
 
-from ompl_social.cruise import CruiseOptions
-from ompl_social.tables import (
+from ompl_social.cruising.loop import CruiseOptions
+from ompl_social.experiments.tables import (
     Trial,
     aggregate,
     table2,

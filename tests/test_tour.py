@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ompl_social.tour import brute_force_order, tour_cost, visit_order
+from ompl_social.cruising.tour import brute_force_order, tour_cost, visit_order
 
 
 def test_zero_and_one_target():

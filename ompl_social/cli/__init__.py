@@ -15,7 +15,7 @@ import logging
 import sys
 from collections.abc import Sequence
 
-from ..errors import OmplSocialError
+from ompl_social.errors import OmplSocialError
 
 __all__ = ["main", "build_parser"]
 

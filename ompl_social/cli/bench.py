@@ -6,7 +6,7 @@ import argparse
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from ..benchmark import BENCH_PLANNERS
+    from ompl_social.experiments.benchmark import BENCH_PLANNERS
 
     p = sub.add_parser("bench", help="benchmark VMD-RRT* against OMPL's planners",
                        description="Run ompl.tools.Benchmark on start-to-OOP queries of the "
@@ -30,14 +30,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     if args.throughput:
-        from ..throughput import format_throughput, measure_throughput
+        from ompl_social.experiments.throughput import format_throughput, measure_throughput
 
         print(format_throughput(measure_throughput(time=max(args.time, 2.0), seed=args.seed)))
         return 0
     if not args.out:
         raise ValueError("--out DIR is required (or use --throughput)")
-    from ..benchmark import run_benchmark
-    from ..scenario import builtin_scenarios
+    from ompl_social.experiments.benchmark import run_benchmark
+    from ompl_social.scene.scenario import builtin_scenarios
 
     scenarios = args.scenarios or list(builtin_scenarios())
     run_benchmark(scenarios, args.planners, runs=args.runs, time=args.time, out_dir=args.out,

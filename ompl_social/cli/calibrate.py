@@ -6,12 +6,12 @@ import argparse
 import os
 from pathlib import Path
 
-from ..errors import DataError, OmplSocialError
-from .groups import add_data_arguments, load
+from ompl_social.cli.groups import add_data_arguments, load
+from ompl_social.errors import DataError, OmplSocialError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from ..calibration import FIT_BOUNDS
+    from ompl_social.experiments.calibration import FIT_BOUNDS
 
     p = sub.add_parser("calibrate", help="fit clustering parameters to labelled frames",
                        description="Fit the group clusterer's parameters to the labelled frames "
@@ -37,7 +37,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..calibration import calibrate, write_params_file
+    from ompl_social.experiments.calibration import calibrate, write_params_file
 
     out = Path(args.out)
     if args.blocks < 2:

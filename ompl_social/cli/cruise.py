@@ -6,7 +6,7 @@ import argparse
 import dataclasses
 import sys
 
-from ..errors import OmplSocialError
+from ompl_social.errors import OmplSocialError
 
 
 def add_cruise_options(p: argparse.ArgumentParser) -> None:
@@ -31,7 +31,7 @@ def add_cruise_options(p: argparse.ArgumentParser) -> None:
 
 def options_from_args(args: argparse.Namespace, seed: int | None = None,
                       planner: str | None = None):  # noqa: ANN201 - CruiseOptions
-    from ..cruise import CruiseOptions, UnicycleOptions
+    from ompl_social.cruising.loop import CruiseOptions, UnicycleOptions
 
     for name in ("plan_time", "speed"):
         v = getattr(args, name)
@@ -79,9 +79,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..cruise import cruise
-    from ..planning import resolve_planner_name
-    from ..scenario import load_scenario
+    from ompl_social.cruising.loop import cruise
+    from ompl_social.planning.query import resolve_planner_name
+    from ompl_social.scene.scenario import load_scenario
 
     sc = load_scenario(args.scenario)
     params = params_for(sc, args.r_rob)
@@ -101,8 +101,8 @@ def run(args: argparse.Namespace) -> int:
             _write(args.json, text)
             print(f"wrote {args.json}", file=say)
     if args.out:
-        from .. import plotting
-        from ..plotting_cruise import cruise_figure
+        from ompl_social.viz import scene as plotting
+        from ompl_social.viz.cruise import cruise_figure
 
         try:
             plotting.save(cruise_figure(sc, res), args.out)
@@ -110,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
             raise OmplSocialError(f"cannot write {args.out}: {exc.strerror}") from None
         print(f"wrote {args.out}", file=say)
     if args.gif:
-        from ..plotting_cruise import cruise_animation
+        from ompl_social.viz.cruise import cruise_animation
 
         try:
             n = cruise_animation(sc, res, args.gif, frame_dt=max(1.0, res.duration / 40))

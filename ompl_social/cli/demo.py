@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 
-from ..errors import OmplSocialError
+from ompl_social.errors import OmplSocialError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -19,13 +19,13 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from .. import plotting
-    from ..analysis import analyse_scene
-    from ..cruise import CruiseOptions, cruise
-    from ..plotting_cruise import cruise_figure
-    from ..scenario import load_scenario
-    from .cruise import format_summary
-    from .show import format_scene
+    from ompl_social.cli.cruise import format_summary
+    from ompl_social.cli.show import format_scene
+    from ompl_social.cruising.loop import CruiseOptions, cruise
+    from ompl_social.scene.analysis import analyse_scene
+    from ompl_social.scene.scenario import load_scenario
+    from ompl_social.viz import scene as plotting
+    from ompl_social.viz.cruise import cruise_figure
 
     out = args.out
     if os.path.exists(out) and not os.path.isdir(out):

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import DataError, OmplSocialError
-from ..evaluation import (
+from ompl_social.errors import DataError, OmplSocialError
+from ompl_social.experiments.evaluation import (
     Frame,
     GroupScore,
     estimate_velocities,
@@ -19,8 +19,8 @@ from ..evaluation import (
     score_frames,
     write_predictions,
 )
-from ..grouping import METHODS
-from ..params import SocialParams
+from ompl_social.model.grouping import METHODS
+from ompl_social.model.params import SocialParams
 
 
 def add_data_arguments(p: argparse.ArgumentParser) -> None:
@@ -43,7 +43,7 @@ def add_data_arguments(p: argparse.ArgumentParser) -> None:
 def load(args: argparse.Namespace) -> tuple[list[Frame], list[dict[str, str]], list[str],
                                            SocialParams]:
     """Read the frames (estimating velocities if asked) and the parameters."""
-    from ..calibration import read_params_file
+    from ompl_social.experiments.calibration import read_params_file
 
     if args.frame_time is not None and not args.frame_time > 0:
         raise OmplSocialError(f"--frame-time must be > 0 (seconds per frame-id unit), got "
@@ -87,7 +87,7 @@ def _out_path(args: argparse.Namespace) -> Path:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..calibration import predict_frames
+    from ompl_social.experiments.calibration import predict_frames
 
     if args.png_frames < 1:
         raise OmplSocialError(f"--png-frames must be >= 1, got {args.png_frames}")
@@ -109,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
         print(format_scores(scores))
         print(format_sizes(truth, predicted))
     if args.png:
-        from .. import plotting
+        from ompl_social.viz import scene as plotting
 
         fig = plotting.groups_figure(frames, predicted, params, method, n=args.png_frames)
 

@@ -5,11 +5,11 @@ from __future__ import annotations
 import argparse
 import json
 
-from ..errors import OmplSocialError
+from ompl_social.errors import OmplSocialError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from ..planning import planner_names
+    from ompl_social.planning.query import planner_names
 
     p = sub.add_parser("plan", help="plan a path from the robot to a group's OOP or a point",
                        description="Plan from the robot of SCENARIO to a group's optimal "
@@ -30,9 +30,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..analysis import analyse_scene
-    from ..planning import PlanningScene, parse_goal, plan_path, resolve_planner_name
-    from ..scenario import load_scenario
+    from ompl_social.planning.query import (
+        PlanningScene,
+        parse_goal,
+        plan_path,
+        resolve_planner_name,
+    )
+    from ompl_social.scene.analysis import analyse_scene
+    from ompl_social.scene.scenario import load_scenario
 
     name = resolve_planner_name(args.planner)
     sc = load_scenario(args.scenario)
@@ -53,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {args.json}")
     if args.out:
         fig = plan_figure(sc, an, scene, res)
-        from .. import plotting
+        from ompl_social.viz import scene as plotting
 
         try:
             plotting.save(fig, args.out)
@@ -95,7 +100,7 @@ def plan_figure(sc, an, scene, res):  # noqa: ANN001, ANN201
     from matplotlib.collections import LineCollection
     from matplotlib.patches import Circle as CirclePatch
 
-    from .. import plotting
+    from ompl_social.viz import scene as plotting
 
     plt = plotting._mpl()
     fig, ax = plt.subplots(figsize=(8.2, 7.6), constrained_layout=True)

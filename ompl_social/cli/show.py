@@ -6,7 +6,7 @@ import argparse
 
 import numpy as np
 
-from ..errors import OmplSocialError
+from ompl_social.errors import OmplSocialError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -20,14 +20,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..analysis import analyse_scene
-    from ..scenario import load_scenario
+    from ompl_social.scene.analysis import analyse_scene
+    from ompl_social.scene.scenario import load_scenario
 
     sc = load_scenario(args.scenario)
     scene = analyse_scene(sc, t=args.time)
     print(format_scene(scene))
     if args.out:
-        from .. import plotting
+        from ompl_social.viz import scene as plotting
 
         fig = plotting.scene_figure(sc, scene.poses, scene.labels, scene.field, scene.oops,
                                     title=f"{sc.name} at t = {args.time:g} s")

@@ -7,12 +7,12 @@ import os
 import sys
 from collections.abc import Callable
 
-from ..errors import OmplSocialError
-from .cruise import add_cruise_options, options_from_args
+from ompl_social.cli.cruise import add_cruise_options, options_from_args
+from ompl_social.errors import OmplSocialError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from ..tables import TABLE2_R_ROB, TABLE2_SCENARIOS
+    from ompl_social.experiments.tables import TABLE2_R_ROB, TABLE2_SCENARIOS
 
     p = sub.add_parser("table2", help="sweep r_rob over the Table II scenarios",
                        description="Cruise every scenario at every motion-space radius "
@@ -32,7 +32,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def check_common(args: argparse.Namespace) -> int:
-    from ..tables import default_workers
+    from ompl_social.experiments.tables import default_workers
 
     if args.trials < 1:
         raise OmplSocialError(f"--trials must be >= 1, got {args.trials}")
@@ -69,9 +69,9 @@ def write_outputs(out: str, stem: str, md: str, csv_text: str, header: str) -> N
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..planning import resolve_planner_name
-    from ..scenario import load_scenario
-    from ..tables import table2, table2_markdown, trials_csv
+    from ompl_social.experiments.tables import table2, table2_markdown, trials_csv
+    from ompl_social.planning.query import resolve_planner_name
+    from ompl_social.scene.scenario import load_scenario
 
     workers = check_common(args)
     for s in args.scenarios:

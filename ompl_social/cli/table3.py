@@ -5,13 +5,13 @@ from __future__ import annotations
 import argparse
 import os
 
-from ..errors import OmplSocialError
-from .cruise import add_cruise_options, options_from_args
-from .table2 import check_common, progress_bar, write_outputs
+from ompl_social.cli.cruise import add_cruise_options, options_from_args
+from ompl_social.cli.table2 import check_common, progress_bar, write_outputs
+from ompl_social.errors import OmplSocialError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from ..tables import TABLE3_PLANNERS
+    from ompl_social.experiments.tables import TABLE3_PLANNERS
 
     p = sub.add_parser("table3", help="compare planners inside the cruise",
                        description="Cruise SCENARIO TRIALS times with each planner and write "
@@ -31,9 +31,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..planning import resolve_planner_name
-    from ..scenario import load_scenario
-    from ..tables import table3, table3_markdown, trials_csv
+    from ompl_social.experiments.tables import table3, table3_markdown, trials_csv
+    from ompl_social.planning.query import resolve_planner_name
+    from ompl_social.scene.scenario import load_scenario
 
     workers = check_common(args)
     load_scenario(args.scenario)

@@ -2,7 +2,7 @@
 relay / observer on real UDP sockets, and a MAVProxy router process.
 
 Nothing here is a mock of the bridge's peers: the relay forwards real datagrams, MAVProxy
-is the real router, the planner is a clearly-labelled stand-in for ompl_social.cruise.
+is the real router, the planner is a clearly-labelled stand-in for ompl_social.cruising.
 """
 
 from __future__ import annotations

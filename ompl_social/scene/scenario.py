@@ -17,9 +17,9 @@ import numpy as np
 import yaml
 from numpy.typing import NDArray
 
-from .errors import ScenarioError
-from .geometry import Circle, Obstacle, Polygon, obstacle_clearance
-from .params import SocialParams
+from ompl_social.errors import ScenarioError
+from ompl_social.model.geometry import Circle, Obstacle, Polygon, obstacle_clearance
+from ompl_social.model.params import SocialParams
 
 __all__ = [
     "Person",
@@ -527,7 +527,7 @@ def _read_yaml(path: Path) -> Any:
 
 def builtin_scenarios() -> tuple[str, ...]:
     """Names of the scenarios shipped with the package."""
-    files = resources.files("ompl_social.scenarios")
+    files = resources.files("ompl_social.scene.builtin")
     return tuple(sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".yaml")))
 
 
@@ -552,7 +552,7 @@ def load_scenario(path_or_name: str | Path) -> Scenario:
     """
     s = str(path_or_name)
     if s in builtin_scenarios() and not Path(s).exists():
-        res = resources.files("ompl_social.scenarios") / f"{s}.yaml"
+        res = resources.files("ompl_social.scene.builtin") / f"{s}.yaml"
         with resources.as_file(res) as p:
             return parse_scenario(_read_yaml(p), source=s, base_dir=p.parent)
     path = Path(s)

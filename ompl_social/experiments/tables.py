@@ -1,7 +1,7 @@
 """Sweeps of whole cruises: the paper's Table II (motion-space radius x scenario) and
 Table III (planner inside the cruise).
 
-Each trial is one :func:`~ompl_social.cruise.cruise` with seed ``seed + trial``; trials run
+Each trial is one :func:`~ompl_social.cruising.cruise` with seed ``seed + trial``; trials run
 in worker processes (``concurrent.futures.ProcessPoolExecutor``). A worker releases its
 OMPL objects after every trial (the planner glue tears them down per query; the worker
 also collects cycles before returning), so no "leaked instances" reach the console.
@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from .cruise import CruiseOptions
+from ompl_social.cruising.loop import CruiseOptions
 
 __all__ = [
     "TABLE2_SCENARIOS",
@@ -75,8 +75,8 @@ class Trial:
 
 def _run_one(task: tuple[str, float, CruiseOptions]) -> Trial:
     """Worker: one cruise (top-level so it pickles)."""
-    from .cruise import cruise
-    from .scenario import load_scenario
+    from ompl_social.cruising.loop import cruise
+    from ompl_social.scene.scenario import load_scenario
 
     name, r_rob, opts = task
     sc = load_scenario(name)

@@ -1,7 +1,7 @@
 """Cruise figures: the paper's Fig. 8 (trajectory among groups) over Fig. 9 (distance to the
 nearest person, T_ddm events), and an animated GIF of a cruise.
 
-Only the CLI and the notebooks import this module; it reuses :mod:`ompl_social.plotting`.
+Only the CLI and the notebooks import this module; it reuses :mod:`ompl_social.viz.scene`.
 """
 
 from __future__ import annotations
@@ -10,15 +10,15 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from . import plotting
-from .plotting import draw_field_magnitude, draw_scene
+from ompl_social.viz import scene as plotting
+from ompl_social.viz.scene import draw_field_magnitude, draw_scene
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-    from .cruise import CruiseResult
-    from .scenario import Scenario
+    from ompl_social.cruising.loop import CruiseResult
+    from ompl_social.scene.scenario import Scenario
 
 __all__ = ["draw_cruise", "draw_nearest", "draw_tddm", "cruise_figure", "cruise_animation"]
 

@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import OmplSocialError, PlanningError
+from ompl_social.errors import OmplSocialError, PlanningError
 
 __all__ = ["BENCH_PLANNERS", "BenchQuery", "bench_query", "run_benchmark", "format_table"]
 
@@ -60,9 +60,9 @@ class BenchQuery:
 
 def bench_query(scenario: str, group: int | None = None) -> tuple[BenchQuery, Any]:
     """The query of ``scenario`` (default: the group with the farthest OOP) and its scene."""
-    from .analysis import analyse_scene
-    from .planning import PlanningScene
-    from .scenario import load_scenario
+    from ompl_social.planning.query import PlanningScene
+    from ompl_social.scene.analysis import analyse_scene
+    from ompl_social.scene.scenario import load_scenario
 
     sc = load_scenario(scenario)
     an = analyse_scene(sc)
@@ -100,7 +100,7 @@ def _run_in_process(query: BenchQuery, scene: Any, planners: Sequence[str], runs
     from ompl import base as ob
     from ompl import tools as ot
 
-    from .planning import (
+    from ompl_social.planning.query import (
         VMDCostModel,
         VMDRRTstar,
         build_setup,
@@ -215,7 +215,7 @@ def run_benchmark(scenarios: Sequence[str], planners: Sequence[str] = BENCH_PLAN
     Returns the per-run records (dicts of OMPL run properties plus the social ones) by
     scenario name.
     """
-    from .planning import resolve_planner_name
+    from ompl_social.planning.query import resolve_planner_name
 
     names = [resolve_planner_name(p) for p in planners]
     if runs < 1:
@@ -265,7 +265,7 @@ def _run_child(scenario: str, planner: str, runs: int, time: float, base: str, s
                bar: Any, merge_into: str | None) -> list[dict]:
     child_log = f"{base}.{planner}.log"
     child_json = f"{base}.{planner}.json"
-    cmd = [sys.executable, "-m", "ompl_social.benchmark", "--child", scenario, planner,
+    cmd = [sys.executable, "-m", "ompl_social.experiments.benchmark", "--child", scenario, planner,
            str(runs), repr(time), child_log, child_json, str(seed)]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120 + 4 * runs * time)
     if proc.returncode != 0:
@@ -368,5 +368,5 @@ def _child_main(argv: Sequence[str]) -> int:
 if __name__ == "__main__":
     if len(sys.argv) >= 2 and sys.argv[1] == "--child":
         sys.exit(_child_main(sys.argv[2:]))
-    sys.exit("usage: python -m ompl_social.benchmark --child SCENARIO PLANNER RUNS TIME LOG "
-             "JSON SEED (internal; use `ompl-social bench`)")
+    sys.exit("usage: python -m ompl_social.experiments.benchmark --child SCENARIO PLANNER "
+             "RUNS TIME LOG JSON SEED (internal; use `ompl-social bench`)")

@@ -26,12 +26,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import root
 
-from .geometry import obstacle_clearance
-from .params import SocialParams
-from .proxemics import ProxemicsField
+from ompl_social.model.geometry import obstacle_clearance
+from ompl_social.model.params import SocialParams
+from ompl_social.model.proxemics import ProxemicsField
 
 if TYPE_CHECKING:
-    from .scenario import Scenario
+    from ompl_social.scene.scenario import Scenario
 
 __all__ = [
     "OOP",

@@ -16,11 +16,11 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
     from numpy.typing import NDArray
 
-    from .evaluation import Frame
-    from .observation import OOP
-    from .params import SocialParams
-    from .proxemics import ProxemicsField
-    from .scenario import Scenario
+    from ompl_social.experiments.evaluation import Frame
+    from ompl_social.model.observation import OOP
+    from ompl_social.model.params import SocialParams
+    from ompl_social.model.proxemics import ProxemicsField
+    from ompl_social.scene.scenario import Scenario
 
 __all__ = ["draw_scene", "draw_field_direction", "draw_field_magnitude", "draw_oops",
            "draw_path", "scene_figure", "groups_figure", "save"]
@@ -49,7 +49,7 @@ def draw_scene(ax: Axes, scenario: Scenario, poses: np.ndarray | None = None,
     from matplotlib.patches import Circle as CirclePatch
     from matplotlib.patches import Polygon as PolygonPatch
 
-    from .geometry import Circle
+    from ompl_social.model.geometry import Circle
 
     xmin, ymin, xmax, ymax = scenario.bounds
     ax.set_xlim(xmin, xmax)
@@ -97,7 +97,7 @@ def _draw_margin(ax: Axes, v: np.ndarray, margin: float) -> None:
     """Outline of a polygon grown by ``margin`` (its reactive boundary)."""
     from matplotlib.path import Path
 
-    from .geometry import Polygon
+    from ompl_social.model.geometry import Polygon
 
     poly = Polygon(tuple(map(tuple, v)), 0.0)
     lo = v.min(axis=0) - margin - 0.1
@@ -264,7 +264,7 @@ def groups_figure(frames: Sequence[Frame], predicted: Sequence[NDArray[np.int64]
             ax.grid(alpha=0.3)
             extra = ""
             if ref is not None:
-                from .evaluation import _groups_of, match_groups
+                from ompl_social.experiments.evaluation import _groups_of, match_groups
 
                 tp, fp, fn = match_groups(_groups_of(np.asarray(lab)), _groups_of(ref), 2 / 3)
                 extra = f"  TP {tp} FP {fp} FN {fn}"

@@ -34,9 +34,9 @@ def measure_throughput(time: float = 2.0, seed: int = 1, first_seeds: int = 21,
                        scenario: str = "default", rounds: int = 3) -> dict[str, Any]:
     from ompl import geometric as og
 
-    from .benchmark import bench_query
-    from .planning import DEFAULT_RANGE, PLANNERS, PlanningScene, plan_path
-    from .scenario import load_scenario
+    from ompl_social.experiments.benchmark import bench_query
+    from ompl_social.planning.query import DEFAULT_RANGE, PLANNERS, PlanningScene, plan_path
+    from ompl_social.scene.scenario import load_scenario
 
     query, scene = bench_query(scenario)
 
@@ -57,7 +57,7 @@ def measure_throughput(time: float = 2.0, seed: int = 1, first_seeds: int = 21,
                                          time=time, seed=seed))
     finally:
         del PLANNERS["_RRTstar-same-settings"]
-    from .analysis import analyse_scene
+    from ompl_social.scene.analysis import analyse_scene
 
     sc = load_scenario(scenario)
     an = analyse_scene(sc)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .params import SocialParams
+from ompl_social.model.params import SocialParams
 
 __all__ = ["ProxemicsField", "dipole"]
 

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import DataError
+from ompl_social.errors import DataError
 
 __all__ = ["Frame", "read_frames", "write_predictions", "GroupScore", "score_frames",
            "match_groups", "SizeScore", "score_by_size", "SIZE_BINS", "estimate_velocities"]

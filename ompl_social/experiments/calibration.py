@@ -10,7 +10,7 @@ identical and a random split by frame would leak the test set into training.
 
 References
 ----------
-Mu et al., Section II.A (eqs 1-6, the threshold a_thres); :mod:`ompl_social.grouping` for
+Mu et al., Section II.A (eqs 1-6, the threshold a_thres); :mod:`ompl_social.model.grouping` for
 the motion-aware pair score.
 """
 
@@ -25,10 +25,10 @@ import yaml
 from numpy.typing import NDArray
 from scipy.optimize import differential_evolution, minimize_scalar
 
-from .errors import DataError
-from .evaluation import Frame, GroupScore, score_frames
-from .grouping import METHODS, _components, cluster_groups, pair_confidence
-from .params import SocialParams
+from ompl_social.errors import DataError
+from ompl_social.experiments.evaluation import Frame, GroupScore, score_frames
+from ompl_social.model.grouping import METHODS, _components, cluster_groups, pair_confidence
+from ompl_social.model.params import SocialParams
 
 __all__ = [
     "CalibrationResult",

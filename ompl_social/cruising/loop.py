@@ -1,8 +1,8 @@
 """Online auto-cruise among groups (paper Fig. 6, Sections II.C.3, III and IV.C).
 
 Each cycle perceives the scene (clusters, field, OOPs, gaze spaces via
-:func:`~ompl_social.analysis.analyse_scene`), tracks group identity by membership, orders
-the unvisited groups with an open TSP tour (:func:`~ompl_social.tour.visit_order`), plans a
+:func:`~ompl_social.scene.analysis.analyse_scene`), tracks group identity by membership, orders
+the unvisited groups with an open TSP tour (:func:`~ompl_social.cruising.tour.visit_order`), plans a
 path to the first group's OOP, and drives the robot to the sub-goal where the path leaves
 the motion-space circle of radius ``r_rob`` around it; then it perceives again. The target
 is re-decided at every sub-goal (``T_ddm = 1`` when it changes). A group is visited when the
@@ -43,12 +43,12 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from .analysis import SceneAnalysis, analyse_scene
-from .errors import OmplSocialError
-from .observation import OOP, arrive_rate, gaze_centre
-from .params import SocialParams
-from .scenario import Scenario
-from .tour import visit_order
+from ompl_social.cruising.tour import visit_order
+from ompl_social.errors import OmplSocialError
+from ompl_social.model.observation import OOP, arrive_rate, gaze_centre
+from ompl_social.model.params import SocialParams
+from ompl_social.scene.analysis import SceneAnalysis, analyse_scene
+from ompl_social.scene.scenario import Scenario
 
 __all__ = [
     "CruiseOptions",
@@ -142,7 +142,7 @@ class CruiseOptions:
     max_plan_failures : int
         A group whose planning fails this many times is given up (recorded).
     rank_from : {"start", "robot"}
-        Position from which :func:`~ompl_social.analysis.analyse_scene` ranks each group's
+        Position from which :func:`~ompl_social.scene.analysis.analyse_scene` ranks each group's
         OOP candidates. A group's gaze space is that of its best-ranked candidate (eq 19:
         R_k = |gamma_k - O_k|), so ranking from the moving robot makes gaze spaces grow and
         shrink as it drives (sealing pockets, making OOPs flicker). "start" (default) ranks
@@ -247,7 +247,7 @@ def make_planner(name: str = "VMDRRTstar", time: float = 0.1, **plan_kw: Any) ->
     visiting a group), the path begins with the shortest straight step out of it, see
     :func:`escape_point`. ``plan_kw`` go to :func:`~ompl_social.planning.plan_path`.
     """
-    from . import planning
+    from ompl_social.planning import query as planning
 
     planning.resolve_planner_name(name)  # PlanningError for an unknown name, up front
     cache: dict[str, Any] = {"field": None, "grid": None, "scenes": {}}
@@ -1116,7 +1116,7 @@ class OnlineCruise:
 
     def _perceive(self, robot: NDArray[np.float64], people: dict[str, NDArray[np.float64]],
                   t: float) -> SceneAnalysis:
-        from .scenario import Person
+        from ompl_social.scene.scenario import Person
 
         ids = sorted(people)
         poses = np.array([people[i] for i in ids]).reshape(-1, 3)

@@ -40,15 +40,15 @@ from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
-from .errors import PlanningError
-from .geometry import Circle, Polygon, segment_point_distance
-from .objectives.vmd import CostGrid, VMDObjective, kappa
-from .params import SocialParams
-from .proxemics import ProxemicsField
+from ompl_social.errors import PlanningError
+from ompl_social.model.geometry import Circle, Polygon, segment_point_distance
+from ompl_social.model.params import SocialParams
+from ompl_social.model.proxemics import ProxemicsField
+from ompl_social.objectives.vmd import CostGrid, VMDObjective, kappa
 
 if TYPE_CHECKING:
-    from .analysis import SceneAnalysis
-    from .scenario import Scenario
+    from ompl_social.scene.analysis import SceneAnalysis
+    from ompl_social.scene.scenario import Scenario
 
 __all__ = [
     "PlanningScene",
@@ -1024,7 +1024,7 @@ class VMDCostModel:
         return cls(grid, scene.params, spacing)
 
     def path_terms(self, path: ArrayLike) -> tuple[float, float, float]:
-        from .objectives.vmd import path_cost_terms
+        from ompl_social.objectives.vmd import path_cost_terms
 
         return path_cost_terms(self.grid, self.params, path, self.spacing)
 
@@ -1058,8 +1058,8 @@ def plan(scenario: Scenario | str, goal: Any, planner: str = "vmdrrtstar", time:
     >>> r.status
     'Exact solution'
     """
-    from .analysis import analyse_scene
-    from .scenario import load_scenario
+    from ompl_social.scene.analysis import analyse_scene
+    from ompl_social.scene.scenario import load_scenario
 
     sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
     resolve_planner_name(planner)

@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
-from .params import SocialParams
+from ompl_social.model.params import SocialParams
 
 __all__ = [
     "social_relevance",

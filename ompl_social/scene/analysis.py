@@ -11,11 +11,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .grouping import ClusterKind, cluster_groups, cluster_kinds
-from .observation import OOP, observation_positions
-from .params import SocialParams
-from .proxemics import ProxemicsField
-from .scenario import Scenario
+from ompl_social.model.grouping import ClusterKind, cluster_groups, cluster_kinds
+from ompl_social.model.observation import OOP, observation_positions
+from ompl_social.model.params import SocialParams
+from ompl_social.model.proxemics import ProxemicsField
+from ompl_social.scene.scenario import Scenario
 
 __all__ = ["SceneAnalysis", "GazeSpace", "analyse_scene"]
 

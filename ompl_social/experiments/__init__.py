@@ -1,0 +1,1 @@
+"""Experiments: OMPL benchmarks, the paper's tables, throughput, group scoring, calibration."""

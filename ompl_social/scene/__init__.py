@@ -1,0 +1,1 @@
+"""Scenes: scenario files (YAML, built-ins) and one perception step over them."""

@@ -1,0 +1,1 @@
+"""Figures (matplotlib, imported only when drawing): scenes, plans, cruises."""
