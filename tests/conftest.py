@@ -1,8 +1,7 @@
-"""Shared fixtures. The labelled data live in ../shared/data beside the repository."""
+"""Shared fixtures. The labelled recordings live in ``data/`` at the repository root."""
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -10,18 +9,8 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-
-
-def data_dir() -> Path:
-    env = os.environ.get("OMPL_SOCIAL_DATA")
-    return Path(env) if env else REPO.parent / "shared" / "data"
-
-
-@pytest.fixture(scope="session")
-def shared_data() -> Path:
-    d = data_dir()
-    assert d.is_dir(), f"labelled data not found at {d} (set OMPL_SOCIAL_DATA)"
-    return d
+#: The labelled recordings (data/README.md), inside the repository.
+DATA = REPO / "data"
 
 
 def run_cli(

@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
-
 import numpy as np
 import pytest
+from conftest import DATA
 
 from ompl_social.errors import DataError
 from ompl_social.experiments.calibration import (
@@ -17,11 +15,6 @@ from ompl_social.experiments.calibration import (
 )
 from ompl_social.experiments.evaluation import read_frames
 from ompl_social.model.params import SocialParams
-
-
-def data_dir() -> Path:
-    env = os.environ.get("OMPL_SOCIAL_DATA")
-    return Path(env) if env else Path(__file__).resolve().parents[1].parent / "shared" / "data"
 
 
 def test_split_is_blocked_disjoint_and_seeded():
@@ -39,7 +32,7 @@ def test_split_is_blocked_disjoint_and_seeded():
 
 
 def test_threshold_fit_on_cocktail_party():
-    frames, _, _ = read_frames(data_dir() / "cocktail_party.csv")
+    frames, _, _ = read_frames(DATA / "cocktail_party.csv")
     res = calibrate(frames, seed=0)
     assert res.method == "paper" and res.objective == "gcff"
     assert set(res.overrides) == {"a_thres"}
@@ -50,7 +43,7 @@ def test_threshold_fit_on_cocktail_party():
 
 
 def test_calibrate_rejects_bad_requests():
-    frames, _, _ = read_frames(data_dir() / "cocktail_party.csv")
+    frames, _, _ = read_frames(DATA / "cocktail_party.csv")
     with pytest.raises(ValueError, match="cannot fit"):
         calibrate(frames[:20], fit=("alpha",))
     with pytest.raises(DataError, match="velocities"):
@@ -60,7 +53,7 @@ def test_calibrate_rejects_bad_requests():
 
 
 def test_several_fields_with_differential_evolution():
-    frames, _, _ = read_frames(data_dir() / "cocktail_party.csv")
+    frames, _, _ = read_frames(DATA / "cocktail_party.csv")
     frames = frames[:80]
     res = calibrate(frames, fit=("a_thres", "c"), test_fraction=0.25, maxiter=3, seed=1)
     assert set(res.overrides) == {"a_thres", "c"}

@@ -3,19 +3,14 @@
 from __future__ import annotations
 
 import csv
-import os
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from conftest import DATA
 
 from ompl_social.experiments.calibration import read_params_file
-
-
-def data_dir() -> Path:
-    env = os.environ.get("OMPL_SOCIAL_DATA")
-    return Path(env) if env else Path(__file__).resolve().parents[1].parent / "shared" / "data"
 
 
 def run(*args, cwd):
@@ -41,7 +36,7 @@ def head(src: Path, dst: Path, n_frames: int) -> Path:
 
 @pytest.fixture
 def party(tmp_path):
-    return head(data_dir() / "cocktail_party.csv", tmp_path / "party.csv", 40)
+    return head(DATA / "cocktail_party.csv", tmp_path / "party.csv", 40)
 
 
 def assert_one_line_error(p):
@@ -79,7 +74,7 @@ def test_groups_default_output_in_cwd_and_png(party, tmp_path):
 
 
 def test_groups_street_data_motion_by_default(tmp_path):
-    street = head(data_dir() / "eth_ucy_zara01.csv", tmp_path / "street.csv", 60)
+    street = head(DATA / "eth_ucy_zara01.csv", tmp_path / "street.csv", 60)
     p = run("groups", street, cwd=tmp_path)
     assert p.returncode == 0, p.stderr
     assert "method motion" in p.stdout

@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import math
-import os
-from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import DATA
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
@@ -25,11 +24,6 @@ from ompl_social.model.grouping import (
 from ompl_social.model.params import SocialParams
 
 P = SocialParams()
-
-
-def data_dir() -> Path:
-    env = os.environ.get("OMPL_SOCIAL_DATA")
-    return Path(env) if env else Path(__file__).resolve().parents[1].parent / "shared" / "data"
 
 
 def eta_of(sr: float) -> float:
@@ -238,7 +232,7 @@ def test_rotating_and_translating_leaves_labels(scene, phi, tx, ty, method):
 # --- real recordings -----------------------------------------------------------------
 
 def _labels(name, method, params=P):
-    frames, _, _ = read_frames(data_dir() / name)
+    frames, _, _ = read_frames(DATA / name)
     pred = [cluster_groups(f.poses, params, velocities=f.velocities, method=method)
             for f in frames]
     return [f.groups for f in frames], pred
@@ -255,4 +249,14 @@ def test_zara01_motion_method_micro_f1():
     truth, pred = _labels("eth_ucy_zara01.csv", "motion")
     assert score_frames(truth, pred, 2 / 3).micro_f1 >= 0.85
     truth, pred = _labels("eth_ucy_zara01.csv", "paper")
-    assert score_frames(truth, pred, 2 / 3).micro_f1 < 0.6  # the failure issue 6 is about
+    assert score_frames(truth, pred, 2 / 3).micro_f1 < 0.6  # the paper's rule misses people walking side by side
+
+
+def test_seq_hotel_motion_method_micro_f1():
+    # a second street scene, not used to choose the motion defaults
+    truth, pred = _labels("eth_ucy_seq_hotel.csv", "motion")
+    s = score_frames(truth, pred, 2 / 3)
+    assert s.frames == 1168
+    assert s.micro_f1 >= 0.75
+    truth, pred = _labels("eth_ucy_seq_hotel.csv", "paper")
+    assert score_frames(truth, pred, 2 / 3).micro_f1 < 0.3

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from ompl_social import ProxemicsField, SocialParams
@@ -59,8 +59,7 @@ def test_field_is_minus_alpha_grad_potential(x, y, th, L):
     """In the person's frame the field is -alpha * L * grad_q (x'/r'^3) with q' = q / L."""
     p = SocialParams(length_scale=L, personal_radius=0.01)
     q = np.array([x, y])
-    if np.hypot(x, y) < 0.3:
-        return
+    assume(np.hypot(x, y) >= 0.3)  # the finite difference needs distance from the pole
     person = np.array([[0.4, -0.7, th]])
     world = person[0, :2] + rot(th) @ q
     v = ProxemicsField(person, p).at(world[None, :])[0]

@@ -26,7 +26,7 @@ from ompl_social.model.params import SocialParams
 def add_data_arguments(p: argparse.ArgumentParser) -> None:
     """Options shared by ``groups`` and ``calibrate``."""
     p.add_argument("file", metavar="FILE.csv",
-                   help="frames in the layout of shared/data: frame, person, x, y, theta"
+                   help="frames in the layout of data/README.md: frame, person, x, y, theta"
                    "[, vx, vy][, group]")
     p.add_argument("--method", choices=METHODS, default=None,
                    help="paper: eqs 1-6 only; motion: adds coherent motion for walking pairs "

@@ -4,7 +4,7 @@ The objective is F1 of the GCFF criterion (Setti et al. 2015) at tolerance T (2/
 default): the frame-averaged F1 for data without velocities (conversational groups,
 nearly every frame has groups) and the micro F1 (TP, FP, FN summed over frames) for street
 data with velocities, where the many frames without any group inflate the frame average
-(shared/data/README.md). Frames are split into train and test sets by contiguous blocks
+(data/README.md). Frames are split into train and test sets by contiguous blocks
 of time (seeded choice of blocks), because neighbouring frames of a recording are nearly
 identical and a random split by frame would leak the test set into training.
 
@@ -16,7 +16,7 @@ the motion-aware pair score.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -88,6 +88,15 @@ def split_frames(n: int, test_fraction: float, seed: int = 0,
     -------
     train, test : ndarray of int
         Sorted frame indices.
+
+    Examples
+    --------
+    >>> train, test = split_frames(20, 0.3, seed=0, blocks=10)
+    >>> len(train), len(test)
+    (14, 6)
+    >>> blocks_held_out = {int(i) // 2 for i in test}  # 10 blocks of 2 frames: 3 held out
+    >>> sorted(test.tolist()) == sorted(2 * b + k for b in blocks_held_out for k in (0, 1))
+    True
     """
     if not 0.0 <= test_fraction < 1.0:
         raise ValueError(f"test fraction must be in [0, 1), got {test_fraction}")
@@ -166,6 +175,35 @@ def calibrate(
     """
     params = params or SocialParams()
     frames = list(frames)
+    method, objective, fit = _check_request(frames, method, objective, fit)
+    train_idx, test_idx = split_frames(len(frames), test_fraction, seed, blocks)
+    train = [frames[i] for i in train_idx]
+    test = [frames[i] for i in test_idx]
+
+    def score(p: SocialParams, fr: list[Frame]) -> GroupScore:
+        return score_frames([f.groups for f in fr], predict_frames(fr, p, method), t)
+
+    if fit == ("a_thres",):
+        overrides = _fit_threshold(train, params, method, objective, t)
+    else:
+        def loss(x: NDArray[np.float64]) -> float:
+            p = params.with_overrides(dict(zip(fit, map(float, x), strict=True)))
+            return -_objective_value(score(p, train), objective)
+
+        overrides = _fit_evolution(loss, fit, params, seed, maxiter)
+
+    fitted = params.with_overrides(overrides)
+    return CalibrationResult(
+        method=method, objective=objective, t=t, overrides=overrides, params=fitted,
+        train=score(fitted, train), test=score(fitted, test) if test else None,
+        default_train=score(params, train), default_test=score(params, test) if test else None,
+        n_train=len(train), n_test=len(test),
+    )
+
+
+def _check_request(frames: list[Frame], method: str | None, objective: str | None,
+                   fit: Sequence[str]) -> tuple[str, str, tuple[str, ...]]:
+    """Validate :func:`calibrate`'s arguments; return the method, objective and fields."""
     if not frames:
         raise ValueError("no frames to calibrate on")
     if any(f.groups is None for f in frames):
@@ -181,62 +219,51 @@ def calibrate(
     objective = objective or ("micro" if has_v else "gcff")
     if objective not in ("gcff", "micro"):
         raise ValueError(f"unknown objective {objective!r}; accepted: gcff, micro")
-    fit = tuple(dict.fromkeys(fit))
-    unknown = [k for k in fit if k not in FIT_BOUNDS]
-    if unknown or not fit:
+    fields = tuple(dict.fromkeys(fit))
+    unknown = [k for k in fields if k not in FIT_BOUNDS]
+    if unknown or not fields:
         raise ValueError(f"cannot fit {', '.join(unknown) or 'nothing'}; "
                          f"accepted: {', '.join(FIT_BOUNDS)}")
-    if method == "paper" and any(k in _MOTION_FIELDS for k in fit):
+    if method == "paper" and any(k in _MOTION_FIELDS for k in fields):
         raise ValueError("motion_* parameters do not affect method 'paper'")
+    return method, objective, fields
 
-    train_idx, test_idx = split_frames(len(frames), test_fraction, seed, blocks)
-    train = [frames[i] for i in train_idx]
-    test = [frames[i] for i in test_idx]
+
+def _fit_threshold(train: list[Frame], params: SocialParams, method: str, objective: str,
+                   t: float) -> dict[str, float]:
+    """Fit ``a_thres`` alone: a grid of 19 values, then a bounded scalar search around the
+    best. Pair confidences do not depend on the threshold, so they are computed once."""
     truth = [f.groups for f in train]
+    etas = [pair_confidence(f.poses, params, velocities=f.velocities, method=method)
+            for f in train]
 
-    def score(p: SocialParams, fr: list[Frame]) -> GroupScore:
-        return score_frames([f.groups for f in fr], predict_frames(fr, p, method), t)
+    def loss_thr(thr: float) -> float:
+        s = score_frames(truth, [_components(e >= thr) for e in etas], t)
+        return -_objective_value(s, objective)
 
-    if fit == ("a_thres",):
-        etas = [pair_confidence(f.poses, params, velocities=f.velocities, method=method)
-                for f in train]
+    lo, hi = FIT_BOUNDS["a_thres"]
+    grid = np.linspace(lo, hi, 19)
+    losses = [loss_thr(g) for g in grid]
+    k = int(np.argmin(losses))
+    best_x, best_loss = float(grid[k]), losses[k]
+    step = grid[1] - grid[0]
+    res = minimize_scalar(loss_thr, bounds=(max(lo, best_x - step), min(hi, best_x + step)),
+                          method="bounded", options={"xatol": 1e-3})
+    if res.fun < best_loss:
+        best_x = float(res.x)
+    return {"a_thres": round(best_x, 3)}
 
-        def loss_thr(thr: float) -> float:
-            s = score_frames(truth, [_components(e >= thr) for e in etas], t)
-            return -_objective_value(s, objective)
 
-        lo, hi = FIT_BOUNDS["a_thres"]
-        grid = np.linspace(lo, hi, 19)
-        losses = [loss_thr(g) for g in grid]
-        k = int(np.argmin(losses))
-        best_x, best_loss = float(grid[k]), losses[k]
-        step = grid[1] - grid[0]
-        res = minimize_scalar(loss_thr, bounds=(max(lo, best_x - step), min(hi, best_x + step)),
-                              method="bounded", options={"xatol": 1e-3})
-        if res.fun < best_loss:
-            best_x = float(res.x)
-        overrides = {"a_thres": round(best_x, 3)}
-    else:
-        bounds = [FIT_BOUNDS[k] for k in fit]
-        x0 = [min(max(getattr(params, k), lo), hi) for k, (lo, hi) in zip(fit, bounds,
-                                                                            strict=True)]
-
-        def loss(x: NDArray[np.float64]) -> float:
-            p = params.with_overrides(dict(zip(fit, map(float, x), strict=True)))
-            return -_objective_value(score(p, train), objective)
-
-        res = differential_evolution(loss, bounds, x0=x0, seed=seed, maxiter=maxiter,
-                                     popsize=6, polish=False, init="sobol", tol=1e-6)
-        best = res.x if res.fun <= loss(np.asarray(x0)) else np.asarray(x0)
-        overrides = {k: round(float(v), 3) for k, v in zip(fit, best, strict=True)}
-
-    fitted = params.with_overrides(overrides)
-    return CalibrationResult(
-        method=method, objective=objective, t=t, overrides=overrides, params=fitted,
-        train=score(fitted, train), test=score(fitted, test) if test else None,
-        default_train=score(params, train), default_test=score(params, test) if test else None,
-        n_train=len(train), n_test=len(test),
-    )
+def _fit_evolution(loss: Callable[[NDArray[np.float64]], float], fit: tuple[str, ...],
+                   params: SocialParams, seed: int, maxiter: int) -> dict[str, float]:
+    """Fit several fields by seeded differential evolution started from ``params``; the
+    start is kept when the search does not beat it."""
+    bounds = [FIT_BOUNDS[k] for k in fit]
+    x0 = [min(max(getattr(params, k), lo), hi) for k, (lo, hi) in zip(fit, bounds, strict=True)]
+    res = differential_evolution(loss, bounds, x0=x0, seed=seed, maxiter=maxiter,
+                                 popsize=6, polish=False, init="sobol", tol=1e-6)
+    best = res.x if res.fun <= loss(np.asarray(x0)) else np.asarray(x0)
+    return {k: round(float(v), 3) for k, v in zip(fit, best, strict=True)}
 
 
 def read_params_file(path: str | Path, base: SocialParams | None = None) -> SocialParams:

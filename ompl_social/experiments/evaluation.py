@@ -38,7 +38,7 @@ _REQUIRED = ("frame", "person", "x", "y", "theta")
 
 
 def read_frames(path: str | Path) -> tuple[list[Frame], list[dict[str, str]], list[str]]:
-    """Read a CSV in the layout of ``shared/data`` (frame, person, x, y, theta[, vx, vy][, group]).
+    """Read a CSV of frames: frame, person, x, y, theta[, vx, vy][, group] (``data/README.md``).
 
     Returns
     -------
@@ -135,6 +135,15 @@ def match_groups(
 
     For t > 1/2 a detected group can match at most one true group, so greedy matching is
     exact.
+
+    Examples
+    --------
+    A trio found for a true pair matches at T = 2/3 (2 of 3 members), not at T = 1:
+
+    >>> match_groups([frozenset({0, 1, 2})], [frozenset({0, 1})], 2 / 3)
+    (1, 0, 0)
+    >>> match_groups([frozenset({0, 1, 2})], [frozenset({0, 1})], 1.0)
+    (0, 1, 1)
     """
     det = list(detected)
     tru = list(truth)
@@ -194,6 +203,16 @@ def score_frames(
     P = R = 1; none detected gives P = 1, R = 0; nothing true gives P = 0, R = 1.
     ``size_filter`` keeps only groups whose size passes it (for per-size breakdowns; the
     filter applies to true groups, and detections are matched against those only).
+
+    Examples
+    --------
+    Two frames: the first pair found exactly, then a pair missed (nothing detected).
+
+    >>> import numpy as np
+    >>> s = score_frames([np.array([0, 0, 1]), np.array([0, 0])],
+    ...                  [np.array([5, 5, 6]), np.array([0, 1])])
+    >>> s.precision, s.recall, s.tp, s.fn, s.micro_recall
+    (1.0, 0.5, 1, 1, 0.5)
     """
     ps, rs = [], []
     tp_s = fp_s = fn_s = 0

@@ -54,13 +54,21 @@ class Polygon:
         return np.asarray(self.vertices, dtype=float)
 
     def signed_distance(self, points: ArrayLike) -> FloatArray:
-        """Signed distance of ``points`` (m, 2) to the real border (negative inside)."""
+        """Signed distance of ``points`` (m, 2) to the real border (negative inside).
+
+        Examples
+        --------
+        >>> square = Polygon(((0, 0), (2, 0), (2, 2), (0, 2)))
+        >>> square.signed_distance([[1.0, 1.0], [3.0, 1.0]]).tolist()
+        [-1.0, 1.0]
+        """
         p = np.asarray(points, dtype=float).reshape(-1, 2)
         v = self.array
         a = v
         b = np.roll(v, -1, axis=0)
         d = segment_point_distance(a[None, :, :], b[None, :, :], p[:, None, :]).min(axis=1)
-        return np.where(_inside_polygon(p, v), -d, d)
+        out: FloatArray = np.where(_inside_polygon(p, v), -d, d)
+        return out
 
     def translated(self, dx: float, dy: float) -> Polygon:
         return Polygon(tuple((x + dx, y + dy) for x, y in self.vertices), self.margin)
@@ -80,7 +88,8 @@ def segment_point_distance(a: ArrayLike, b: ArrayLike, p: ArrayLike) -> FloatArr
     t = np.einsum("...i,...i->...", ap, ab) / np.where(denom > 0, denom, 1.0)
     t = np.clip(t, 0.0, 1.0)
     closest = a + t[..., None] * ab
-    return np.linalg.norm(p - closest, axis=-1)
+    dist: FloatArray = np.linalg.norm(p - closest, axis=-1)
+    return dist
 
 
 def _inside_polygon(p: FloatArray, v: FloatArray) -> NDArray[np.bool_]:
@@ -91,7 +100,8 @@ def _inside_polygon(p: FloatArray, v: FloatArray) -> NDArray[np.bool_]:
     crosses = (y1 > y) != (y2 > y)
     with np.errstate(divide="ignore", invalid="ignore"):
         xint = x1 + (y - y1) * (x2 - x1) / (y2 - y1)
-    return (np.count_nonzero(crosses & (x < xint), axis=1) % 2) == 1
+    inside: NDArray[np.bool_] = (np.count_nonzero(crosses & (x < xint), axis=1) % 2) == 1
+    return inside
 
 
 def signed_distance(
@@ -114,6 +124,12 @@ def obstacle_clearance(
     """Distance of each point (m, 2) outside the nearest reactive boundary B_k.
 
     Negative inside some B_k (the real border grown by its margin).
+
+    Examples
+    --------
+    >>> disc = Circle(0.0, 0.0, radius=1.0, margin=0.5)
+    >>> obstacle_clearance([[3.0, 0.0], [1.2, 0.0]], [disc]).round(6).tolist()
+    [1.5, -0.3]
     """
     p = np.asarray(points, dtype=float).reshape(-1, 2)
     out = np.full(len(p), np.inf)

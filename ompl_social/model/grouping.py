@@ -92,7 +92,7 @@ def social_relevance(poses: ArrayLike, params: SocialParams | None = None) -> ND
         cos_a = np.einsum("ik,ijk->ij", heading, delta) / dist
         psi = np.maximum(np.nan_to_num(cos_a, nan=0.0), 0.0)  # eq 2
         # thB of the pair is j's heading against j->i, i.e. cos_a transposed
-        sr = (psi + params.c) * (psi.T + params.c) / dist2
+        sr: NDArray[np.float64] = (psi + params.c) * (psi.T + params.c) / dist2
     sr[dist2 == 0] = np.inf
     return sr
 
@@ -219,6 +219,7 @@ def pair_confidence(
     eta = spatial_confidence(poses, params)
     if method == "paper":
         return eta
+    assert velocities is not None  # _resolve_method returns 'motion' only with velocities
     v = _as_velocities(velocities, eta.shape[0])
     m = motion_coherence(poses, v, params)
     combined = 1.0 - (1.0 - params.motion_heading_weight * eta) * (1.0 - m)

@@ -3,7 +3,7 @@
 References
 ----------
 Mu et al., Section II.B.2, eqs 13-19, and eq 25 (arrive rate). Choices the paper leaves
-open follow DESIGN.md section 4:
+open (docs/design.md, "Observation positions and gaze spaces"):
 
 * eq 13 is solved as a 2-D root problem from many starting points around the group; every
   distinct root that is admissible (outside personal spaces, outside the obstacles'
@@ -87,7 +87,13 @@ class OOP:
 
 
 def gaze_points(poses: ArrayLike, params: SocialParams | None = None) -> FloatArray:
-    """Gaze point of each person, eqs 17-18: ``p_j + r (cos th_j, sin th_j)``, shape (n, 2)."""
+    """Gaze point of each person, eqs 17-18: ``p_j + r (cos th_j, sin th_j)``, shape (n, 2).
+
+    Examples
+    --------
+    >>> gaze_points([[1.0, 2.0, 0.0]]).tolist()  # r = 0.05 m ahead (Table I)
+    [[1.05, 2.0]]
+    """
     params = params or SocialParams()
     p = np.asarray(poses, dtype=float).reshape(-1, 3)
     return p[:, :2] + params.gaze_r * np.stack([np.cos(p[:, 2]), np.sin(p[:, 2])], axis=1)
@@ -95,7 +101,8 @@ def gaze_points(poses: ArrayLike, params: SocialParams | None = None) -> FloatAr
 
 def gaze_centre(poses: ArrayLike, params: SocialParams | None = None) -> FloatArray:
     """Group gaze centre gamma_k, eq 19: the mean of the members' gaze points, shape (2,)."""
-    return gaze_points(poses, params).mean(axis=0)
+    centre: FloatArray = gaze_points(poses, params).mean(axis=0)
+    return centre
 
 
 def _xi_angle(o: FloatArray, members_xy: FloatArray) -> float:
@@ -116,7 +123,8 @@ def damping(o: ArrayLike, members_xy: ArrayLike, params: SocialParams | None = N
     n = len(xy)
     amp = params.beta * np.exp(-n) / n
     ang = _xi_angle(np.asarray(o, dtype=float), xy)
-    return amp * np.array([np.cos(ang), np.sin(ang)])
+    xi: FloatArray = amp * np.array([np.cos(ang), np.sin(ang)])
+    return xi
 
 
 def oop_residual(
@@ -158,7 +166,9 @@ def _start_points(poses: FloatArray, params: SocialParams) -> FloatArray:
     radii = spread + base * np.array([0.6, 1.0, 1.5, 2.2, 3.2])
     ang = np.linspace(0.0, 2 * np.pi, 12, endpoint=False)
     rr, aa = np.meshgrid(radii, ang)
-    return c + np.stack([rr.ravel() * np.cos(aa.ravel()), rr.ravel() * np.sin(aa.ravel())], 1)
+    ring: FloatArray = c + np.stack([rr.ravel() * np.cos(aa.ravel()),
+                                     rr.ravel() * np.sin(aa.ravel())], 1)
+    return ring
 
 
 def _residuals(field: ProxemicsField, xy: FloatArray, params: SocialParams,
@@ -169,7 +179,8 @@ def _residuals(field: ProxemicsField, xy: FloatArray, params: SocialParams,
     d = o[:, None, :] - xy[None, :, :]  # (m, n, 2)
     theta = np.arctan2(d[..., 1], d[..., 0])
     ang = np.arctan2(np.sin(theta).sum(axis=1), np.cos(theta).sum(axis=1)) + np.pi
-    return field.at(o) + amp * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    res: FloatArray = field.at(o) + amp * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    return res
 
 
 def _group_roots(poses: FloatArray, params: SocialParams) -> list[tuple[FloatArray, float]]:
@@ -188,7 +199,8 @@ def _group_roots(poses: FloatArray, params: SocialParams) -> list[tuple[FloatArr
         return _residuals(field, xy, params, o)
 
     def fun(o: FloatArray) -> FloatArray:
-        return fun_many(o[None, :])[0]
+        one: FloatArray = fun_many(o[None, :])[0]
+        return one
 
     o = _start_points(poses, params)
     h = 1e-5 * max(params.length_scale, 0.05)
@@ -287,26 +299,37 @@ def observation_positions(
     robot_r = scenario.robot.radius if scenario is not None else 0.0
     n_groups = int(lab.max()) + 1 if len(lab) else 0
 
-    cands: list[list[OOP]] = []
-    for k in range(n_groups):
-        members = np.flatnonzero(lab == k)
-        gp = p[members]
-        centre = gaze_centre(gp, params)
-        found = []
-        for o, res in _group_roots(gp, params):
-            if not _static_admissible(o, p, params, scenario, robot_r):
-                continue
-            xi = damping(o, gp[:, :2], params)
-            heading = float(np.arctan2(-xi[1], -xi[0]))
-            found.append(OOP(k, tuple(int(i) for i in members), o, heading, centre,
-                             float(np.linalg.norm(centre - o)), res, xi))
-        ref = robot_xy if robot_xy is not None else gp[:, :2].mean(axis=0)
-        found.sort(key=lambda c: (float(np.linalg.norm(c.position - ref)), c.position.tolist()))
-        cands.append(found)
+    cands = [_group_candidates(k, np.flatnonzero(lab == k), p, params, scenario, robot_xy,
+                               robot_r) for k in range(n_groups)]
+    return _exclude_gaze_conflicts(cands, robot_r)
 
-    # exclude candidates inside another group's gaze space. Removal is monotone (a removed
-    # candidate never returns), so the loop ends; in a mutual conflict, candidates of groups
-    # that have alternatives go first, so a group does not lose its last OOP needlessly.
+
+def _group_candidates(k: int, members: NDArray[np.intp], poses: FloatArray,
+                      params: SocialParams, scenario: Scenario | None,
+                      robot_xy: FloatArray | None, robot_r: float) -> list[OOP]:
+    """Statically admissible OOPs of group ``k``, nearest to the robot (or group) first."""
+    gp = poses[members]
+    centre = gaze_centre(gp, params)
+    found = []
+    for o, res in _group_roots(gp, params):
+        if not _static_admissible(o, poses, params, scenario, robot_r):
+            continue
+        xi = damping(o, gp[:, :2], params)
+        heading = float(np.arctan2(-xi[1], -xi[0]))
+        found.append(OOP(k, tuple(int(i) for i in members), o, heading, centre,
+                         float(np.linalg.norm(centre - o)), res, xi))
+    ref = robot_xy if robot_xy is not None else gp[:, :2].mean(axis=0)
+    found.sort(key=lambda c: (float(np.linalg.norm(c.position - ref)), c.position.tolist()))
+    return found
+
+
+def _exclude_gaze_conflicts(cands: list[list[OOP]], robot_r: float) -> list[list[OOP]]:
+    """Drop candidates inside another group's gaze space (that of its best candidate).
+
+    Removal is monotone (a removed candidate never returns), so the loop ends; in a mutual
+    conflict, candidates of groups that have alternatives go first, so a group does not
+    lose its last OOP needlessly.
+    """
     kept = cands
     while True:
         best = [c[0] if c else None for c in kept]

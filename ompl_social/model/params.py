@@ -3,7 +3,7 @@
 References
 ----------
 Mu et al., "Online Robot Motion Planning Methodology Guided by Group Social Proxemics
-Feature", Table I; DESIGN.md sections 2-5 for the constants the paper leaves open.
+Feature", Table I; docs/design.md for the constants the paper leaves open.
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ class SocialParams:
     a_thres: float = 0.7
     #: speed (m/s) below which a person counts as static (the four cluster kinds)
     static_speed: float = 0.2
-    # --- motion-aware clustering (issue 6; not in the paper) -----------------------------
+    # --- motion-aware clustering (not in the paper; docs/grouping.md) --------------------
     #: sigma_d, distance scale (m) of the coherent-motion score of two walking people,
     #: exp(-|Delta|^2 / 2 sigma_d^2 - |v_i - v_j|^2 / 2 sigma_v^2) (grouping.motion_coherence)
     motion_distance: float = 1.5
@@ -47,7 +47,7 @@ class SocialParams:
     alpha: float = -615.0  #: alpha, dipole coefficient of eqs 7-8 (Table I)
     #: L, metres per model length unit: eqs 7-8 are evaluated at offset / L. The paper's
     #: literal values (L = 1) put a lone person's OOP 4.7 m ahead; 0.25 puts it 1.18 m
-    #: ahead, a social interaction distance (DESIGN.md section 3).
+    #: ahead, a social interaction distance (docs/design.md, "Length scale").
     length_scale: float = 0.25
     #: radius (m) inside which the field is clipped to its value on this circle
     personal_radius: float = 0.45
@@ -63,7 +63,7 @@ class SocialParams:
     delta_mag: float = 7.0  #: delta_mag, weight of the field-magnitude term (Table I)
     w: float = 1.25  #: w of eq 23; Table I gives only w/l = 5/4, we normalise l = 1
     l: float = 1.0  #: l of eq 23
-    #: V0, reference magnitude of the F_mag integrand ln(1 + |V_gC| / V0) (DESIGN.md 5)
+    #: V0, reference magnitude of the F_mag integrand ln(1 + |V_gC| / V0) (docs/design.md)
     field_ref: float = 1.0
 
     # --- cruise, Section II.C.3 / III ---------------------------------------------------
@@ -126,5 +126,11 @@ class SocialParams:
 
     @classmethod
     def paper_literal(cls, **overrides: Any) -> SocialParams:
-        """Table I taken literally in metres (length scale 1)."""
+        """Table I taken literally in metres (length scale 1).
+
+        Examples
+        --------
+        >>> SocialParams.paper_literal().length_scale, SocialParams().length_scale
+        (1.0, 0.25)
+        """
         return cls(length_scale=1.0, **overrides)

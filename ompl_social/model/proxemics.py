@@ -3,7 +3,7 @@
 References
 ----------
 Mu et al., Section II.B.1, eqs 7-12. Eq 11 as printed rotates the field vector but not the
-point where it is evaluated; we implement the rotated dipole (DESIGN.md section 3): the
+point where it is evaluated; we implement the rotated dipole (docs/design.md): the
 offset is expressed in the person's frame, eqs 7-8 are evaluated there (at offset / L, the
 documented length scale), and the vector is rotated back.
 """
@@ -29,8 +29,14 @@ def dipole(q: ArrayLike, alpha: float, r_min: float = 0.0) -> FloatArray:
 
     Examples
     --------
-    >>> dipole([[2.0, 0.0]], alpha=-615.0).round(4).tolist()
-    [[-153.75, 0.0]]
+    On the axis, 2 model units ahead: ``M = (2 alpha / 2^3, 0)``; at (1, 1):
+    ``M = alpha (1, 3) / 2^2.5``.
+
+    >>> m = dipole([[2.0, 0.0], [1.0, 1.0]], alpha=-615.0)
+    >>> [round(float(v), 4) for v in m[0]] == [-153.75, 0.0]
+    True
+    >>> [round(float(v), 3) for v in m[1]]
+    [-108.718, -326.153]
     """
     q = np.asarray(q, dtype=float)
     x, y = q[..., 0], q[..., 1]
@@ -88,7 +94,7 @@ class ProxemicsField:
         ``members`` selects people (indices or a boolean mask); all by default.
         """
         pts = np.asarray(points, dtype=float).reshape(-1, 2)
-        idx = np.arange(self.n) if members is None else np.arange(self.n)[members]
+        idx = np.arange(self.n) if members is None else np.arange(self.n)[np.asarray(members)]
         L = self.params.length_scale
         d = pts[None, :, :] - self.poses[idx, None, :2]  # (k, m, 2)
         c = self._cos[idx, None]
@@ -108,7 +114,7 @@ class ProxemicsField:
         V_gC.
         """
         pts = np.asarray(points, dtype=float)
-        out = self.per_person(pts, members).sum(axis=0)
+        out: FloatArray = self.per_person(pts, members).sum(axis=0)
         return out.reshape(pts.shape[:-1] + (2,)) if pts.ndim > 1 else out.reshape(2)
 
     def magnitude(self, points: ArrayLike, members: ArrayLike | None = None) -> FloatArray:
