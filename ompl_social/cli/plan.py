@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
+from typing import TYPE_CHECKING
 
 from ompl_social.errors import OmplSocialError
+
+if TYPE_CHECKING:
+    from ompl_social.planning import PlanResult
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -57,18 +61,19 @@ def run(args: argparse.Namespace) -> int:
             raise OmplSocialError(f"cannot write {args.json}: {exc.strerror}") from None
         print(f"wrote {args.json}")
     if args.out:
-        fig = plan_figure(sc, an, scene, res)
         from ompl_social.viz import scene as plotting
+        from ompl_social.viz.plan import plan_figure
 
         try:
-            plotting.save(fig, args.out)
+            plotting.save(plan_figure(an, res), args.out)
         except OSError as exc:
             raise OmplSocialError(f"cannot write {args.out}: {exc.strerror}") from None
         print(f"wrote {args.out}")
     if name == "BITstar":
         # OMPL's BITstar keeps its graph (and so our Python checker and validator) alive
-        # until exit, where nanobind would report "leaked instances" (DESIGN.md 5): end
-        # the process here, after flushing, as the benchmark's BITstar child does.
+        # until exit, where nanobind would report "leaked instances" (docs/design.md, OMPL
+        # binding findings): end the process here, after flushing, as the benchmark's
+        # BITstar child does.
         import gc
         import os
         import sys
@@ -81,7 +86,8 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def format_result(res, scenario_name: str) -> str:  # noqa: ANN001 - PlanResult
+def format_result(res: PlanResult, scenario_name: str) -> str:
+    """The summary ``ompl-social plan`` prints: goal, status, cost terms, safety, timing."""
     goal = (f"G{res.goal_group + 1}'s OOP" if res.goal_group is not None else "point")
     dis, dr, mag = res.terms
     return "\n".join([
@@ -94,35 +100,3 @@ def format_result(res, scenario_name: str) -> str:  # noqa: ANN001 - PlanResult
         f"  solve {res.solve_time * 1e3:.0f} ms (first solution {res.first_solution_time * 1e3:.1f}"
         f" ms), {res.iterations} iterations, {res.vertices} vertices",
     ])
-
-
-def plan_figure(sc, an, scene, res):  # noqa: ANN001, ANN201
-    from matplotlib.collections import LineCollection
-    from matplotlib.patches import Circle as CirclePatch
-
-    from ompl_social.viz import scene as plotting
-
-    plt = plotting._mpl()
-    fig, ax = plt.subplots(figsize=(8.2, 7.6), constrained_layout=True)
-    im = plotting.draw_field_magnitude(ax, an.field, sc.bounds, resolution=0.07)
-    im.set_alpha(0.55)
-    plotting.draw_field_direction(ax, an.field, sc.bounds, step=0.7)
-    plotting.draw_scene(ax, sc, an.poses, an.labels)
-    plotting.draw_oops(ax, an.oops, all_candidates=False)
-    for x, y, r in [(p[0], p[1], an.params.personal_radius) for p in an.poses[:, :2]]:
-        ax.add_patch(CirclePatch((x, y), r, fill=False, ec="0.4", lw=0.6, ls="-", zorder=5))
-    if res.tree is not None and len(res.tree[1]):
-        ax.add_collection(LineCollection(res.tree[1], colors="#2ca02c", linewidths=0.35,
-                                         alpha=0.45, zorder=4))
-        ax.plot(res.tree[0][:, 0], res.tree[0][:, 1], ".", ms=1.2, color="#1b7a1b",
-                alpha=0.6, zorder=4)
-    ax.add_patch(CirclePatch(tuple(res.goal), 0.1, fc="none", ec="k", lw=1.0, zorder=11))
-    plotting.draw_path(ax, res.path, colour="#111111", lw=2.4, label=res.planner)
-    ax.plot(*res.path.T, "o", ms=2.5, color="#ffd700", mec="k", mew=0.4, zorder=11)
-    goal = f"G{res.goal_group + 1}" if res.goal_group is not None else "point"
-    ax.set_title(f"{res.planner} on {sc.name} to {goal}: VMD cost {res.cost:.1f}, "
-                 f"length {res.length:.2f} m,\n{res.vertices} vertices, "
-                 f"min person distance {res.min_person_distance:.2f} m", fontsize=10)
-    ax.legend(loc="upper right", fontsize=8)
-    fig.colorbar(im, ax=ax, shrink=0.7, label="|V_gC| (log scale)")
-    return fig

@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ompl_social.errors import OmplSocialError
+
+if TYPE_CHECKING:
+    from ompl_social.scene.analysis import SceneAnalysis
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -39,7 +43,8 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def format_scene(scene) -> str:  # noqa: ANN001 - SceneAnalysis
+def format_scene(scene: SceneAnalysis) -> str:
+    """One line per group: kind, members, best OOP, gaze radius, residual, candidates."""
     sc = scene.scenario
     lines = [f"scenario {sc.name}: {len(sc.people)} people, {scene.n_groups} groups, "
              f"{len(sc.obstacles)} obstacles, map {sc.size[0]:g} m x {sc.size[1]:g} m"]

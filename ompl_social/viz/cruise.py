@@ -11,13 +11,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ompl_social.viz import scene as plotting
-from ompl_social.viz.scene import draw_field_magnitude, draw_scene
+from ompl_social.viz.scene import draw_field_magnitude, draw_map, draw_scene
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-    from ompl_social.cruising.loop import CruiseResult
+    from ompl_social.cruising.records import CruiseResult
     from ompl_social.scene.scenario import Scenario
 
 __all__ = ["draw_cruise", "draw_nearest", "draw_tddm", "cruise_figure", "cruise_animation"]
@@ -153,6 +153,8 @@ def cruise_animation(scenario: Scenario, result: CruiseResult, path: str, *,
                      fps: int = 8, frame_dt: float = 1.0, dpi: int = 72) -> int:
     """Write an animated GIF of the cruise (one frame per ``frame_dt`` s of scene time).
 
+    The map is drawn once; the people, the robot, its trail, the sub-goals and the OOPs
+    reached are artists created once and updated in place at every frame.
     Returns the number of frames. Uses matplotlib's PillowWriter.
     """
     import os
@@ -165,24 +167,15 @@ def cruise_animation(scenario: Scenario, result: CruiseResult, path: str, *,
     idx = np.unique(np.searchsorted(times, np.arange(times[0], times[-1] + frame_dt,
                                                      frame_dt)).clip(0, len(times) - 1))
     fig, ax = plt.subplots(figsize=(6, 6), constrained_layout=True)
-    draw_scene(ax, scenario, result.people[0], None, robot=result.robot[0], show_ids=False)
-    for patch in list(ax.patches)[-1:]:  # the static robot disc of draw_scene
-        patch.remove()
-    for txt in list(ax.texts):
-        txt.remove()
-    for art in list(ax.lines) + [c for c in ax.get_children()
-                                 if type(c).__name__ == "Annotation"]:
-        art.remove()
-    for patch in list(ax.patches):
-        if isinstance(patch, CirclePatch) and abs(patch.radius - 0.18) < 1e-9:
-            patch.remove()
+    draw_map(ax, scenario)
+    n_people = result.people.shape[1]
     people = ax.scatter([], [], s=60, c="white", edgecolors="#d62728", zorder=6)
-    heads = ax.quiver(np.zeros(result.people.shape[1]), np.zeros(result.people.shape[1]),
-                      np.zeros(result.people.shape[1]), np.zeros(result.people.shape[1]),
-                      color="#d62728", scale=1, scale_units="xy", angles="xy", width=0.005,
-                      zorder=7)
+    heads = ax.quiver(np.zeros(n_people), np.zeros(n_people), np.zeros(n_people),
+                      np.zeros(n_people), color="#d62728", scale=1, scale_units="xy",
+                      angles="xy", width=0.005, zorder=7)
     trail, = ax.plot([], [], color="k", lw=1.6, zorder=9)
-    robot = CirclePatch((0, 0), scenario.robot.radius, fc="#6baed6", ec="#08519c", zorder=10)
+    robot = CirclePatch((0, 0), scenario.robot.radius, fc=plotting.ROBOT_FACE,
+                        ec=plotting.ROBOT_EDGE, zorder=10)
     ax.add_patch(robot)
     sg = ax.scatter([], [], s=70, facecolors="none", edgecolors=_SUBGOAL, zorder=11)
     stars = ax.scatter([], [], s=200, marker="*", c=_STAR, edgecolors="k", zorder=12)

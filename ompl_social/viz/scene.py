@@ -1,7 +1,10 @@
-"""Figures. Only the CLI and the notebooks import this module; matplotlib is imported here.
+"""Scene figures: the map, people, groups, robot, field and OOPs (the paper's Fig. 7).
 
-Every function draws on a given Axes (or makes a figure) and returns it; nothing here
-computes model quantities that the library does not already provide.
+Only the CLI and the notebooks import this module, and matplotlib is imported only when a
+figure is drawn. Each ``draw_*`` function draws on a given Axes and returns it, except the
+scene's parts (:func:`draw_map`, :func:`draw_people`, :func:`draw_robot`), which return the
+artists they added; nothing here computes model quantities that the library does not
+already provide.
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:
+    from matplotlib.artist import Artist
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
     from numpy.typing import NDArray
@@ -22,8 +26,14 @@ if TYPE_CHECKING:
     from ompl_social.model.proxemics import ProxemicsField
     from ompl_social.scene.scenario import Scenario
 
-__all__ = ["draw_scene", "draw_field_direction", "draw_field_magnitude", "draw_oops",
-           "draw_path", "scene_figure", "groups_figure", "save"]
+__all__ = ["draw_scene", "draw_map", "draw_people", "draw_robot", "draw_field_direction",
+           "draw_field_magnitude", "draw_oops", "draw_path", "scene_figure", "groups_figure",
+           "save", "group_colour"]
+
+#: Radius (m) of the disc drawn for a person.
+PERSON_RADIUS = 0.18
+ROBOT_FACE = "#6baed6"
+ROBOT_EDGE = "#08519c"
 
 _GROUP_COLOURS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b",
                   "#e377c2", "#17becf", "#bcbd22", "#7f7f7f"]
@@ -39,13 +49,12 @@ def _mpl() -> Any:
 
 
 def group_colour(k: int) -> str:
+    """The colour of group ``k`` (ten colours, cycled)."""
     return _GROUP_COLOURS[k % len(_GROUP_COLOURS)]
 
 
-def draw_scene(ax: Axes, scenario: Scenario, poses: np.ndarray | None = None,
-               labels: Sequence[int] | None = None, *, robot: np.ndarray | None = None,
-               show_ids: bool = True) -> Axes:
-    """Map bounds, obstacles with reactive margins, people with headings, groups, robot."""
+def draw_map(ax: Axes, scenario: Scenario) -> list[Artist]:
+    """Map bounds, axis labels, and the obstacles with their reactive margins (dashed)."""
     from matplotlib.patches import Circle as CirclePatch
     from matplotlib.patches import Polygon as PolygonPatch
 
@@ -55,48 +64,85 @@ def draw_scene(ax: Axes, scenario: Scenario, poses: np.ndarray | None = None,
     ax.set_xlim(xmin, xmax)
     ax.set_ylim(ymin, ymax)
     ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    out: list[Artist] = []
     for ob in scenario.obstacles:
         if isinstance(ob, Circle):
             if ob.margin:
-                ax.add_patch(CirclePatch((ob.x, ob.y), ob.radius + ob.margin, fill=False,
-                                         ls="--", lw=0.8, ec="0.35", zorder=3))
-            ax.add_patch(CirclePatch((ob.x, ob.y), ob.radius, fc="0.55", ec="0.3", zorder=3))
+                out.append(ax.add_patch(CirclePatch((ob.x, ob.y), ob.radius + ob.margin,
+                                                    fill=False, ls="--", lw=0.8, ec="0.35",
+                                                    zorder=3)))
+            out.append(ax.add_patch(CirclePatch((ob.x, ob.y), ob.radius, fc="0.55", ec="0.3",
+                                                zorder=3)))
         else:
             v = ob.array
             if ob.margin:
-                _draw_margin(ax, v, ob.margin)
-            ax.add_patch(PolygonPatch(v, closed=True, fc="0.55", ec="0.3", zorder=3))
-    p = scenario.poses() if poses is None else np.asarray(poses)
+                out.append(_draw_margin(ax, v, ob.margin))
+            out.append(ax.add_patch(PolygonPatch(v, closed=True, fc="0.55", ec="0.3",
+                                                 zorder=3)))
+    return out
+
+
+def draw_people(ax: Axes, scenario: Scenario, poses: np.ndarray,
+                labels: Sequence[int] | None = None, *, show_ids: bool = True) -> list[Artist]:
+    """People as discs with heading arrows in their group's colour, ids below them and,
+    with ``labels``, each group's name above its topmost member."""
+    from matplotlib.patches import Circle as CirclePatch
+
+    p = np.asarray(poses)
     lab = np.zeros(len(p), dtype=int) if labels is None else np.asarray(labels)
+    out: list[Artist] = []
     for i, (x, y, th) in enumerate(p):
         col = group_colour(int(lab[i]))
-        ax.add_patch(CirclePatch((x, y), 0.18, fc="white", ec=col, lw=1.6, zorder=6))
-        ax.annotate("", xy=(x + 0.45 * np.cos(th), y + 0.45 * np.sin(th)), xytext=(x, y),
-                    arrowprops={"arrowstyle": "-|>", "color": col, "lw": 1.4}, zorder=7)
+        out.append(ax.add_patch(CirclePatch((x, y), PERSON_RADIUS, fc="white", ec=col, lw=1.6,
+                                            zorder=6)))
+        out.append(ax.annotate("", xy=(x + 0.45 * np.cos(th), y + 0.45 * np.sin(th)),
+                               xytext=(x, y), zorder=7,
+                               arrowprops={"arrowstyle": "-|>", "color": col, "lw": 1.4}))
         if show_ids:
-            ax.text(x, y - 0.42, scenario.people[i].id if i < len(scenario.people) else str(i),
-                    ha="center", va="top", fontsize=6, color="0.2", zorder=7)
+            out.append(ax.text(x, y - 0.42, scenario.people[i].id if i < len(scenario.people)
+                               else str(i), ha="center", va="top", fontsize=6, color="0.2",
+                               zorder=7))
     if labels is not None:
         for g in np.unique(lab):
             m = p[lab == g, :2]
             c = m.mean(axis=0)  # above the group's topmost member, clear of the heads
-            ax.text(c[0], m[:, 1].max() + 0.6, f"G{int(g) + 1}", ha="center", fontsize=8,
-                    fontweight="bold", color=group_colour(int(g)), zorder=8)
-    r = scenario.robot_pose if robot is None else np.asarray(robot)
-    ax.add_patch(CirclePatch((r[0], r[1]), scenario.robot.radius, fc="#6baed6", ec="#08519c",
-                             lw=1.5, zorder=8))
-    ax.annotate("", xy=(r[0] + 0.5 * np.cos(r[2]), r[1] + 0.5 * np.sin(r[2])),
-                xytext=(r[0], r[1]), arrowprops={"arrowstyle": "-|>", "color": "#08519c"},
-                zorder=9)
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
+            out.append(ax.text(c[0], m[:, 1].max() + 0.6, f"G{int(g) + 1}", ha="center",
+                               fontsize=8, fontweight="bold", color=group_colour(int(g)),
+                               zorder=8))
+    return out
+
+
+def draw_robot(ax: Axes, scenario: Scenario, pose: np.ndarray) -> list[Artist]:
+    """The robot's disc (its radius) and a heading arrow at ``pose`` (x, y, heading)."""
+    from matplotlib.patches import Circle as CirclePatch
+
+    r = np.asarray(pose)
+    disc = ax.add_patch(CirclePatch((r[0], r[1]), scenario.robot.radius, fc=ROBOT_FACE,
+                                    ec=ROBOT_EDGE, lw=1.5, zorder=8))
+    arrow = ax.annotate("", xy=(r[0] + 0.5 * np.cos(r[2]), r[1] + 0.5 * np.sin(r[2])),
+                        xytext=(r[0], r[1]), arrowprops={"arrowstyle": "-|>", "color": ROBOT_EDGE},
+                        zorder=9)
+    return [disc, arrow]
+
+
+def draw_scene(ax: Axes, scenario: Scenario, poses: np.ndarray | None = None,
+               labels: Sequence[int] | None = None, *, robot: np.ndarray | None = None,
+               show_ids: bool = True) -> Axes:
+    """Map bounds, obstacles with reactive margins, people with headings, groups, robot.
+
+    ``poses`` default to the scenario's at t = 0 and ``robot`` to its start pose.
+    """
+    draw_map(ax, scenario)
+    draw_people(ax, scenario, scenario.poses() if poses is None else np.asarray(poses), labels,
+                show_ids=show_ids)
+    draw_robot(ax, scenario, scenario.robot_pose if robot is None else np.asarray(robot))
     return ax
 
 
-def _draw_margin(ax: Axes, v: np.ndarray, margin: float) -> None:
+def _draw_margin(ax: Axes, v: np.ndarray, margin: float) -> Artist:
     """Outline of a polygon grown by ``margin`` (its reactive boundary)."""
-    from matplotlib.path import Path
-
     from ompl_social.model.geometry import Polygon
 
     poly = Polygon(tuple(map(tuple, v)), 0.0)
@@ -106,9 +152,9 @@ def _draw_margin(ax: Axes, v: np.ndarray, margin: float) -> None:
     ys = np.linspace(lo[1], hi[1], 120)
     gx, gy = np.meshgrid(xs, ys)
     d = poly.signed_distance(np.stack([gx.ravel(), gy.ravel()], 1)).reshape(gx.shape)
-    ax.contour(gx, gy, d, levels=[margin], colors="0.35", linestyles="--", linewidths=0.8,
-               zorder=3)
-    del Path
+    contour: Artist = ax.contour(gx, gy, d, levels=[margin], colors="0.35", linestyles="--",
+                                 linewidths=0.8, zorder=3)
+    return contour
 
 
 def draw_field_direction(ax: Axes, field: ProxemicsField,
@@ -235,11 +281,7 @@ def _colours(labels: NDArray[np.int64], ref: NDArray[np.int64] | None) -> list[A
 def groups_figure(frames: Sequence[Frame], predicted: Sequence[NDArray[np.int64]],
                   params: SocialParams, method: str, n: int = 4) -> Any:
     """Figure: one row per chosen frame, true groups left, predicted groups right."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = _mpl()
     picks = _pick_frames(frames, n)
     labelled = frames[0].groups is not None
     ncol = 2 if labelled else 1

@@ -1,0 +1,337 @@
+"""Scenario files: YAML in, a validated :class:`~ompl_social.scene.scenario.Scenario` out.
+
+The schema is in ``docs/scenario.md``. Every problem is one :class:`ScenarioError` whose
+message reads ``file:line: field: what is wrong and what is accepted``; the lines come from
+:mod:`ompl_social.scene.fields`.
+
+Examples
+--------
+>>> sc = parse_scenario({"map": {"bounds": [0, 0, 4, 3]}, "robot": {"x": 1, "y": 1},
+...                      "people": [{"id": "a", "x": 2, "y": 2, "heading": 0}]})
+>>> sc.size, sc.ids
+((4.0, 3.0), ('a',))
+>>> parse_scenario({"map": {"bounds": [0, 0, 4, 3]}, "robot": {"x": 1, "y": 1},
+...                 "people": [{"id": "a", "x": 2, "y": 2}]})
+Traceback (most recent call last):
+...
+ompl_social.errors.ScenarioError: <scenario>: people[0]: missing required key 'heading' (...)
+"""
+
+from __future__ import annotations
+
+import math
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ompl_social.errors import ScenarioError
+from ompl_social.model.geometry import Circle, Obstacle, Polygon, obstacle_clearance
+from ompl_social.model.params import SocialParams
+from ompl_social.scene.fields import (
+    Ctx,
+    as_angle,
+    as_list,
+    as_mapping,
+    as_number,
+    as_pair,
+    line_of,
+    read_yaml,
+)
+from ompl_social.scene.scenario import Person, Robot, Scenario, Waypoint
+
+__all__ = ["load_scenario", "builtin_scenarios", "parse_scenario"]
+
+_BUILTIN = "ompl_social.scene.builtin"
+
+
+# ---- the scenario schema -------------------------------------------------------------------
+
+_TOP = {"name": False, "angle_unit": False, "map": True, "obstacles": False, "people": True,
+        "robot": True, "params": False, "params_file": False, "description": False}
+
+
+def parse_scenario(data: Any, source: str = "<scenario>", base_dir: Path | None = None) -> Scenario:
+    """Validate a parsed YAML document and build a :class:`Scenario`.
+
+    Parameters
+    ----------
+    data : mapping
+        The document, as parsed by YAML (line numbers are known when it was read by
+        :func:`load_scenario`).
+    source : str
+        The name errors give for the document.
+    base_dir : Path, optional
+        Where a ``params_file`` is looked up (default: the working directory).
+
+    Raises
+    ------
+    ScenarioError
+        Naming the source, the field, the line where known, and what is accepted.
+    """
+    ctx = Ctx(source)
+    top = as_mapping(ctx, data, "", getattr(data, "line", 1), _TOP)
+    name = _parse_header(ctx, top)
+    bounds = _parse_bounds(ctx, top)
+    obstacles: list[Obstacle] = []
+    if top.get("obstacles") is not None:
+        olist = as_list(ctx, top, "obstacles", "obstacles")
+        obstacles = [_parse_obstacle(ctx, item, f"obstacles[{i}]", line_of(olist, i))
+                     for i, item in enumerate(olist)]
+    robot = _parse_robot(ctx, top)
+    people = _parse_people(ctx, top)
+    params = _parse_params(ctx, top, base_dir)
+    scenario = Scenario(name=name, bounds=bounds, obstacles=tuple(obstacles),
+                        people=tuple(people), robot=robot, params=params, source=source)
+    _check_placement(ctx, scenario, top)
+    return scenario
+
+
+def _parse_header(ctx: Ctx, top: dict[Any, Any]) -> str:
+    """Set the context's angle unit; return the scenario's name (default: the file stem)."""
+    if "angle_unit" in top:
+        unit = top["angle_unit"]
+        if unit not in ("rad", "deg"):
+            raise ctx.fail(f"expected 'rad' or 'deg', got {unit!r}", "angle_unit",
+                           line_of(top, "angle_unit"))
+        ctx.angle_unit = unit
+    name = top.get("name", Path(ctx.source).stem)
+    if not isinstance(name, str):
+        raise ctx.fail(f"expected a string, got {name!r}", "name", line_of(top, "name"))
+    return name
+
+
+def _parse_bounds(ctx: Ctx, top: dict[Any, Any]) -> tuple[float, float, float, float]:
+    m = as_mapping(ctx, top["map"], "map", line_of(top, "map"), {"bounds": True})
+    bl = as_list(ctx, m, "bounds", "map.bounds")
+    if len(bl) != 4:
+        raise ctx.fail("expected [xmin, ymin, xmax, ymax]", "map.bounds", line_of(m, "bounds"))
+    xmin, ymin, xmax, ymax = (as_number(ctx, bl, i, f"map.bounds[{i}]") for i in range(4))
+    if not (xmax > xmin and ymax > ymin):
+        raise ctx.fail("expected xmax > xmin and ymax > ymin", "map.bounds", line_of(m, "bounds"))
+    return (xmin, ymin, xmax, ymax)
+
+
+def _parse_obstacle(ctx: Ctx, item: Any, path: str, line: int | None) -> Obstacle:
+    om = as_mapping(ctx, item, path, line, {"circle": False, "polygon": False, "rectangle": False,
+                                           "margin": False})
+    kinds = [k for k in ("circle", "polygon", "rectangle") if k in om]
+    if len(kinds) != 1:
+        raise ctx.fail("expected exactly one of 'circle', 'polygon', 'rectangle'", path, line)
+    margin = as_number(ctx, om, "margin", f"{path}.margin", nonneg=True) if "margin" in om else 0.0
+    kind = kinds[0]
+    kpath = f"{path}.{kind}"
+    if kind == "circle":
+        cm = as_mapping(ctx, om["circle"], kpath, line_of(om, "circle"),
+                      {"x": True, "y": True, "radius": True})
+        return Circle(as_number(ctx, cm, "x", f"{kpath}.x"), as_number(ctx, cm, "y", f"{kpath}.y"),
+                      as_number(ctx, cm, "radius", f"{kpath}.radius", positive=True), margin)
+    if kind == "rectangle":
+        rm = as_mapping(ctx, om["rectangle"], kpath, line_of(om, "rectangle"),
+                      {"x": True, "y": True, "width": True, "height": True})
+        x, y = as_number(ctx, rm, "x", f"{kpath}.x"), as_number(ctx, rm, "y", f"{kpath}.y")
+        w = as_number(ctx, rm, "width", f"{kpath}.width", positive=True)
+        h = as_number(ctx, rm, "height", f"{kpath}.height", positive=True)
+        return Polygon(((x, y), (x + w, y), (x + w, y + h), (x, y + h)), margin)
+    return _parse_polygon(ctx, om, kpath, margin)
+
+
+def _parse_polygon(ctx: Ctx, om: dict[Any, Any], kpath: str, margin: float) -> Polygon:
+    verts = as_list(ctx, om, "polygon", kpath)
+    line = line_of(om, "polygon")
+    if len(verts) < 3:
+        raise ctx.fail("a polygon needs at least 3 vertices [[x, y], ...]", kpath, line)
+    pts = tuple(as_pair(ctx, verts, i, f"{kpath}[{i}]") for i in range(len(verts)))
+    arr = np.asarray(pts)
+    area = 0.5 * np.sum(arr[:, 0] * np.roll(arr[:, 1], -1) - np.roll(arr[:, 0], -1) * arr[:, 1])
+    if abs(area) < 1e-12:
+        raise ctx.fail("polygon has zero area", kpath, line)
+    return Polygon(pts, margin)
+
+
+def _parse_robot(ctx: Ctx, top: dict[Any, Any]) -> Robot:
+    rm = as_mapping(ctx, top["robot"], "robot", line_of(top, "robot"),
+                  {"x": True, "y": True, "heading": False, "radius": False})
+    heading = as_angle(ctx, rm, "heading", "robot.heading") if "heading" in rm else 0.0
+    radius = (as_number(ctx, rm, "radius", "robot.radius", positive=True) if "radius" in rm
+              else 0.25)
+    return Robot(x=as_number(ctx, rm, "x", "robot.x"), y=as_number(ctx, rm, "y", "robot.y"),
+                 heading=heading, radius=radius)
+
+
+def _parse_people(ctx: Ctx, top: dict[Any, Any]) -> list[Person]:
+    people: list[Person] = []
+    seen: dict[str, str] = {}
+    plist = as_list(ctx, top, "people", "people")
+    for i, item in enumerate(plist):
+        path = f"people[{i}]"
+        person = _parse_person(ctx, item, path, line_of(plist, i))
+        if person.id in seen:
+            raise ctx.fail(f"duplicate person id {person.id!r} (first used by {seen[person.id]})",
+                           f"{path}.id", line_of(item, "id"))
+        seen[person.id] = path
+        people.append(person)
+    return people
+
+
+def _parse_person(ctx: Ctx, item: Any, path: str, line: int | None) -> Person:
+    pm = as_mapping(ctx, item, path, line, {"id": True, "x": True, "y": True, "heading": False,
+                                           "velocity": False, "waypoints": False})
+    pid = pm["id"]
+    if isinstance(pid, bool) or not isinstance(pid, (str, int)):
+        raise ctx.fail(f"expected a string or integer id, got {pid!r}", f"{path}.id",
+                       line_of(pm, "id"))
+    velocity = as_pair(ctx, pm, "velocity", f"{path}.velocity") if "velocity" in pm else None
+    waypoints: list[Waypoint] = []
+    if "waypoints" in pm:
+        if velocity is not None:
+            raise ctx.fail("give either 'velocity' or 'waypoints', not both", path, line)
+        waypoints = _parse_waypoints(ctx, pm, f"{path}.waypoints")
+    heading = _person_heading(ctx, pm, path, line, velocity, waypoints)
+    x = as_number(ctx, pm, "x", f"{path}.x")
+    y = as_number(ctx, pm, "y", f"{path}.y")
+    if waypoints:
+        w0 = waypoints[0]
+        if w0.t > 0:
+            waypoints.insert(0, Waypoint(0.0, x, y, heading))
+        elif math.hypot(w0.x - x, w0.y - y) > 1e-9:
+            raise ctx.fail(f"the waypoint at t=0 ({w0.x:g}, {w0.y:g}) must be the person's "
+                           f"position ({x:g}, {y:g}); leave it out or start later",
+                           f"{path}.waypoints[0]", line_of(pm["waypoints"], 0))
+    return Person(id=str(pid), x=x, y=y, heading=heading, velocity=velocity,
+                  waypoints=tuple(waypoints))
+
+
+def _parse_waypoints(ctx: Ctx, pm: dict[Any, Any], path: str) -> list[Waypoint]:
+    """The person's timed waypoints, times strictly increasing."""
+    waypoints: list[Waypoint] = []
+    wl = as_list(ctx, pm, "waypoints", path)
+    for j, w in enumerate(wl):
+        wpath = f"{path}[{j}]"
+        wm = as_mapping(ctx, w, wpath, line_of(wl, j),
+                      {"t": True, "x": True, "y": True, "heading": False})
+        wp = Waypoint(
+            t=as_number(ctx, wm, "t", f"{wpath}.t", nonneg=True),
+            x=as_number(ctx, wm, "x", f"{wpath}.x"),
+            y=as_number(ctx, wm, "y", f"{wpath}.y"),
+            heading=as_angle(ctx, wm, "heading", f"{wpath}.heading") if "heading" in wm else None,
+        )
+        if waypoints and wp.t <= waypoints[-1].t:
+            raise ctx.fail(f"waypoint times must increase (t={wp.t:g} after "
+                           f"t={waypoints[-1].t:g})", f"{wpath}.t", line_of(wm, "t"))
+        waypoints.append(wp)
+    return waypoints
+
+
+def _person_heading(ctx: Ctx, pm: dict[Any, Any], path: str, line: int | None,
+                    velocity: tuple[float, float] | None, waypoints: list[Waypoint]) -> float:
+    """The given heading, else that of the motion; only a moving person may leave it out."""
+    if "heading" in pm:
+        return as_angle(ctx, pm, "heading", f"{path}.heading")
+    if velocity is not None and (velocity[0] or velocity[1]):
+        return math.atan2(velocity[1], velocity[0])
+    if waypoints and waypoints[0].heading is not None:
+        return waypoints[0].heading
+    if len(waypoints) > 1:
+        return math.atan2(waypoints[1].y - waypoints[0].y, waypoints[1].x - waypoints[0].x)
+    raise ctx.fail("missing required key 'heading' (it may be left out only for a person "
+                   "who moves)", path, line)
+
+
+def _parse_params(ctx: Ctx, top: dict[Any, Any], base_dir: Path | None) -> SocialParams:
+    """Table I defaults, then ``params_file``'s overrides, then ``params``'."""
+    params = SocialParams()
+    if "params_file" in top:
+        pf = top["params_file"]
+        if not isinstance(pf, str):
+            raise ctx.fail(f"expected a file path, got {pf!r}", "params_file",
+                           line_of(top, "params_file"))
+        ppath = (base_dir / pf) if base_dir is not None else Path(pf)
+        params = _apply_params(Ctx(str(ppath)), params, read_yaml(ppath), "")
+    if top.get("params") is not None:
+        params = _apply_params(ctx, params, top["params"], "params")
+    return params
+
+
+def _apply_params(ctx: Ctx, params: SocialParams, data: Any, path: str) -> SocialParams:
+    line = getattr(data, "line", None)
+    pm = as_mapping(ctx, data, path, line, dict.fromkeys(SocialParams.field_names(), False))
+    values = {k: as_number(ctx, pm, k, f"{path}.{k}" if path else k) for k in pm}
+    try:
+        return params.with_overrides(values)
+    except ValueError as exc:
+        raise ctx.fail(str(exc), path, line) from None
+
+
+def _check_placement(ctx: Ctx, sc: Scenario, top: dict[Any, Any]) -> None:
+    """People (and their waypoints) inside the map and outside every reactive boundary;
+    the robot's disc inside the map and clear of them."""
+    plist = top["people"]
+    for i, p in enumerate(sc.people):
+        item = plist[i]
+        pts = [(p.x, p.y)] + [(w.x, w.y) for w in p.waypoints]
+        for k, pt in enumerate(pts):
+            where = f"people[{i}]" if k == 0 else f"people[{i}].waypoints[{k - 1}]"
+            line = line_of(item, "x") if k == 0 else line_of(item["waypoints"], k - 1)
+            if not sc.in_bounds(np.array([pt]))[0]:
+                raise ctx.fail(f"person {p.id!r} at ({pt[0]:g}, {pt[1]:g}) is outside the map "
+                               f"bounds {list(sc.bounds)}", where, line)
+            if sc.obstacles and obstacle_clearance(np.array([pt]), sc.obstacles)[0] < 0:
+                raise ctx.fail(f"person {p.id!r} at ({pt[0]:g}, {pt[1]:g}) is inside an "
+                               "obstacle's reactive boundary", where, line)
+    r = sc.robot
+    line = line_of(top["robot"], "x")
+    if not sc.in_bounds(np.array([[r.x, r.y]]))[0]:
+        raise ctx.fail(f"robot at ({r.x:g}, {r.y:g}) is outside the map bounds "
+                       f"{list(sc.bounds)}", "robot", line)
+    if sc.obstacles and obstacle_clearance(np.array([[r.x, r.y]]), sc.obstacles)[0] < r.radius:
+        raise ctx.fail(f"robot at ({r.x:g}, {r.y:g}) overlaps an obstacle's reactive boundary",
+                       "robot", line)
+
+
+# ---- files and built-ins -------------------------------------------------------------------
+
+
+def builtin_scenarios() -> tuple[str, ...]:
+    """Names of the scenarios shipped with the package.
+
+    >>> "default" in builtin_scenarios()
+    True
+    """
+    files = resources.files(_BUILTIN)
+    return tuple(sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".yaml")))
+
+
+def load_scenario(path_or_name: str | Path) -> Scenario:
+    """Load a scenario from a YAML file, or a built-in scenario by name.
+
+    Parameters
+    ----------
+    path_or_name : str or Path
+        A path to a ``.yaml`` file, or one of :func:`builtin_scenarios` (e.g. ``"default"``).
+
+    Raises
+    ------
+    ScenarioError
+        For a missing file, invalid YAML or an invalid scenario.
+
+    Examples
+    --------
+    >>> sc = load_scenario("default")
+    >>> sc.poses().shape
+    (10, 3)
+    """
+    s = str(path_or_name)
+    if s in builtin_scenarios() and not Path(s).exists():
+        res = resources.files(_BUILTIN) / f"{s}.yaml"
+        with resources.as_file(res) as p:
+            return parse_scenario(read_yaml(p), source=s, base_dir=p.parent)
+    path = Path(s)
+    if not path.exists() and path.suffix == "":
+        raise ScenarioError(
+            "no such file, and not a built-in scenario "
+            f"(built-ins: {', '.join(builtin_scenarios())})",
+            source=s,
+        )
+    return parse_scenario(read_yaml(path), source=str(path), base_dir=path.parent)
