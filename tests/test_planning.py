@@ -20,11 +20,15 @@ from ompl import tools as ot
 
 from ompl_social.errors import PlanningError
 from ompl_social.model.geometry import obstacle_clearance, segment_point_distance
-from ompl_social.planning.query import (
+from ompl_social.planning import (
     PLANNERS,
+    PlanFailure,
     PlanningScene,
+    PlanResult,
+    PlanStatus,
     SocialMotionValidator,
     SocialValidityChecker,
+    VMDCostModel,
     VMDRRTstar,
     build_setup,
     make_planner,
@@ -79,7 +83,9 @@ def check_result(sc, an, res, start, goal, target, radius=0.1):
     assert np.linalg.norm(res.path[-1] - np.asarray(goal)) <= radius + 1e-9
     assert independent_violations(sc, an, target, res.path) == []
     assert res.cost == pytest.approx(sum(res.terms))
-    assert res.status == "Exact solution"
+    assert isinstance(res, PlanResult)
+    assert res.status is PlanStatus.EXACT_SOLUTION and res.status.exact
+    assert str(res.status) == res.to_dict()["status"] == "Exact solution"
 
 
 @pytest.mark.parametrize("name", ["VMDRRTstar", "VMDRRTstar-uninformed", "RRTstar", "RRT",
@@ -127,8 +133,6 @@ def test_close_to_straight_segment_where_it_is_valid(default):
     start = sc.robot_pose[:2]
     goal = an.oops[0][0].position
     assert scene.segment_valid(*start, *goal)
-    from ompl_social.planning.query import VMDCostModel
-
     straight = VMDCostModel.for_scene(scene).path_cost(np.array([start, goal]))
     res = plan_path(scene, start, goal, planner="VMDRRTstar", time=1.0, seed=0)
     assert res.cost <= 1.05 * straight
@@ -204,7 +208,7 @@ def test_same_seed_same_path_in_process(default):
 
 _REPRO = """
 import json, sys
-from ompl_social.planning.query import plan
+from ompl_social.planning import plan
 r = plan("default", "G2", planner="VMDRRTstar", time=5, seed=7, iterations=1500)
 print(json.dumps(r.path.tolist()))
 """
@@ -321,8 +325,10 @@ def test_unknown_planner_lists_names(default):
 ])
 def test_unreachable_goal(default, goal, what):
     sc, an = default
-    with pytest.raises(PlanningError, match=re.escape(what)):
+    with pytest.raises(PlanFailure, match=re.escape(what)) as err:
         plan(sc, goal, time=0.1, analysis=an)
+    assert isinstance(err.value, PlanningError)
+    assert err.value.status is PlanStatus.INVALID_GOAL
 
 
 def test_goal_in_personal_disc(default):
@@ -336,8 +342,9 @@ def test_goal_in_personal_disc(default):
 
 def test_start_outside_free_space(default):
     sc, an = default
-    with pytest.raises(PlanningError, match=r"start \(6.30, 1.50\) is not in free space"):
+    with pytest.raises(PlanFailure, match=r"start \(6.30, 1.50\) is not in free space") as err:
         plan(sc, "G2", start=(6.3, 1.5), time=0.1, analysis=an)
+    assert err.value.status is PlanStatus.INVALID_START
 
 
 WALLED = {
@@ -350,14 +357,58 @@ WALLED = {
 
 def test_walled_off_goal():
     sc = parse_scenario(WALLED)
-    with pytest.raises(PlanningError, match="found no path .* walled off"):
+    with pytest.raises(PlanFailure, match="found no path .* walled off") as err:
         plan(sc, (8.0, 1.0), time=0.2)
+    # OMPL ends a solve that found no exact path with an approximate solution or a timeout
+    assert err.value.status in (PlanStatus.APPROXIMATE_SOLUTION, PlanStatus.TIMEOUT)
+    assert f"(status: {err.value.status.value})" in str(err.value)
 
 
 def test_unknown_group(default):
     sc, an = default
     with pytest.raises(PlanningError, match="unknown group 'G9'"):
         plan(sc, "G9", analysis=an)
+
+
+def test_plan_status_mirrors_ompl_status_by_value():
+    t = ob.PlannerStatus.PlannerStatusType
+    for member in t:
+        if member is t.TYPE_COUNT:
+            continue
+        ours = PlanStatus.from_ompl(ob.PlannerStatus(member))
+        assert ours.name == member.name
+        assert PlanStatus.from_ompl(member) is ours
+    # built from the enum value, not from OMPL's text (2.0.1 prints "Unknown status" here)
+    assert str(ob.PlannerStatus(t.ABORT)) == "Unknown status"
+    assert PlanStatus.from_ompl(ob.PlannerStatus(t.ABORT)) is PlanStatus.ABORT
+    assert PlanStatus.from_ompl(ob.PlannerStatus(True, True)) is PlanStatus.APPROXIMATE_SOLUTION
+    assert PlanStatus.from_ompl(ob.PlannerStatus(True, False)).exact
+    assert not PlanStatus.TIMEOUT.exact
+    assert str(PlanStatus.TIMEOUT) == f"{PlanStatus.TIMEOUT}" == "Timeout"
+    assert json.loads(json.dumps({"s": PlanStatus.CRASH})) == {"s": "Crash"}
+
+
+def test_scene_is_immutable_and_carries_person_ids(default):
+    sc, an = default
+    scene = PlanningScene.from_analysis(an)
+    assert scene.person_ids == sc.ids and len(scene.people) == len(sc.ids)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        scene.target = 1
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        scene.free.nx = 0
+    # retargeting rebuilds the forbidden sets from the ids, as from_analysis does
+    for k in (1, None):
+        direct = PlanningScene.from_analysis(an, target=k)
+        moved = PlanningScene.from_analysis(an, target=3).with_target(k)
+        assert moved.target == k and moved.person_ids == direct.person_ids
+        assert moved.discs == direct.discs and moved.disc_labels == direct.disc_labels
+        assert moved.free.clear == direct.free.clear
+        assert moved.cost_grid is not None
+    no_gaze = PlanningScene.from_analysis(dataclasses.replace(an, gaze_spaces=()))
+    renamed = dataclasses.replace(no_gaze, person_ids=tuple(f"x{i}" for i in range(len(sc.ids))))
+    near_p8 = an.poses[7, :2] + np.array([0.5, 0.0])
+    assert no_gaze.with_target(0).blocked_by(*near_p8) == "personal disc of p8"
+    assert renamed.with_target(0).blocked_by(*near_p8) == "personal disc of x7"
 
 
 def test_make_planner_registry(default):

@@ -60,7 +60,7 @@ class BenchQuery:
 
 def bench_query(scenario: str, group: int | None = None) -> tuple[BenchQuery, Any]:
     """The query of ``scenario`` (default: the group with the farthest OOP) and its scene."""
-    from ompl_social.planning.query import PlanningScene
+    from ompl_social.planning.scene import PlanningScene
     from ompl_social.scene.analysis import analyse_scene
     from ompl_social.scene.scenario import load_scenario
 
@@ -100,15 +100,10 @@ def _run_in_process(query: BenchQuery, scene: Any, planners: Sequence[str], runs
     from ompl import base as ob
     from ompl import tools as ot
 
-    from ompl_social.planning.query import (
-        VMDCostModel,
-        VMDRRTstar,
-        build_setup,
-        make_planner,
-        path_array,
-        quiet_ompl,
-        seed_ompl,
-    )
+    from ompl_social.planning.cost import VMDCostModel
+    from ompl_social.planning.planner import VMDRRTstar
+    from ompl_social.planning.query import build_setup, path_array
+    from ompl_social.planning.registry import make_planner, quiet_ompl, seed_ompl
 
     seed_ompl(seed)
     cost_model = VMDCostModel.for_scene(scene)
@@ -215,7 +210,7 @@ def run_benchmark(scenarios: Sequence[str], planners: Sequence[str] = BENCH_PLAN
     Returns the per-run records (dicts of OMPL run properties plus the social ones) by
     scenario name.
     """
-    from ompl_social.planning.query import resolve_planner_name
+    from ompl_social.planning.registry import resolve_planner_name
 
     names = [resolve_planner_name(p) for p in planners]
     if runs < 1:

@@ -1,4 +1,72 @@
-"""Motion planning on OMPL: planning scene, validity, VMD-RRT*, registry, queries."""
+"""Motion planning on OMPL: planning scene, validity, VMD-RRT*, registry, queries.
 
-from ompl_social.planning.query import *  # noqa: F403
-from ompl_social.planning.query import __all__  # noqa: F401
+Modules, in the order a query uses them:
+
+``scene``
+    :class:`PlanningScene`, the immutable input of a query (forbidden sets, people, field).
+``validity``
+    The free space with its clearance grid, and OMPL's :class:`SocialValidityChecker`
+    and :class:`SocialMotionValidator`.
+``planner``
+    :class:`VMDRRTstar`, Algorithm 1 as a drop-in OMPL planner (the VMD objective itself
+    is :mod:`ompl_social.objectives.vmd`).
+``registry``
+    :data:`PLANNERS` and the one factory :func:`make_planner`; OMPL's seed and log level.
+``query``
+    :func:`plan` and :func:`plan_path`.
+``status``
+    A query's outcome as data: :class:`PlanResult`, :class:`PlanStatus` and the
+    exception :class:`PlanFailure`.
+``cost``
+    :class:`VMDCostModel`, the VMD cost of polylines without OMPL objects.
+"""
+
+from ompl_social.planning.cost import VMDCostModel
+from ompl_social.planning.planner import DEFAULT_PLAN_SPACING, DEFAULT_RANGE, VMDRRTstar
+from ompl_social.planning.query import (
+    build_setup,
+    parse_goal,
+    path_array,
+    plan,
+    plan_path,
+)
+from ompl_social.planning.registry import (
+    PLANNERS,
+    VMD_PLANNERS,
+    PlannerFactory,
+    make_planner,
+    planner_names,
+    quiet_ompl,
+    resolve_planner_name,
+    seed_ompl,
+)
+from ompl_social.planning.scene import PlanningScene
+from ompl_social.planning.status import PlanFailure, PlanResult, PlanStatus
+from ompl_social.planning.validity import FreeSpace, SocialMotionValidator, SocialValidityChecker
+
+__all__ = [
+    "PlanningScene",
+    "FreeSpace",
+    "SocialValidityChecker",
+    "SocialMotionValidator",
+    "VMDRRTstar",
+    "DEFAULT_RANGE",
+    "DEFAULT_PLAN_SPACING",
+    "PLANNERS",
+    "VMD_PLANNERS",
+    "PlannerFactory",
+    "planner_names",
+    "make_planner",
+    "resolve_planner_name",
+    "quiet_ompl",
+    "seed_ompl",
+    "PlanResult",
+    "PlanStatus",
+    "PlanFailure",
+    "plan",
+    "plan_path",
+    "parse_goal",
+    "build_setup",
+    "path_array",
+    "VMDCostModel",
+]
