@@ -71,8 +71,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {args.out}")
     if name == "BITstar":
         # OMPL's BITstar keeps its graph (and so our Python checker and validator) alive
-        # until exit, where nanobind would report "leaked instances" (docs/design.md, OMPL
-        # binding findings): end the process here, after flushing, as the benchmark's
+        # until exit, where nanobind would report "leaked instances" (docs/design.md, "OMPL
+        # 2.0.1 Python bindings"): end the process here, after flushing, as the benchmark's
         # BITstar child does.
         import gc
         import os
