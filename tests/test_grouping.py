@@ -249,7 +249,8 @@ def test_zara01_motion_method_micro_f1():
     truth, pred = _labels("eth_ucy_zara01.csv", "motion")
     assert score_frames(truth, pred, 2 / 3).micro_f1 >= 0.85
     truth, pred = _labels("eth_ucy_zara01.csv", "paper")
-    assert score_frames(truth, pred, 2 / 3).micro_f1 < 0.6  # the paper's rule misses people walking side by side
+    # the paper's rule alone misses people walking side by side
+    assert score_frames(truth, pred, 2 / 3).micro_f1 < 0.6
 
 
 def test_seq_hotel_motion_method_micro_f1():
