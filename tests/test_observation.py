@@ -73,7 +73,7 @@ def test_lone_person_oop_closed_form_and_social_distance():
     assert abs(math.remainder(c.heading - (person[0, 2] + math.pi), 2 * math.pi)) < 1e-9
     assert c.gaze_radius == pytest.approx(d - p.gaze_r)
     assert c.residual < 1e-9
-    # the paper's literal values put it 4.7 m ahead (DESIGN.md section 3)
+    # the paper's literal values put it 4.7 m ahead (docs/design.md, "Length scale")
     (lit,) = observation_positions(person, [0], SocialParams.paper_literal())
     assert np.linalg.norm(lit[0].position - person[0, :2]) == pytest.approx(4.71, abs=0.01)
 
