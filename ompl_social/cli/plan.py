@@ -12,8 +12,8 @@ if TYPE_CHECKING:
     from ompl_social.planning import PlanResult
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    from ompl_social.planning.query import planner_names
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    from ompl_social.planning import planner_names
 
     p = sub.add_parser("plan", help="plan a path from the robot to a group's OOP or a point",
                        description="Plan from the robot of SCENARIO to a group's optimal "
@@ -34,7 +34,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ompl_social.planning.query import (
+    from ompl_social.planning import (
         PlanningScene,
         parse_goal,
         plan_path,

@@ -13,7 +13,7 @@ if TYPE_CHECKING:
     from ompl_social.scene.analysis import SceneAnalysis
 
 
-def register(sub: argparse._SubParsersAction) -> None:
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("show", help="print a scenario's groups and OOPs and draw its field",
                        description="Cluster the people of SCENARIO, build the proxemics field, "
                        "find each group's observation positions and draw them (paper Fig. 7).")

@@ -31,7 +31,9 @@ def _moving(result: CruiseResult) -> np.ndarray:
     p = result.people
     if len(p) < 2:
         return np.zeros(p.shape[1], dtype=bool)
-    return np.hypot(*(p[:, :, :2].max(axis=0) - p[:, :, :2].min(axis=0)).T) > 0.05
+    spread = p[:, :, :2].max(axis=0) - p[:, :, :2].min(axis=0)
+    moving: np.ndarray = np.hypot(spread[:, 0], spread[:, 1]) > 0.05
+    return moving
 
 
 def _draw_gaze(ax: Axes, scene: Any) -> None:
@@ -139,7 +141,7 @@ def cruise_figure(scenario: Scenario, result: CruiseResult,
                   title: str | None = None) -> Figure:
     """Fig. 8 (trajectory) above Fig. 9 (a) nearest distance and (b) T_ddm."""
     plt = plotting._mpl()
-    fig = plt.figure(figsize=(8.0, 12.8), constrained_layout=True)
+    fig: Figure = plt.figure(figsize=(8.0, 12.8), constrained_layout=True)
     gs = fig.add_gridspec(3, 1, height_ratios=[4.6, 1.25, 0.95])
     draw_cruise(fig.add_subplot(gs[0]), scenario, result)
     draw_nearest(fig.add_subplot(gs[1]), result)

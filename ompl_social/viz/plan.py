@@ -33,7 +33,7 @@ def draw_plan(ax: Axes, result: PlanResult) -> Axes:
 
     if result.tree is not None and len(result.tree[1]):
         vertices, edges = result.tree
-        ax.add_collection(LineCollection(edges, colors=_TREE_EDGE, linewidths=0.35,
+        ax.add_collection(LineCollection(list(edges), colors=_TREE_EDGE, linewidths=0.35,
                                          alpha=0.45, zorder=4))
         ax.plot(vertices[:, 0], vertices[:, 1], ".", ms=1.2, color=_TREE_VERTEX, alpha=0.6,
                 zorder=4)
@@ -57,6 +57,7 @@ def plan_figure(analysis: SceneAnalysis, result: PlanResult) -> Figure:
 
     sc = analysis.scenario
     plt = plotting._mpl()
+    fig: Figure
     fig, ax = plt.subplots(figsize=(8.2, 7.6), constrained_layout=True)
     im = plotting.draw_field_magnitude(ax, analysis.field, sc.bounds, resolution=0.07)
     im.set_alpha(0.55)

@@ -18,7 +18,7 @@ if TYPE_CHECKING:
     from matplotlib.artist import Artist
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
-    from numpy.typing import NDArray
+    from numpy.typing import ArrayLike, NDArray
 
     from ompl_social.experiments.evaluation import Frame
     from ompl_social.model.observation import OOP
@@ -85,7 +85,7 @@ def draw_map(ax: Axes, scenario: Scenario) -> list[Artist]:
 
 
 def draw_people(ax: Axes, scenario: Scenario, poses: np.ndarray,
-                labels: Sequence[int] | None = None, *, show_ids: bool = True) -> list[Artist]:
+                labels: ArrayLike | None = None, *, show_ids: bool = True) -> list[Artist]:
     """People as discs with heading arrows in their group's colour, ids below them and,
     with ``labels``, each group's name above its topmost member."""
     from matplotlib.patches import Circle as CirclePatch
@@ -128,7 +128,7 @@ def draw_robot(ax: Axes, scenario: Scenario, pose: np.ndarray) -> list[Artist]:
 
 
 def draw_scene(ax: Axes, scenario: Scenario, poses: np.ndarray | None = None,
-               labels: Sequence[int] | None = None, *, robot: np.ndarray | None = None,
+               labels: ArrayLike | None = None, *, robot: np.ndarray | None = None,
                show_ids: bool = True) -> Axes:
     """Map bounds, obstacles with reactive margins, people with headings, groups, robot.
 
@@ -219,6 +219,7 @@ def scene_figure(scenario: Scenario, poses: np.ndarray, labels: np.ndarray,
                  title: str | None = None) -> Figure:
     """Two panels like the paper's Fig. 7: (a) field direction, (b) field magnitude."""
     plt = _mpl()
+    fig: Figure
     fig, axes = plt.subplots(1, 2, figsize=(13, 6.4), constrained_layout=True)
     a, b = axes
     draw_field_direction(a, field, scenario.bounds)
