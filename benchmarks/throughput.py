@@ -5,16 +5,30 @@ Run: ``python benchmarks/throughput.py [TIME_S [ROUNDS]]`` (defaults 2 s, 3 roun
 RRTstar with OMPL's defaults, RRTstar with VMDRRTstar's settings) in alternating order.
 """
 
+from __future__ import annotations
+
+import argparse
 import gc
 import sys
 
 from ompl_social.experiments.throughput import format_throughput, measure_throughput
 
 
-def main() -> int:
-    time = float(sys.argv[1]) if len(sys.argv) > 1 else 2.0
-    rounds = int(sys.argv[2]) if len(sys.argv) > 2 else 3
-    print(format_throughput(measure_throughput(time=time, rounds=rounds)))
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("time", nargs="?", type=float, default=2.0, metavar="TIME_S",
+                   help="time budget per solve in s (default 2)")
+    p.add_argument("rounds", nargs="?", type=int, default=3, metavar="ROUNDS",
+                   help="rounds of the three planners (default 3)")
+    p.add_argument("--seed", type=int, default=1, help="OMPL seed (default 1)")
+    p.add_argument("--first-seeds", type=int, default=21, metavar="N",
+                   help="seeds of the time-to-first-solution medians (default 21)")
+    args = p.parse_args(argv)
+    if not args.time > 0 or args.rounds < 1 or args.first_seeds < 1:
+        p.error("TIME_S must be > 0, ROUNDS and --first-seeds >= 1")
+    print(format_throughput(measure_throughput(time=args.time, seed=args.seed,
+                                               first_seeds=args.first_seeds,
+                                               rounds=args.rounds)))
     gc.collect()
     return 0
 

@@ -9,7 +9,7 @@ segment ``s(t)``, ``t`` in [0, L]) is
       + delta_dir * integral_0^L (w - l cos(angle(s', V_gC(s)))) ds
       + delta_mag * integral_0^L ln(1 + |V_gC(s)| / V0) ds
 
-which deviates from the printed equations as DESIGN.md section 5 records: eq 23 is taken
+which deviates from the printed equations (docs/design.md, "VMD cost"): eq 23 is taken
 with the edge's tangent (the paper writes the path point where the tangent is meant);
 eq 24's ``ln |V_gC|`` at one end can be negative and is not a path integral, so the
 integrand is ``ln(1 + |V_gC| / V0)``; the paper's ``Dis`` (distance of the new state to the
@@ -22,7 +22,7 @@ The cost is additive and non-negative, and because ``cos <= 1`` and ``ln(1 + .) 
 
 an admissible heuristic (kappa times the distance to the goal is the cost-to-go).
 
-OMPL glue (measured with the 2.0.1 nanobind bindings, see ``ompl_social.planning``): the
+OMPL glue (measured with the 2.0.1 nanobind bindings, docs/design.md): the
 direction term makes ``C(a -> b) != C(b -> a)``. A subclass of
 ``ob.PathLengthOptimizationObjective`` cannot say so (its Python ``isSymmetric`` never
 reaches C++), and RRT* then reuses the cost of ``nbr -> new`` for the rewiring edge
@@ -47,6 +47,12 @@ trampoline finds instance attributes first) over tables padded by one cell (no c
 holding ``A`` and ``Bx + i By`` (one float and one complex addition per sample); the
 reverse edge's cost comes from the same samples and answers RRT*'s rewiring query
 (:func:`_batch_motion_cost_fn`).
+
+RRT*'s call order: one iteration asks, for the new state ``x``, ``C(p -> x)`` for its
+nearest state ``p`` (steering), then ``C(n_i -> x)`` for every neighbour ``n_i`` (``p``
+again among them), then, the cost being asymmetric, ``C(x -> n_i)`` in the same order
+(skipping the chosen parent) while rewiring. A reverse edge has the same midpoint samples
+as its forward edge and the opposite tangent (only the sign of the direction sum changes).
 """
 
 from __future__ import annotations
@@ -54,6 +60,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -68,7 +75,13 @@ FloatArray = NDArray[np.float64]
 
 
 def kappa(params: SocialParams) -> float:
-    """Admissible cost per metre, ``delta_dis + delta_dir (w - l)``: cost >= kappa * length."""
+    """Admissible cost per metre, ``delta_dis + delta_dir (w - l)``: cost >= kappa * length.
+
+    Examples
+    --------
+    >>> kappa(SocialParams())  # Table I: delta_dis = 1, delta_dir = 5, w = 1.25, l = 1
+    2.25
+    """
     return params.delta_dis + params.delta_dir * (params.w - params.l)
 
 
@@ -99,7 +112,7 @@ class CostGrid:
     ux: list[float] = field(repr=False)
     uy: list[float] = field(repr=False)
     g: list[float] = field(repr=False)
-    _tables: dict = field(default_factory=dict, repr=False)
+    _tables: dict[tuple[Any, ...], Any] = field(default_factory=dict, repr=False)
 
     @classmethod
     def build(cls, vfield: ProxemicsField, bounds: tuple[float, float, float, float],
@@ -170,8 +183,8 @@ class CostGrid:
         return (np.asarray(self.ux)[k], np.asarray(self.uy)[k], np.asarray(self.g)[k])
 
 
-def _bilinear(values: FloatArray, x0: float, y0: float, h: float, cx: FloatArray,
-              cy: FloatArray) -> FloatArray:
+def _bilinear(values: NDArray[Any], x0: float, y0: float, h: float, cx: NDArray[Any],
+              cy: NDArray[Any]) -> FloatArray:
     """Bilinear interpolation of node ``values`` (ky, kx) at the grid ``cy`` x ``cx``."""
     ky, kx = values.shape
     fx = np.clip((cx - x0) / h, 0.0, kx - 1.000001)
@@ -184,7 +197,8 @@ def _bilinear(values: FloatArray, x0: float, y0: float, h: float, cx: FloatArray
     v01 = values[np.ix_(iy, ix + 1)]
     v10 = values[np.ix_(iy + 1, ix)]
     v11 = values[np.ix_(iy + 1, ix + 1)]
-    return (1 - ty) * ((1 - tx) * v00 + tx * v01) + ty * ((1 - tx) * v10 + tx * v11)
+    out: FloatArray = (1 - ty) * ((1 - tx) * v00 + tx * v01) + ty * ((1 - tx) * v10 + tx * v11)
+    return out
 
 
 def edge_terms(grid: CostGrid, params: SocialParams, x1: float, y1: float, x2: float,
@@ -255,6 +269,7 @@ def path_cost_terms(grid: CostGrid, params: SocialParams, path: ArrayLike,
 
 _Cost = ob.Cost
 
+
 def _padded_tables(grid: CostGrid, a: list[float], bx: list[float],
                    by: list[float]) -> tuple[int, list[float], list[complex]]:
     """See :meth:`CostGrid.padded_tables`."""
@@ -282,6 +297,7 @@ def _edge_pair(grid: CostGrid, a_: list[float], bx_: list[float], by_: list[floa
     sy = dy * inv / n
     fx = (x1 - x0) * inv + 0.5 * sx
     fy = (y1 - y0) * inv + 0.5 * sy
+    b: complex
     a = b = 0.0
     if x0 <= x1 <= xm and x0 <= x2 <= xm and y0 <= y1 <= ym and y0 <= y2 <= ym:
         # inside the grid (every state of the space): the padded tables carry one extra
@@ -310,26 +326,16 @@ def _edge_pair(grid: CostGrid, a_: list[float], bx_: list[float], by_: list[floa
 def _batch_motion_cost_fn(obj: VMDObjective) -> Callable[[ob.State, ob.State], ob.Cost]:
     """``motionCost`` as a closure that answers RRT*'s rewiring queries from its own sums.
 
-    One RRT* iteration asks, for the new state ``x``, ``C(p -> x)`` for its nearest state
-    ``p`` (steering), then ``C(n_i -> x)`` for every neighbour ``n_i`` (``p`` again among
-    them), then, the cost being asymmetric, ``C(x -> n_i)`` in the same order (skipping the
-    chosen parent) while rewiring. A reverse edge has the same midpoint samples as its
-    forward edge and the opposite tangent (only the sign of the direction sum changes), so
-    each incoming call computes both costs and keeps the reverse one, in call order, for
-    the rewiring call that follows; the repeated ``C(p -> x)`` is answered from the first.
-    Any other call (or order) is computed directly: answers never depend on the order.
-    Same sums as :meth:`VMDObjective._pair`.
+    Given RRT*'s call order (module docstring), each incoming call computes both costs and
+    keeps the reverse one, in call order, for the rewiring call that follows; the repeated
+    ``C(p -> x)`` is answered from the first. Any other call (or order) is computed
+    directly: answers never depend on the order. Same sums as :meth:`VMDObjective._pair`.
     """
     x0, y0, xm, ym = obj.grid.bounds
     inv = 1.0 / obj.grid.resolution
-    ispc = obj._inv_spacing
-    stride = obj._stride
-    a_ = obj._pa
-    z_ = obj._pz
+    ispc, stride, a_, z_ = obj._inv_spacing, obj._stride, obj._pa, obj._pz
     slow = (obj.grid, obj._a, obj._bx, obj._by, stride, a_, z_, ispc)  # no ref to obj
-    sqrt = math.sqrt
-    cost = _Cost
-    nan = math.nan
+    sqrt, cost, nan = math.sqrt, _Cost, math.nan
     # current batch: target state (cx, cy); first incoming edge (hx, hy) with its forward
     # and reverse costs; the other incoming edges' sources and reverse costs, in order
     cx = cy = hx = hy = hf = hb = nan
@@ -382,6 +388,7 @@ def _batch_motion_cost_fn(obj: VMDObjective) -> Callable[[ob.State, ob.State], o
                 sy = dy * r
                 fx = (x1 - x0) * inv + 0.5 * sx
                 fy = (y1 - y0) * inv + 0.5 * sy
+                b: complex
                 a = b = 0.0
                 for _ in range(n):
                     k = int(fy) * stride + int(fx)
@@ -407,8 +414,8 @@ def _batch_motion_cost_fn(obj: VMDObjective) -> Callable[[ob.State, ob.State], o
     return motion_cost
 
 
-class VMDObjective(ob.OptimizationObjective):
-    """VMD-RRT*'s objective (eqs 20-24, DESIGN.md 5) for 2-D real-vector states.
+class VMDObjective(ob.OptimizationObjective):  # type: ignore[misc]
+    """VMD-RRT*'s objective (eqs 20-24, docs/design.md) for 2-D real-vector states.
 
     Parameters
     ----------
@@ -452,17 +459,17 @@ class VMDObjective(ob.OptimizationObjective):
         self.goal = goal
         # OMPL's trampoline finds an instance attribute first: the hot callback is a
         # closure over its tables (no attribute lookups per call).
-        self.motionCost = _batch_motion_cost_fn(self)
+        self.motionCost = _batch_motion_cost_fn(self)  # type: ignore[method-assign, assignment]
 
     # --- OMPL overrides --------------------------------------------------------------
-    def stateCost(self, s: ob.State) -> ob.Cost:  # noqa: N802
+    def stateCost(self, _state: ob.State) -> ob.Cost:
         return _Cost(0.0)
 
-    def motionCost(self, s1: ob.State, s2: ob.State) -> ob.Cost:  # noqa: N802
+    def motionCost(self, s1: ob.State, s2: ob.State) -> ob.Cost:
         # Shadowed per instance by the closure of _batch_motion_cost_fn (same value).
         return _Cost(self.edge_cost(s1[0], s1[1], s2[0], s2[1]))
 
-    def motionCostHeuristic(self, s1: ob.State, s2: ob.State) -> ob.Cost:  # noqa: N802
+    def motionCostHeuristic(self, s1: ob.State, s2: ob.State) -> ob.Cost:
         x2 = s2[0]
         y2 = s2[1]
         d = math.hypot(s1[0] - x2, s1[1] - y2)
@@ -473,10 +480,10 @@ class VMDObjective(ob.OptimizationObjective):
                 d += e
         return _Cost(self.kappa * d)
 
-    def motionCostBestEstimate(self, s1: ob.State, s2: ob.State) -> ob.Cost:  # noqa: N802
+    def motionCostBestEstimate(self, s1: ob.State, s2: ob.State) -> ob.Cost:
         return _Cost(self.kappa * math.hypot(s1[0] - s2[0], s1[1] - s2[1]))
 
-    def isSymmetric(self) -> bool:  # noqa: N802
+    def isSymmetric(self) -> bool:
         return False
 
     # --- plain Python API ------------------------------------------------------------

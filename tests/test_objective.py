@@ -1,4 +1,4 @@
-"""The VMD objective (eqs 20-24, DESIGN.md 5): terms, bounds, grid accuracy, OMPL glue."""
+"""The VMD objective (eqs 20-24, docs/design.md): terms, bounds, grid accuracy, OMPL glue."""
 
 from __future__ import annotations
 
@@ -138,7 +138,7 @@ def test_grid_cost_matches_raw_field_integral(setup):
 def test_motion_cost_never_evaluates_the_raw_field(setup, monkeypatch):
     sc, an, si, obj = setup
 
-    def boom(*a, **k):
+    def boom(*_a, **_k):
         raise AssertionError("raw field evaluated in motionCost")
 
     monkeypatch.setattr(ProxemicsField, "at", boom)

@@ -173,7 +173,7 @@ def test_informed_sampling_is_active(default):
     assert frac["VMDRRTstar-uninformed"] < 0.6
 
 
-def test_vmd_keeps_farther_from_people_than_path_length(default):
+def test_vmd_keeps_farther_from_people_than_path_length():
     """Median over seeds of the distance to people other than the target group."""
     wins = 0
     names = builtin_scenarios()
@@ -309,7 +309,7 @@ def test_target_oop_is_valid_and_its_gaze_space_open(default):
 # --- bad input ---------------------------------------------------------------------------
 
 
-def test_unknown_planner_lists_names(default):
+def test_unknown_planner_lists_names():
     with pytest.raises(PlanningError, match="unknown planner 'nope'; accepted: RRT"):
         resolve_planner_name("nope")
     assert resolve_planner_name("vmdrrtstar") == "VMDRRTstar"

@@ -8,11 +8,12 @@ paper's Table III (time, path length, vertices as mean +- std) with social colum
 
 Social run properties (``vmd cost REAL``, ``min person distance REAL``, ``gaze length
 REAL``, ``social success BOOLEAN``) are computed in the post-run event and written back
-through ``getRecordedExperimentData()`` before the log is saved (DESIGN.md 5: properties
-set on the event's ``run`` are lost). For the VMD planners, whose inner OMPL planner the
-benchmark does not see, ``graph states``, ``iterations`` and ``best cost`` are filled in
-the same way. BITstar keeps its graph alive (memory grows, "leaked instances" at exit), so
-it runs in a child process whose log is merged into the scenario's log.
+through ``getRecordedExperimentData()`` before the log is saved (properties set on the
+event's ``run`` are lost; docs/design.md, OMPL bindings). For the VMD planners, whose
+inner OMPL planner the benchmark does not see, ``graph states``, ``iterations`` and
+``best cost`` are filled in the same way. BITstar keeps its graph alive (memory grows,
+"leaked instances" at exit), so it runs in a child process whose log is merged into the
+scenario's log.
 """
 
 from __future__ import annotations
@@ -118,7 +119,7 @@ def _run_in_process(query: BenchQuery, scene: Any, planners: Sequence[str], runs
         bm.addPlanner(p)
     records: list[dict] = []
 
-    def post(planner: Any, run: Any) -> None:
+    def post(planner: Any, _run: Any) -> None:
         name = planner.getName()
         rec: dict[str, Any] = {"planner": name}
         path = path_array(ss.getSolutionPath()) if ss.haveExactSolutionPath() else None
@@ -141,19 +142,8 @@ def _run_in_process(query: BenchQuery, scene: Any, planners: Sequence[str], runs
     req = ot.Request(time, 4096.0, runs, 0.05, False, False, False)
     with quiet_ompl():
         bm.benchmark(req)
-    # write the social properties back into the recorded experiment (DESIGN.md 5)
     exp = bm.getRecordedExperimentData()
-    planners_exp = list(exp.planners)
-    it = iter(records)
-    for pe in planners_exp:
-        rl = list(pe.runs)
-        for r in rl:
-            rec = next(it)
-            for k, v in rec.items():
-                if k != "planner":
-                    r[k] = v
-        pe.runs = rl
-    exp.planners = planners_exp
+    _write_back(exp, records)
     with quiet_ompl():
         saved = bm.saveResultsToFile(log_path)
     if not saved:
@@ -170,9 +160,28 @@ def _run_in_process(query: BenchQuery, scene: Any, planners: Sequence[str], runs
             p.release()
     ours.clear()
     bm.clearPlanners()
-    bm = exp = planners_exp = None
+    bm = exp = None
     gc.collect()
     return out
+
+
+def _write_back(exp: Any, records: list[dict]) -> None:
+    """Store ``records`` (one per run, in run order) in the recorded experiment ``exp``.
+
+    Properties set on the post-run event's ``run`` are lost; those written into
+    ``getRecordedExperimentData()`` before the log is saved are kept.
+    """
+    planners_exp = list(exp.planners)
+    it = iter(records)
+    for pe in planners_exp:
+        rl = list(pe.runs)
+        for r in rl:
+            rec = next(it)
+            for k, v in rec.items():
+                if k != "planner":
+                    r[k] = v
+        pe.runs = rl
+    exp.planners = planners_exp
 
 
 def _registry_name(ompl_name: str) -> str:
@@ -309,7 +318,7 @@ def format_table(results: dict[str, list[dict]], queries: dict[str, BenchQuery],
     lines = ["# Planner benchmark (ompl.tools.Benchmark)", "",
              f"{runs} runs per planner, {time:g} s per run; mean ± std over solved runs. "
              "Time is OMPL's solve time (anytime planners use the whole budget); VMD cost "
-             "is eqs 20-24 (DESIGN.md 5) of the returned path whatever the planner "
+             "is eqs 20-24 (docs/design.md) of the returned path whatever the planner "
              "optimised; min dist to others leaves out the target group's members (whom the "
              "robot approaches on purpose); gaze = path length inside other groups' gaze "
              "spaces; success = "
@@ -356,7 +365,7 @@ def _child_main(argv: Sequence[str]) -> int:
     sys.stdout.flush()
     sys.stderr.flush()
     # BITstar keeps its graph alive: skip interpreter teardown so nanobind's exit-time
-    # leak report (a known BITstar binding issue, DESIGN.md 5) never reaches the user
+    # leak report (a known BITstar binding problem, docs/design.md) never reaches the user
     os._exit(0)
 
 

@@ -5,7 +5,7 @@ validity checker and motion validator, the same seed and the same time budget pe
 the ratio of iterations per second, VMDRRTstar / RRTstar, against two RRT* set-ups:
 
 * ``RRTstar, OMPL defaults``: ``og.RRTstar`` as OMPL configures it (k-nearest rewiring,
-  range 0.2 x the map's diagonal), the issue's reference;
+  range 0.2 x the map's diagonal), the comparison :data:`TARGET` refers to;
 * ``RRTstar, same settings``: ``og.RRTstar`` given VMDRRTstar's own OMPL settings (range
   1.5 m, r-disc rewiring), the strictest comparison: the two planners then differ only by
   the objective (a Python callback per edge, twice per neighbour since the VMD cost is
@@ -26,7 +26,8 @@ from typing import Any
 
 __all__ = ["measure_throughput", "format_throughput", "TARGET"]
 
-#: The issue's target for VMDRRTstar's iterations/s over RRTstar's.
+#: Target for VMDRRTstar's iterations/s over those of RRTstar with OMPL's defaults (and
+#: C++ path-length objective).
 TARGET = 0.5
 
 
@@ -43,7 +44,7 @@ def measure_throughput(time: float = 2.0, seed: int = 1, first_seeds: int = 21,
 
     query, scene = bench_query(scenario)
 
-    def rrtstar_same(si, sc, opts):  # noqa: ANN001, ANN202
+    def rrtstar_same(si: Any, _scene: Any, _opts: dict[str, Any]) -> Any:
         p = og.RRTstar(si)
         p.setRange(DEFAULT_RANGE)
         p.setKNearest(False)

@@ -32,7 +32,7 @@ PlannerFactory = Callable[[Any, "PlanningScene", dict[str, Any]], Any]
 
 
 def _builtin(cls: Any) -> PlannerFactory:
-    def make(si: Any, scene: PlanningScene, opts: dict[str, Any]) -> Any:
+    def make(si: Any, _scene: PlanningScene, opts: dict[str, Any]) -> Any:
         p = cls(si)
         rng = opts.get("range", 0.0)
         if rng and hasattr(p, "setRange"):
