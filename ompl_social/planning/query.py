@@ -37,7 +37,6 @@ from ompl_social.planning.registry import (
     resolve_planner_name,
     seed_ompl,
 )
-from ompl_social.planning.registry import planner_names as planner_names
 from ompl_social.planning.scene import PlanningScene
 from ompl_social.planning.status import PlanFailure, PlanResult, PlanStatus
 from ompl_social.planning.validity import SocialMotionValidator, SocialValidityChecker
