@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 
-def register(sub: argparse._SubParsersAction) -> None:
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     from ompl_social.experiments.benchmark import BENCH_PLANNERS
 
     p = sub.add_parser("bench", help="benchmark VMD-RRT* against OMPL's planners",

@@ -45,6 +45,10 @@ BENCH_PLANNERS = ("RRT", "RRTstar", "InformedRRTstar", "BITstar", "VMDRRTstar",
 #: Planners run in their own process (they keep memory / leak at exit).
 ISOLATED = frozenset({"BITstar"})
 
+#: One benchmark run: OMPL's run properties ("time REAL", ...) and the social ones, as
+#: strings, plus "planner" (registry name).
+Record = dict[str, Any]
+
 SOCIAL_PROPS = ("vmd cost REAL", "min person distance REAL", "min other distance REAL",
                 "gaze length REAL", "social success BOOLEAN")
 
@@ -75,8 +79,9 @@ def bench_query(scenario: str, group: int | None = None) -> tuple[BenchQuery, An
             raise PlanningError(f"scenario {sc.name} has no group with an observation position")
         group = max(cands)[1]
     scene = PlanningScene.from_analysis(an, target=group)
+    oop = an.oops[group][0].position
     q = BenchQuery(sc.name, group, (float(start[0]), float(start[1])),
-                   tuple(float(v) for v in an.oops[group][0].position))
+                   (float(oop[0]), float(oop[1])))
     return q, scene
 
 
@@ -96,7 +101,7 @@ def _social(scene: Any, path: np.ndarray | None, cost_model: Any) -> dict[str, s
 
 
 def _run_in_process(query: BenchQuery, scene: Any, planners: Sequence[str], runs: int,
-                    time: float, log_path: str, seed: int, progress: Any) -> list[dict]:
+                    time: float, log_path: str, seed: int, progress: Any) -> list[Record]:
     """Benchmark ``planners`` here; save the log; return one record dict per run."""
     from ompl import base as ob
     from ompl import tools as ot
@@ -117,7 +122,7 @@ def _run_in_process(query: BenchQuery, scene: Any, planners: Sequence[str], runs
         p = make_planner(name, si, scene)
         ours[p.getName()] = p
         bm.addPlanner(p)
-    records: list[dict] = []
+    records: list[Record] = []
 
     def post(planner: Any, _run: Any) -> None:
         name = planner.getName()
@@ -165,7 +170,7 @@ def _run_in_process(query: BenchQuery, scene: Any, planners: Sequence[str], runs
     return out
 
 
-def _write_back(exp: Any, records: list[dict]) -> None:
+def _write_back(exp: Any, records: list[Record]) -> None:
     """Store ``records`` (one per run, in run order) in the recorded experiment ``exp``.
 
     Properties set on the post-run event's ``run`` are lost; those written into
@@ -213,7 +218,7 @@ def _merge_logs(main: str, extra: str) -> None:
 
 def run_benchmark(scenarios: Sequence[str], planners: Sequence[str] = BENCH_PLANNERS, *,
                   runs: int = 5, time: float = 1.0, out_dir: str = "bench", seed: int = 1,
-                  progress: bool = True) -> dict[str, list[dict]]:
+                  progress: bool = True) -> dict[str, list[Record]]:
     """Benchmark ``planners`` on each scenario; write logs, databases and ``table.md``.
 
     Returns the per-run records (dicts of OMPL run properties plus the social ones) by
@@ -236,7 +241,7 @@ def run_benchmark(scenarios: Sequence[str], planners: Sequence[str] = BENCH_PLAN
 
         bar = tqdm(total=len(scenarios) * len(names) * runs, unit="run", file=sys.stderr,
                    desc="bench", dynamic_ncols=True)
-    results: dict[str, list[dict]] = {}
+    results: dict[str, list[Record]] = {}
     queries: dict[str, BenchQuery] = {}
     try:
         for scen in scenarios:
@@ -247,7 +252,7 @@ def run_benchmark(scenarios: Sequence[str], planners: Sequence[str] = BENCH_PLAN
             away = [n for n in names if n in ISOLATED]
             if bar is not None:
                 bar.set_postfix_str(query.scenario)
-            recs: list[dict] = []
+            recs: list[Record] = []
             log_path = base + ".log"
             if here:
                 recs += _run_in_process(query, scene, here, runs, time, log_path, seed, bar)
@@ -266,7 +271,7 @@ def run_benchmark(scenarios: Sequence[str], planners: Sequence[str] = BENCH_PLAN
 
 
 def _run_child(scenario: str, planner: str, runs: int, time: float, base: str, seed: int,
-               bar: Any, merge_into: str | None) -> list[dict]:
+               bar: Any, merge_into: str | None) -> list[Record]:
     child_log = f"{base}.{planner}.log"
     child_json = f"{base}.{planner}.json"
     cmd = [sys.executable, "-m", "ompl_social.experiments.benchmark", "--child", scenario, planner,
@@ -276,7 +281,7 @@ def _run_child(scenario: str, planner: str, runs: int, time: float, base: str, s
         tail = (proc.stderr.strip().splitlines() or ["?"])[-1]
         raise OmplSocialError(f"{planner} benchmark process failed on {scenario}: {tail}")
     with open(child_json) as f:
-        recs = json.load(f)
+        recs: list[Record] = json.load(f)
     os.remove(child_json)
     if merge_into is not None:
         _merge_logs(merge_into, child_log)
@@ -297,7 +302,7 @@ def _make_db(log_path: str, db_path: str) -> None:
         ot.readBenchmarkLog(db_path, [log_path], False)
 
 
-def _f(rec: dict, key: str) -> float:
+def _f(rec: Record, key: str) -> float:
     v = rec.get(key)
     try:
         return float(v) if v not in (None, "") else math.nan
@@ -312,7 +317,7 @@ def _ms(vals: list[float], fmt: str = "{:.2f}") -> str:
     return f"{fmt.format(v.mean())} ± {fmt.format(v.std())}"
 
 
-def format_table(results: dict[str, list[dict]], queries: dict[str, BenchQuery], runs: int,
+def format_table(results: dict[str, list[Record]], queries: dict[str, BenchQuery], runs: int,
                  time: float) -> str:
     """Markdown tables in the layout of the paper's Table III, plus social columns."""
     lines = ["# Planner benchmark (ompl.tools.Benchmark)", "",
