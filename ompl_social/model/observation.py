@@ -3,7 +3,7 @@
 References
 ----------
 Mu et al., Section II.B.2, eqs 13-19, and eq 25 (arrive rate). Choices the paper leaves
-open (docs/design.md, "Observation positions and gaze spaces"):
+open (docs/design.md, "Observation positions" and "Gaze spaces"):
 
 * eq 13 is solved as a 2-D root problem from many starting points around the group; every
   distinct root that is admissible (outside personal spaces, outside the obstacles'
