@@ -8,7 +8,14 @@ emulator) and :mod:`.cli` (the ``bridge`` and ``sim-vehicle`` subcommands). See
 ``hardware/README.md``.
 """
 
-from ompl_social.hardware.bridge import Bridge, BridgeConfig, BridgeStatus, CruisePlanner, Planner
+from ompl_social.hardware.bridge import (
+    Bridge,
+    BridgeConfig,
+    BridgeStatus,
+    CruisePlanner,
+    Navigator,
+    as_command,
+)
 from ompl_social.hardware.errors import BridgeError
 from ompl_social.hardware.mavlink_link import MavlinkLink, TlogWriter
 from ompl_social.hardware.poses import (
@@ -43,7 +50,8 @@ __all__ = [
     "Geofence",
     "MavlinkLink",
     "MotionCapturePoseSource",
-    "Planner",
+    "Navigator",
+    "as_command",
     "PoseSample",
     "PoseSnapshot",
     "PoseSource",

@@ -10,28 +10,29 @@ Three threads with one job each:
 * the **commander** sends mode and arming commands (which wait for ACKs) so that the
   setpoint stream never pauses, as PX4's OFFBOARD switch requires.
 
-The planner is any callable ``planner(robot, people) -> path``, with ``robot`` a
-:class:`~ompl_social.hardware.poses.PoseSample`, ``people`` a mapping of each person's
-mocap body name to (x, y, heading) in the world frame, and ``path`` an ndarray of shape
-(k, 2) of waypoints (or a tuple ``(path, heading)``: turn in place to ``heading`` at the
-end), or None when there is nothing (left) to do. :class:`CruisePlanner`
-adapts the online cruise (``ompl_social.cruising.OnlineCruise``).
+The planner is a :class:`Navigator`: any callable ``planner(robot, people)`` with ``robot``
+a :class:`~ompl_social.hardware.poses.PoseSample` and ``people`` a mapping of each person's
+mocap body name to (x, y, heading) in the world frame, answering with a
+:class:`~ompl_social.cruising.policy.Command` of the cruise policy (follow a sub-path and
+face a heading at its end, wait, nothing to do, end). A plug-in may also answer with a bare
+ndarray (k, 2) of waypoints, a tuple ``(path, heading)``, or None for "nothing (left) to
+do": :func:`as_command` reads them all. :class:`CruisePlanner` runs the online cruise
+(:class:`ompl_social.cruising.OnlineCruise`), the same policy as the simulated cruise.
 """
 
 from __future__ import annotations
 
-import importlib
 import logging
 import math
 import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol, cast
 
 import numpy as np
-from numpy.typing import NDArray
 
+from ompl_social.cruising.policy import Command, CommandKind
 from ompl_social.hardware.errors import BridgeError
 from ompl_social.hardware.mavlink_link import (
     PX4_HOLD,
@@ -52,62 +53,81 @@ from ompl_social.hardware.tracker import (
 )
 
 __all__ = [
-    "Planner",
+    "Navigator",
     "CruisePlanner",
+    "as_command",
     "BridgeConfig",
     "BridgeStatus",
     "Bridge",
     "format_status",
 ]
 
+if TYPE_CHECKING:
+    from ompl_social.cruising.online import OnlineCruise
+    from ompl_social.scene.scenario import Scenario
+
 log = logging.getLogger(__name__)
 
 
-class Planner(Protocol):
-    """What the bridge calls for sub-paths (see the module docstring)."""
+People = dict[str, tuple[float, float, float]]
 
-    def __call__(self, robot: PoseSample, people: dict[str, tuple[float, float, float]]
-                 ) -> NDArray[np.float64] | None: ...
+
+class Navigator(Protocol):
+    """What the bridge calls for commands (see the module docstring)."""
+
+    def __call__(self, robot: PoseSample, people: People) -> Any: ...
+
+
+def as_command(answer: Any, t: float) -> Command:
+    """A navigator's answer as a :class:`~ompl_social.cruising.policy.Command`.
+
+    Raises ValueError for anything else, or for a path that is not finite (k, 2).
+    """
+    if isinstance(answer, Command):
+        cmd = answer
+    elif answer is None:
+        return Command(CommandKind.IDLE, t)
+    else:
+        heading = None
+        if isinstance(answer, tuple):  # (sub-path, heading to face at its end)
+            answer, heading = answer
+            heading = None if heading is None else float(heading)
+        cmd = Command(CommandKind.FOLLOW, t, path=np.asarray(answer, dtype=float),
+                      heading=heading)
+    if cmd.kind is CommandKind.FOLLOW:
+        path = cmd.path
+        if path is None or path.ndim != 2 or path.shape[1] != 2 or path.shape[0] == 0 \
+                or not np.all(np.isfinite(path)):
+            shape = None if path is None else path.shape
+            raise ValueError(f"planner returned a path of shape {shape} (expected finite "
+                             "(k, 2))")
+    return cmd
 
 
 class CruisePlanner:
-    """Adapter from the online cruise (``ompl_social.cruising``) to the :class:`Planner` protocol.
-
-    Expects ``ompl_social.cruising`` to provide ``OnlineCruise(scenario)`` with a method
-    ``step(robot, people, t) -> ndarray of shape (k, 2) or None``: ``robot`` an ndarray
-    (3,) = (x, y, heading), ``people`` a mapping of mocap body name (the person's id) to
-    (x, y, heading), ``t`` seconds since the start;
-    it returns the next sub-path to follow (world frame) or None when the tour is done.
-    The module is imported when the adapter is made (not when the bridge is imported), so
-    the bridge works without it (e.g. in tests) and a missing cruise is a clear error.
+    """The online cruise (:class:`ompl_social.cruising.OnlineCruise`) as a :class:`Navigator`.
 
     Parameters
     ----------
-    scenario : object
-        The Scenario (``ompl_social.load_scenario``) the cruise plans in.
+    scenario : Scenario
+        The scenario (``ompl_social.load_scenario``) the cruise plans in.
     """
 
-    def __init__(self, scenario: Any) -> None:
+    def __init__(self, scenario: Scenario) -> None:
+        from ompl_social.cruising.online import OnlineCruise
+
         self.scenario = scenario
-        self._cruise: Any = self._load()
+        self._cruise = OnlineCruise(scenario)
         self._t0 = time.monotonic()
 
-    def _load(self) -> Any:
-        try:
-            cruise = importlib.import_module("ompl_social.cruising.loop")
-            factory = cruise.OnlineCruise
-        except (ImportError, AttributeError) as exc:
-            raise BridgeError(
-                "the online cruise (ompl_social.cruising.OnlineCruise) is not available in "
-                f"this installation: {exc}") from exc
-        return factory(self.scenario)
+    @property
+    def cruise(self) -> OnlineCruise:
+        """The policy behind the answers (visited groups, arrivals, plans...)."""
+        return self._cruise
 
-    def __call__(self, robot: PoseSample, people: dict[str, tuple[float, float, float]]
-                 ) -> NDArray[np.float64] | None:
+    def __call__(self, robot: PoseSample, people: People) -> Command:
         pose = np.array([robot.x, robot.y, robot.heading])
-        path = self._cruise.step(pose, people, time.monotonic() - self._t0)
-        heading = getattr(self._cruise, "goal_heading", None)
-        return path if path is None or heading is None else (path, heading)
+        return self._cruise.step(pose, people, time.monotonic() - self._t0)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -198,21 +218,19 @@ def format_status(s: BridgeStatus) -> str:
 class _PlannerWorker:
     """Calls the planner with the newest poses, one call at a time, in its own thread."""
 
-    def __init__(self, planner: Planner) -> None:
+    def __init__(self, planner: Navigator) -> None:
         self.planner = planner
         self._cond = threading.Condition()
-        self._pending: tuple[PoseSample, NDArray[np.float64]] | None = None
-        self.answer: NDArray[np.float64] | None = None
-        self.answer_heading: float | None = None
+        self._pending: tuple[PoseSample, People] | None = None
+        self.answer: Command | None = None
         self.answered_at: float | None = None
-        self.answered = False
         self.errors = 0
         self.last_error: str | None = None
         self._stop = False
         self._thread = threading.Thread(target=self._run, name="planner", daemon=True)
         self._thread.start()
 
-    def submit(self, robot: PoseSample, people: dict[str, tuple[float, float, float]]) -> None:
+    def submit(self, robot: PoseSample, people: People) -> None:
         with self._cond:
             self._pending = (robot, people)
             self._cond.notify()
@@ -227,25 +245,14 @@ class _PlannerWorker:
                 robot, people = self._pending  # type: ignore[misc]
                 self._pending = None
             try:
-                path = self.planner(robot, people)
-                heading = None
-                if isinstance(path, tuple):  # (sub-path, heading to face at its end)
-                    path, heading = path
-                    heading = None if heading is None else float(heading)
-                if path is not None:
-                    path = np.asarray(path, dtype=float)
-                    if path.ndim != 2 or path.shape[1] != 2 or path.shape[0] == 0 \
-                            or not np.all(np.isfinite(path)):
-                        raise ValueError(f"planner returned an array of shape {path.shape} "
-                                         "(expected finite (k, 2)) ")
+                cmd = as_command(self.planner(robot, people), time.monotonic())
             except Exception as exc:  # noqa: BLE001 - no answer: the stale watchdog acts
                 self.errors += 1
                 self.last_error = f"{type(exc).__name__}: {exc}"
                 log.warning("planner failed: %s", self.last_error)
                 continue
             with self._cond:
-                self.answer, self.answered_at, self.answered = path, time.monotonic(), True
-                self.answer_heading = heading
+                self.answer, self.answered_at = cmd, time.monotonic()
 
     def close(self) -> None:
         with self._cond:
@@ -276,7 +283,7 @@ class Bridge:
         Called with a :class:`BridgeStatus` every tick (from the loop thread).
     """
 
-    def __init__(self, link: MavlinkLink | None, source: PoseSource, planner: Planner, *,
+    def __init__(self, link: MavlinkLink | None, source: PoseSource, planner: Navigator, *,
                  bounds: tuple[float, float, float, float],
                  tracker: TrackerConfig | None = None, safety: SafetyConfig | None = None,
                  config: BridgeConfig | None = None, estop: EStop | None = None,
@@ -290,7 +297,9 @@ class Bridge:
         self.planner = planner
         self.tracker = tracker or TrackerConfig()
         self.safety = safety or SafetyConfig()
-        self.fence = Geofence(bounds=tuple(bounds), margin=geofence_margin)  # type: ignore[arg-type]
+        # Geofence checks the length: a bad map gives its one-line error, not an unpack error
+        self.fence = Geofence(bounds=cast("tuple[float, float, float, float]", tuple(bounds)),
+                              margin=geofence_margin)
         self.estop = estop or EStop()
         self.on_status = on_status
         self.shaper = SetpointShaper(self.tracker)
@@ -394,7 +403,7 @@ class Bridge:
             return f"e-stop ({self.estop.reason})"
         if self.link is not None:
             if self.link.error:
-                return self.link.error
+                return str(self.link.error)
             if self.link.vehicle_age() > self.safety.vehicle_timeout:
                 return f"vehicle silent for > {self.safety.vehicle_timeout:g} s"
         if snap.robot_age(now) > self.safety.mocap_timeout:
@@ -517,13 +526,14 @@ class Bridge:
             self.state = "driving"
         sp = STOP
         if self.state == "driving" and robot is not None:
-            if worker.answered and worker.answer is None:
+            cmd = worker.answer
+            if cmd is not None and cmd.kind in (CommandKind.IDLE, CommandKind.END):
                 self.state, self.reason = ("done", "planner: nothing left to do") \
                     if self.config.exit_when_done else ("driving", "waiting for a target")
                 sp = self.shaper.stop()
-            elif worker.answer is not None:
+            elif cmd is not None and cmd.kind is CommandKind.FOLLOW and cmd.path is not None:
                 pose = (robot.x, robot.y, robot.heading)
-                raw = pure_pursuit(worker.answer, pose, self.tracker, worker.answer_heading)
+                raw = pure_pursuit(cmd.path, pose, self.tracker, cmd.heading)
                 sp = self.shaper.shape(raw, dt)
                 if not self.fence.allows(pose, sp):
                     self.fence_stops += 1

@@ -1,6 +1,7 @@
-"""Path tracking: a sub-path plus the robot pose to a clamped, fenced velocity setpoint.
+"""Geofence for the bridge; the path tracker itself is shared with the simulation.
 
-Pure functions and small value objects; the bridge owns the timing.
+:mod:`ompl_social.cruising.tracker` holds pure pursuit and setpoint shaping (re-exported
+here), so the simulated cruise runs what the robot runs.
 """
 
 from __future__ import annotations
@@ -8,143 +9,19 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-from numpy.typing import NDArray
+from ompl_social.cruising.tracker import (
+    STOP,
+    Setpoint,
+    SetpointShaper,
+    TrackerConfig,
+    pure_pursuit,
+    unicycle_step,
+)
 
-from ompl_social.hardware.errors import BridgeError
+from .errors import BridgeError
 
-__all__ = ["TrackerConfig", "Setpoint", "Geofence", "pure_pursuit", "SetpointShaper", "STOP"]
-
-
-@dataclass(frozen=True, kw_only=True)
-class TrackerConfig:
-    """Tracker gains and the vehicle's limits.
-
-    Parameters
-    ----------
-    lookahead : float
-        Pure-pursuit look-ahead distance L, metres.
-    max_speed : float
-        Forward speed clamp, m/s (the rover never reverses).
-    max_yaw_rate : float
-        Turn-rate clamp, rad/s.
-    max_accel : float
-        Forward acceleration clamp, m/s^2 (braking to a safety stop is not limited).
-    max_yaw_accel : float
-        Turn-rate change clamp, rad/s^2.
-    goal_tolerance : float
-        Distance to the last waypoint counted as arrived, metres.
-    turn_in_place : float
-        Heading error beyond which the robot turns on the spot, radians.
-    heading_gain : float
-        Turn rate per radian of heading error when turning on the spot, 1/s.
-    heading_tolerance : float
-        At the goal, a final heading (when the planner gives one) counts as reached within
-        this many radians.
-    """
-
-    lookahead: float = 0.6
-    max_speed: float = 0.5
-    max_yaw_rate: float = 1.0
-    max_accel: float = 0.5
-    max_yaw_accel: float = 3.0
-    goal_tolerance: float = 0.15
-    turn_in_place: float = math.radians(75.0)
-    heading_gain: float = 1.5
-    heading_tolerance: float = 0.1
-
-    def __post_init__(self) -> None:
-        for name in ("lookahead", "max_speed", "max_yaw_rate", "max_accel", "max_yaw_accel",
-                     "goal_tolerance", "turn_in_place", "heading_gain", "heading_tolerance"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise BridgeError(f"tracker {name} must be a positive finite number, got {v!r}")
-
-
-@dataclass(frozen=True)
-class Setpoint:
-    """Forward speed (m/s) and counter-clockwise turn rate (rad/s)."""
-
-    forward: float
-    yaw_rate: float
-
-    @property
-    def is_stop(self) -> bool:
-        return self.forward == 0.0 and self.yaw_rate == 0.0
-
-
-STOP = Setpoint(0.0, 0.0)
-
-
-def pure_pursuit(path: NDArray[np.float64], pose: tuple[float, float, float],
-                 cfg: TrackerConfig, final_heading: float | None = None) -> Setpoint:
-    """Pure-pursuit command towards a polyline.
-
-    Parameters
-    ----------
-    path : ndarray of shape (k, 2)
-        Waypoints in the world frame, metres; the robot drives towards the last one.
-    pose : tuple of float
-        Robot (x, y, heading).
-    cfg : TrackerConfig
-        Gains and limits (speeds here are not yet rate-limited).
-    final_heading : float, optional
-        Heading (rad) to turn to in place once at the goal (an OOP's required heading).
-
-    Returns
-    -------
-    Setpoint
-        ``STOP`` at the goal (facing ``final_heading`` within ``heading_tolerance`` when
-        given) or for an empty / non-finite path.
-    """
-    pts = np.asarray(path, dtype=float).reshape(-1, 2)
-    x, y, th = pose
-    if pts.shape[0] == 0 or not np.all(np.isfinite(pts)) or not all(
-            math.isfinite(v) for v in pose):
-        return STOP
-    p = np.array([x, y])
-    goal = pts[-1]
-    dist_goal = float(np.hypot(*(goal - p)))
-    if dist_goal <= cfg.goal_tolerance:
-        if final_heading is None or not math.isfinite(final_heading):
-            return STOP
-        err = math.atan2(math.sin(final_heading - th), math.cos(final_heading - th))
-        if abs(err) <= cfg.heading_tolerance:
-            return STOP
-        return Setpoint(0.0, float(np.clip(cfg.heading_gain * err, -cfg.max_yaw_rate,
-                                           cfg.max_yaw_rate)))
-    # Closest point on the polyline, then walk forward by the look-ahead distance.
-    if pts.shape[0] == 1:
-        target = goal
-    else:
-        a, b = pts[:-1], pts[1:]
-        d = b - a
-        seg2 = np.maximum(np.einsum("ij,ij->i", d, d), 1e-12)
-        s = np.clip(np.einsum("ij,ij->i", p - a, d) / seg2, 0.0, 1.0)
-        proj = a + s[:, None] * d
-        i = int(np.argmin(np.hypot(*(proj - p).T)))
-        remaining = cfg.lookahead
-        cur = proj[i]
-        target = goal
-        for j in range(i, len(b)):
-            seg = float(np.hypot(*(b[j] - cur)))
-            if seg >= remaining:
-                target = cur + (b[j] - cur) * (remaining / max(seg, 1e-12))
-                break
-            remaining -= seg
-            cur = b[j]
-    dx, dy = target - p
-    alpha = math.atan2(dy, dx) - th
-    alpha = math.atan2(math.sin(alpha), math.cos(alpha))
-    if abs(alpha) > cfg.turn_in_place:
-        return Setpoint(0.0, float(np.clip(cfg.heading_gain * alpha, -cfg.max_yaw_rate,
-                                           cfg.max_yaw_rate)))
-    ld = max(math.hypot(dx, dy), 1e-6)
-    curvature = 2.0 * math.sin(alpha) / ld
-    v = min(cfg.max_speed, dist_goal)  # slow down over the last metre
-    if abs(curvature) * v > cfg.max_yaw_rate:
-        v = cfg.max_yaw_rate / abs(curvature)
-    return Setpoint(v, v * curvature)
+__all__ = ["TrackerConfig", "Setpoint", "Geofence", "pure_pursuit", "SetpointShaper", "STOP",
+           "unicycle_step"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -199,38 +76,3 @@ class Geofence:
             if not self.contains(x, y):
                 return False
         return True
-
-
-class SetpointShaper:
-    """Clamp speed, turn rate and their rates of change; never emit a non-finite value.
-
-    Parameters
-    ----------
-    cfg : TrackerConfig
-        Limits.
-    """
-
-    def __init__(self, cfg: TrackerConfig) -> None:
-        self.cfg = cfg
-        self.last = STOP
-
-    def shape(self, sp: Setpoint, dt: float) -> Setpoint:
-        """Limited version of ``sp`` after ``dt`` seconds since the previous one."""
-        c = self.cfg
-        if not (math.isfinite(sp.forward) and math.isfinite(sp.yaw_rate)) or not dt > 0:
-            return self.stop()
-        v = min(max(sp.forward, 0.0), c.max_speed)
-        w = min(max(sp.yaw_rate, -c.max_yaw_rate), c.max_yaw_rate)
-        dv, dw = c.max_accel * dt, c.max_yaw_accel * dt
-        v = min(max(v, self.last.forward - dv), self.last.forward + dv)
-        w = min(max(w, self.last.yaw_rate - dw), self.last.yaw_rate + dw)
-        # rounding guard: stay inside the clamp after the rate limit
-        v = min(max(v, 0.0), c.max_speed)
-        w = min(max(w, -c.max_yaw_rate), c.max_yaw_rate)
-        self.last = Setpoint(float(v), float(w))
-        return self.last
-
-    def stop(self) -> Setpoint:
-        """An immediate stop (braking is not rate-limited)."""
-        self.last = STOP
-        return STOP

@@ -6,16 +6,18 @@ import json
 import math
 import subprocess
 import sys
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
-from ompl_social.cruising.loop import (
+from ompl_social.cruising import (
     CruiseOptions,
-    UnicycleOptions,
+    EndReason,
+    FailureKind,
+    PathPlan,
+    ScenePlanner,
+    TrackerConfig,
     cruise,
-    make_planner,
     subgoal_on_circle,
 )
 from ompl_social.errors import PlanningError
@@ -24,8 +26,8 @@ from ompl_social.scene.scenario import load_scenario, parse_scenario
 
 def straight_line_planner(analysis, start_xy, goal_xy, seed, target):  # noqa: ARG001
     """TEST-ONLY stand-in for the OMPL planner: a straight segment (ignores everything)."""
-    return SimpleNamespace(path=np.array([start_xy, goal_xy], dtype=float), vertices=2,
-                           status="straight line (test stand-in)", cost=0.0)
+    return PathPlan(np.array([start_xy, goal_xy], dtype=float), vertices=2,
+                    status="straight line (test stand-in)", cost=0.0)
 
 
 def failing_planner(analysis, start_xy, goal_xy, seed, target):  # noqa: ARG001
@@ -84,7 +86,7 @@ def test_subgoal_takes_the_first_exit():
 def test_cruise_visits_every_group_with_subgoals_on_r_rob():
     sc = open_room(TWO_GROUPS)
     res = cruise(sc, planner=straight_line_planner)
-    assert res.end_reason == "done"
+    assert res.end_reason is EndReason.DONE
     assert set(res.visited) == {("a",), ("b", "c")}
     assert res.all_visited
     assert all(a.arrive_rate >= 0.9 for a in res.arrivals if a.visited)
@@ -149,17 +151,21 @@ def test_reformed_group_is_visited_again():
 
 def test_same_seed_same_motion_and_noise_is_seeded():
     sc = load_scenario("default")
-    opts = CruiseOptions(noise_xy=0.03, noise_heading=0.02, seed=5, max_cycles=6)
+    opts = CruiseOptions(noise_xy=0.03, noise_heading=0.02, seed=5, max_cycles=6,
+                         wait_for_robot=False)
     a = cruise(sc, options=opts, planner=straight_line_planner)
     b = cruise(sc, options=opts, planner=straight_line_planner)
-    c = cruise(sc, options=CruiseOptions(max_cycles=6), planner=straight_line_planner)
+    c = cruise(sc, options=CruiseOptions(max_cycles=6, wait_for_robot=False),
+               planner=straight_line_planner)
     assert np.array_equal(a.people, b.people) and np.array_equal(a.robot, b.robot)
-    # noise changes what is perceived (hence the sub-goals), not how people move
+    # noise changes what is perceived (hence the sub-goals), not how people move: at every
+    # sample of both runs the recorded people are exactly the scenario's at that time
     assert not np.allclose([s.position for s in a.subgoals[:3]],
                            [s.position for s in c.subgoals[:3]])
-    t = min(len(a.times), len(c.times))
-    np.testing.assert_allclose(a.people[0], c.people[0])
-    assert t > 1
+    for res in (a, c):
+        assert len(res.times) > 10
+        for k, t in enumerate(res.times):
+            np.testing.assert_allclose(res.people[k], sc.poses(float(t)), atol=1e-12)
 
 
 def test_people_move_while_the_robot_travels():
@@ -172,25 +178,32 @@ def test_people_move_while_the_robot_travels():
     assert math.dist(res.people[0, i, :2], res.people[-1, i, :2]) > 0.5
 
 
-def test_unicycle_respects_turn_rate_and_arrives():
+def test_tracker_respects_the_limits_and_arrives():
+    """With ``tracker=`` the simulated base runs the bridge's pure pursuit and shaper."""
     sc = open_room(TWO_GROUPS)
-    u = UnicycleOptions(v_max=0.5, w_max=1.2)
-    res = cruise(sc, planner=straight_line_planner,
-                 options=CruiseOptions(unicycle=u, turn_rate=1.0))
+    u = TrackerConfig(max_speed=0.5, max_yaw_rate=1.2)
+    res = cruise(sc, planner=straight_line_planner, options=CruiseOptions(tracker=u))
     assert set(res.visited) == {("a",), ("b", "c")}
+    assert all(a.arrive_rate >= 0.9 for a in res.arrivals if a.visited)
     dth = np.abs(np.angle(np.exp(1j * np.diff(res.robot[:, 2]))))
     dt = np.diff(res.times)
-    assert np.all(dth <= np.maximum(u.w_max, 1.0) * dt + 1e-6)
+    assert np.all(dth <= u.max_yaw_rate * dt + 1e-6)
     step = np.hypot(*np.diff(res.robot[:, :2], axis=0).T)
-    assert np.all(step <= u.v_max * dt + 1e-6)
+    assert np.all(step <= u.max_speed * dt + 1e-6)
+    # the tracker cuts corners and stops within its goal tolerance: not the perfect
+    # follower's path, but close to it
+    ideal = cruise(sc, planner=straight_line_planner)
+    assert res.path_length != pytest.approx(ideal.path_length, rel=1e-3)
+    assert res.path_length == pytest.approx(ideal.path_length, rel=0.1)
 
 
 def test_planning_failure_is_recorded_and_the_loop_ends():
     sc = open_room(TWO_GROUPS)
     res = cruise(sc, planner=failing_planner, options=CruiseOptions(max_plan_failures=2))
-    assert res.end_reason == "done" and not res.success
+    assert res.end_reason is EndReason.DONE and not res.success
     kinds = [f.kind for f in res.failures]
-    assert kinds.count("given_up") == 2 and kinds.count("planning") == 4
+    assert kinds.count(FailureKind.GIVEN_UP) == 2 and kinds.count(FailureKind.PLANNING) == 4
+    assert all(not p.solved for p in res.plans) and len(res.plans) >= 4
     assert res.visited == ()
 
 
@@ -199,15 +212,15 @@ def test_group_without_admissible_oop_is_recorded():
     people = TWO_GROUPS + [{"id": "w", "x": 11.6, "y": 11.0, "heading": 0}]
     res = cruise(open_room(people), planner=straight_line_planner)
     assert ("w",) in res.unobservable
-    assert any(f.kind == "no_oop" and f.group == ("w",) for f in res.failures)
-    assert res.end_reason == "done"
+    assert any(f.kind is FailureKind.NO_OOP and f.group == ("w",) for f in res.failures)
+    assert res.end_reason is EndReason.DONE
     assert ("w",) not in res.visited
 
 
 def test_bounded_cycles():
     res = cruise(load_scenario("default"), planner=straight_line_planner,
                  options=CruiseOptions(max_cycles=3))
-    assert res.end_reason == "max_cycles" and res.cycles == 3 and not res.success
+    assert res.end_reason is EndReason.MAX_CYCLES and res.cycles == 3 and not res.success
 
 
 def test_to_json_round_trip():
@@ -217,6 +230,8 @@ def test_to_json_round_trip():
     assert d["summary"]["path_length"] == pytest.approx(res.path_length, abs=1e-3)
     assert len(d["trajectory"]["t"]) == len(res.times)
     assert [tuple(v["group"]) for v in d["arrivals"]] == [a.group for a in res.arrivals]
+    assert d["summary"]["end_reason"] == "done"
+    assert all(isinstance(p["status"], str) and p["solved"] for p in d["plans"])
 
 
 @pytest.mark.parametrize("bad", [{"speed": 0}, {"plan_time": -1}, {"max_cycles": 0},
@@ -238,7 +253,7 @@ def test_unknown_planner_name_raises_before_cruising():
 
 
 def test_default_planner_is_vmdrrtstar():
-    assert make_planner().__name__ == "plan_VMDRRTstar"
+    assert ScenePlanner().name == "VMDRRTstar"
     assert CruiseOptions().planner == "VMDRRTstar"
 
 
@@ -246,7 +261,7 @@ def test_real_cruise_on_default_succeeds_and_is_reproducible():
     sc = load_scenario("default")
     a = cruise(sc, options=REPRO)
     assert a.success, a.summary()
-    assert all(p.status.startswith("Exact solution") for p in a.plans if p.length > 0)
+    assert all(p.solved and "exact" in p.status.lower() for p in a.plans if p.length > 0)
     assert a.min_distance >= sc.params.d_thres and not a.gaze_entries
     assert a.vertices > 0 and a.planning_time > 0
     b = cruise(sc, options=REPRO)

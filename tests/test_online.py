@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ompl_social import CruiseOptions, load_scenario
-from ompl_social.cruising.loop import OnlineCruise
+from ompl_social.cruising import CommandKind, OnlineCruise
 
 OPTS = CruiseOptions(plan_time=0.2, plan_iterations=3000, seed=3)
 
@@ -39,17 +39,20 @@ def drive(name: str, max_steps: int = 400, dt: float = 0.5, speed: float = 0.5):
     t_end = max((p.waypoints[-1].t for p in sc.people if p.waypoints), default=0.0)
     for _ in range(max_steps):
         people = {p.id: pose_ for p, pose_ in zip(sc.people, sc.poses(t), strict=True)}
-        sub = oc.step(pose, people, t)
-        if sub is None:
+        cmd = oc.step(pose, people, t)
+        assert cmd.kind is not CommandKind.END
+        if cmd.kind is CommandKind.IDLE:
             if t > t_end:
                 return sc, oc, nearest, True
             t += dt
             continue
-        assert sub.shape[1] == 2 and np.all(np.isfinite(sub))
-        assert np.allclose(sub[0], pose[:2])
-        pose = follow(sub, pose, speed * dt)
-        if oc.goal_heading is not None and np.hypot(*(sub[-1] - pose[:2])) < 1e-9:
-            pose[2] = oc.goal_heading  # the tracker turns in place at the OOP
+        if cmd.kind is CommandKind.FOLLOW:
+            sub = cmd.path
+            assert sub.shape[1] == 2 and np.all(np.isfinite(sub))
+            assert np.allclose(sub[0], pose[:2])
+            pose = follow(sub, pose, speed * dt)
+            if cmd.heading is not None and np.hypot(*(sub[-1] - pose[:2])) < 1e-9:
+                pose[2] = cmd.heading  # the tracker turns in place at the OOP
         t += dt
         poses = sc.poses(t)
         nearest.append(float(np.hypot(*(poses[:, :2] - pose[:2]).T).min()) - sc.robot.radius)

@@ -10,7 +10,7 @@ import sys
 import numpy as np
 import pytest
 
-from ompl_social.cruising.loop import CruiseOptions
+from ompl_social.cruising import CruiseOptions
 from ompl_social.experiments.tables import (
     Trial,
     aggregate,

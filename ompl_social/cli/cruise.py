@@ -5,8 +5,14 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
+from typing import TYPE_CHECKING
 
 from ompl_social.errors import OmplSocialError
+
+if TYPE_CHECKING:
+    from ompl_social.cruising import CruiseOptions, CruiseResult
+    from ompl_social.model.params import SocialParams
+    from ompl_social.scene.scenario import Scenario
 
 
 def add_cruise_options(p: argparse.ArgumentParser) -> None:
@@ -22,16 +28,19 @@ def add_cruise_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--noise", type=float, default=0.0, metavar="SIGMA",
                    help="std of Gaussian noise on perceived positions in m (headings: "
                    "SIGMA/2 rad)")
-    p.add_argument("--unicycle", action="store_true",
-                   help="track sub-paths with a speed- and turn-limited unicycle")
+    p.add_argument("--track", "--unicycle", dest="track", action="store_true",
+                   help="follow sub-paths with the hardware bridge's pure-pursuit tracker on "
+                   "a simulated unicycle base (speed, turn-rate and acceleration limits) "
+                   "instead of perfectly")
     p.add_argument("--max-cycles", type=int, default=150, help="cycle bound (default 150)")
     p.add_argument("--no-wait", action="store_true",
                    help="people never wait for the robot (drop the paper's Assumption 2)")
 
 
 def options_from_args(args: argparse.Namespace, seed: int | None = None,
-                      planner: str | None = None):  # noqa: ANN201 - CruiseOptions
-    from ompl_social.cruising.loop import CruiseOptions, UnicycleOptions
+                      planner: str | None = None) -> CruiseOptions:
+    """The :class:`~ompl_social.cruising.CruiseOptions` of the shared command-line options."""
+    from ompl_social.cruising import CruiseOptions, TrackerConfig
 
     for name in ("plan_time", "speed"):
         v = getattr(args, name)
@@ -49,11 +58,12 @@ def options_from_args(args: argparse.Namespace, seed: int | None = None,
         plan_iterations=args.iterations,
         seed=args.seed if seed is None else seed,
         speed=args.speed, noise_xy=args.noise, noise_heading=args.noise / 2,
-        unicycle=UnicycleOptions(v_max=args.speed) if args.unicycle else None,
+        tracker=TrackerConfig(max_speed=args.speed) if args.track else None,
         max_cycles=args.max_cycles, wait_for_robot=not args.no_wait)
 
 
-def params_for(scenario, r_rob: float | None):  # noqa: ANN001, ANN201
+def params_for(scenario: Scenario, r_rob: float | None) -> SocialParams:
+    """The scenario's parameters, with ``r_rob`` replaced when given."""
     if r_rob is None:
         return scenario.params
     if not r_rob > 0:
@@ -79,8 +89,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ompl_social.cruising.loop import cruise
-    from ompl_social.planning.query import resolve_planner_name
+    from ompl_social.cruising import cruise
+    from ompl_social.planning import resolve_planner_name
     from ompl_social.scene.scenario import load_scenario
 
     sc = load_scenario(args.scenario)
@@ -140,7 +150,8 @@ def _write(path: str, text: str) -> None:
         raise OmplSocialError(f"cannot write {path}: {exc.strerror}") from None
 
 
-def format_summary(res) -> str:  # noqa: ANN001 - CruiseResult
+def format_summary(res: CruiseResult) -> str:
+    """The few lines ``cruise`` prints about one cruise."""
     s = res.summary()
     lines = [
         f"cruise {s['scenario']}: {'SUCCESS' if s['success'] else 'FAILED'} "

@@ -1,4 +1,44 @@
-"""The cruise among groups (paper Fig. 6): tour, policy, simulated and online loops."""
+"""The cruise among groups (paper Fig. 6): options, the policy, and the loops that run it.
 
-from ompl_social.cruising.loop import *  # noqa: F403
-from ompl_social.cruising.loop import __all__  # noqa: F401
+=================  =====================================================================
+module             holds
+=================  =====================================================================
+``options``        :class:`CruiseOptions`
+``policy``         :class:`CruisePolicy`: every decision; :class:`Command` for the loop
+``planner``        the cruise's planner protocol and the OMPL planners behind it
+``tour``           the visit order (OR-Tools open TSP)
+``paths``          sub-goals on the motion-space circle, sampling along paths
+``tracker``        pure pursuit and setpoint shaping, shared with the hardware bridge
+``world``          the simulated people and what is measured along the motion
+``offline``        :func:`cruise`: the policy in the simulated world
+``online``         :class:`OnlineCruise`: the policy on live poses (bridge, ROS 2)
+``records``        events and :class:`CruiseResult`
+=================  =====================================================================
+"""
+
+from ompl_social.cruising.offline import cruise
+from ompl_social.cruising.online import OnlineCruise
+from ompl_social.cruising.options import CruiseOptions
+from ompl_social.cruising.paths import subgoal_on_circle
+from ompl_social.cruising.planner import PathPlan, PathPlanner, PlanLike, ScenePlanner
+from ompl_social.cruising.policy import Command, CommandKind, CruisePolicy
+from ompl_social.cruising.records import (
+    Arrival,
+    CruiseResult,
+    Decision,
+    EndReason,
+    Failure,
+    FailureKind,
+    GroupKey,
+    PlanRecord,
+    SubGoal,
+)
+from ompl_social.cruising.tour import visit_order
+from ompl_social.cruising.tracker import TrackerConfig
+
+__all__ = [
+    "Arrival", "Command", "CommandKind", "CruiseOptions", "CruisePolicy", "CruiseResult",
+    "Decision", "EndReason", "Failure", "FailureKind", "GroupKey", "OnlineCruise", "PathPlan",
+    "PathPlanner", "PlanLike", "PlanRecord", "ScenePlanner", "SubGoal", "TrackerConfig",
+    "cruise", "subgoal_on_circle", "visit_order",
+]

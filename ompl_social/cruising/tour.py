@@ -39,15 +39,17 @@ def _cost_matrix(robot_xy: ArrayLike, targets: ArrayLike,
         if not np.all(np.isfinite(c)) or np.any(c < 0):
             raise ValueError("costs must be finite and >= 0")
         return c
-    pts = np.vstack([np.asarray(robot_xy, dtype=float).reshape(1, 2), t])
-    return np.hypot(pts[:, None, 0] - pts[None, :, 0], pts[:, None, 1] - pts[None, :, 1])
+    pts: NDArray[np.float64] = np.vstack([np.asarray(robot_xy, dtype=float).reshape(1, 2), t])
+    dist: NDArray[np.float64] = np.hypot(pts[:, None, 0] - pts[None, :, 0],
+                                         pts[:, None, 1] - pts[None, :, 1])
+    return dist
 
 
 def tour_cost(order: ArrayLike, robot_xy: ArrayLike, targets: ArrayLike,
               costs: ArrayLike | None = None) -> float:
     """Cost of visiting ``targets`` in ``order`` (indices into targets) from the robot."""
     c = _cost_matrix(robot_xy, targets, costs)
-    nodes = [0] + [int(i) + 1 for i in order]
+    nodes = [0] + [int(i) + 1 for i in np.asarray(order, dtype=np.int64).reshape(-1)]
     return float(sum(c[a, b] for a, b in itertools.pairwise(nodes)))
 
 
@@ -127,7 +129,7 @@ def visit_order(robot_xy: ArrayLike, targets: ArrayLike, costs: ArrayLike | None
     table = arc.tolist()
 
     def cost(i: int, j: int) -> int:
-        return table[manager.IndexToNode(i)][manager.IndexToNode(j)]
+        return int(table[manager.IndexToNode(i)][manager.IndexToNode(j)])
 
     cb = routing.RegisterTransitCallback(cost)
     routing.SetArcCostEvaluatorOfAllVehicles(cb)

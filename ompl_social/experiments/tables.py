@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from ompl_social.cruising.loop import CruiseOptions
+from ompl_social.cruising import CruiseOptions
 
 __all__ = [
     "TABLE2_SCENARIOS",
@@ -75,7 +75,7 @@ class Trial:
 
 def _run_one(task: tuple[str, float, CruiseOptions]) -> Trial:
     """Worker: one cruise (top-level so it pickles)."""
-    from ompl_social.cruising.loop import cruise
+    from ompl_social.cruising import cruise
     from ompl_social.scene.scenario import load_scenario
 
     name, r_rob, opts = task

@@ -1,0 +1,189 @@
+"""The cruise's view of a path planner, and the OMPL planners behind it.
+
+A cruise asks ``planner(analysis, start_xy, goal_xy, seed, target)`` for a path to the OOP
+``goal_xy`` of group label ``target`` (:class:`PathPlanner`). :class:`ScenePlanner` answers
+with an OMPL planner of :mod:`ompl_social.planning` (VMD-RRT* by default): one planning
+scene per target group (the target's gaze space left open), the field's cost grid shared
+while the people stand still, and a short straight step out first when the robot stands in
+a forbidden margin (:func:`escape_point`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ompl_social.errors import PlanningError
+from ompl_social.scene.analysis import SceneAnalysis
+
+if TYPE_CHECKING:
+    from ompl_social.planning import PlanningScene
+
+__all__ = ["PlanLike", "PathPlan", "PathPlanner", "ScenePlanner", "escape_point",
+           "relax_gaze"]
+
+FloatArray = NDArray[np.float64]
+
+
+class PlanLike(Protocol):
+    """What a cruise reads of a plan (:class:`~ompl_social.planning.PlanResult` is one)."""
+
+    @property
+    def path(self) -> FloatArray: ...
+    @property
+    def vertices(self) -> int: ...
+    @property
+    def status(self) -> str: ...
+    @property
+    def cost(self) -> float: ...
+
+
+@dataclass(frozen=True, eq=False)
+class PathPlan:
+    """A plan from a planner that is not OMPL's: the path (k, 2) and what is known of it."""
+
+    path: FloatArray
+    vertices: int = 0
+    status: str = "Exact solution"
+    cost: float = math.nan
+
+
+class PathPlanner(Protocol):
+    """``planner(analysis, start_xy, goal_xy, seed, target) -> PlanLike``.
+
+    Plans from ``start_xy`` to ``goal_xy`` (the OOP of group label ``target`` of
+    ``analysis``) and returns a plan whose path runs from start to goal; raises
+    :class:`~ompl_social.errors.PlanningError` when it finds none.
+    """
+
+    def __call__(self, analysis: SceneAnalysis, start_xy: FloatArray, goal_xy: FloatArray,
+                 seed: int, target: int) -> PlanLike: ...
+
+
+class ScenePlanner:
+    """The OMPL planner ``name`` of :mod:`ompl_social.planning` as a :class:`PathPlanner`.
+
+    Parameters
+    ----------
+    name : str
+        Registry name (case-insensitive); an unknown name raises PlanningError here.
+    time : float
+        Time budget per query, s.
+    **plan_kw
+        Passed to :func:`~ompl_social.planning.plan_path` (``iterations``,
+        ``improve_time``...).
+    """
+
+    def __init__(self, name: str = "VMDRRTstar", time: float = 0.1, **plan_kw: Any) -> None:
+        from ompl_social.planning import resolve_planner_name
+
+        resolve_planner_name(name)  # PlanningError for an unknown name, up front
+        self.name, self.time, self.plan_kw = name, float(time), plan_kw
+        self._field_key: bytes | None = None
+        self._grid: Any = None
+        self._scenes: dict[Any, PlanningScene] = {}
+        self.__name__ = f"plan_{name}"
+
+    def _scene(self, analysis: SceneAnalysis, target: int) -> PlanningScene:
+        from ompl_social.planning import PlanningScene
+
+        # a static scene perceived without noise gives the same analysis every cycle:
+        # reuse its field cost grid and planning scenes instead of rebuilding them
+        fkey = analysis.poses.tobytes()
+        if self._field_key != fkey:
+            self._field_key, self._scenes = fkey, {}
+            self._grid = PlanningScene.from_analysis(analysis).cost_grid
+        key = (analysis.labels.tobytes(), target,
+               tuple((g.group, *g.centre.tolist(), g.radius) for g in analysis.gaze_spaces))
+        if key not in self._scenes:
+            self._scenes[key] = PlanningScene.from_analysis(analysis, target,
+                                                            cost_grid=self._grid)
+        return self._scenes[key]
+
+    def __call__(self, analysis: SceneAnalysis, start_xy: FloatArray, goal_xy: FloatArray,
+                 seed: int, target: int) -> PlanLike:
+        from ompl_social.planning import plan_path
+
+        scene = self._scene(analysis, target)
+        start = np.asarray(start_xy, dtype=float)
+        free_start = escape_point(scene, start)
+        if free_start is None:
+            raise PlanningError(
+                f"start ({start[0]:.2f}, {start[1]:.2f}) is not in free space and no short "
+                f"step leaves it: {scene.blocked_by(*start)}")
+        res = plan_path(scene, free_start, goal_xy, planner=self.name, time=self.time, seed=seed,
+                        **self.plan_kw)
+        path = res.path
+        if not np.allclose(free_start, start):
+            path = np.vstack([start, path])
+        goal = np.asarray(goal_xy, dtype=float)
+        if np.hypot(*(path[-1] - goal)) > 1e-9:
+            path = np.vstack([path, goal])  # the goal disc's centre: the OOP itself
+        return dataclasses.replace(res, path=path)
+
+
+def escape_point(scene: PlanningScene, start: FloatArray, max_step: float = 4.0
+                 ) -> FloatArray | None:
+    """``start`` if it is free in ``scene`` (a PlanningScene), else the nearest free point.
+
+    The robot can be in a forbidden set without having moved into it: on the gaze circle
+    of the group it just visited (inside the robot-radius margin), or inside the gaze space
+    of a group that formed around it. Searches 32 directions at steps of 2.5 cm up to
+    ``max_step`` and returns the closest
+    point that is free and whose straight segment from ``start`` keeps the robot's centre
+    out of every raw gaze disc it is not already in; None when there is none.
+    """
+    x, y = float(start[0]), float(start[1])
+    if scene.clearance(x, y) >= 0.0:
+        return np.array([x, y])
+    ang = np.linspace(0.0, 2 * np.pi, 32, endpoint=False)
+    dirs = np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    gz = np.array([(gx, gy, r) for gx, gy, r, _ in scene.gaze]).reshape(-1, 3)
+    for step in np.arange(0.025, max_step + 1e-9, 0.025):
+        pts = np.array([x, y]) + step * dirs
+        ok = scene.clearance_many(pts) >= 0.0
+        if not ok.any():
+            continue
+        best: FloatArray | None = None
+        best_c = -math.inf
+        for i in np.flatnonzero(ok):
+            mid = np.linspace(0, 1, 6)[:, None] * (pts[i] - [x, y]) + [x, y]
+            d0 = np.hypot(x - gz[:, 0], y - gz[:, 1]) - gz[:, 2]
+            dm = np.hypot(mid[:, None, 0] - gz[None, :, 0],
+                          mid[:, None, 1] - gz[None, :, 1]) - gz[None, :, 2]
+            if np.any((dm < -scene.gaze_tol) & (d0[None, :] >= -scene.gaze_tol)):
+                continue
+            c = float(scene.clearance(*pts[i]))
+            if c > best_c:
+                best, best_c = np.array(pts[i], dtype=float), c
+        if best is not None:
+            return best
+    return None
+
+
+def relax_gaze(scene: SceneAnalysis, robot_xy: NDArray[np.float64], robot_r: float,
+                target: int, every: bool = False) -> SceneAnalysis:
+    """``scene`` with the gaze spaces the robot stands on shrunk by its radius.
+
+    The planner grows every non-target gaze disc by the robot radius. Right after a visit
+    the robot stands on that group's gaze circle, inside the grown disc; growing it would
+    trap the robot in pockets it reached legitimately (with the disc open as the target).
+    For such discs (robot centre outside the raw disc but inside the grown one) the robot
+    centre is kept out of the raw disc instead, exactly as on the way in. With ``every``,
+    all non-target gaze discs get that treatment (used when no OOP is reachable otherwise:
+    the robot body may then graze a gaze circle, its centre never enters).
+    """
+    out, changed = [], False
+    for gs in scene.gaze_spaces:
+        d = float(np.hypot(*(robot_xy - gs.centre)))
+        if gs.group != target and gs.radius - 1e-6 <= d and (every or d < gs.radius + robot_r):
+            out.append(dataclasses.replace(gs, radius=gs.radius - robot_r))
+            changed = True
+        else:
+            out.append(gs)
+    return dataclasses.replace(scene, gaze_spaces=tuple(out)) if changed else scene

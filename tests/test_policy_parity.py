@@ -1,0 +1,83 @@
+"""One cruise policy: the simulated loop and the live loop make the same visits.
+
+The offline :func:`~ompl_social.cruising.cruise` executes each command to its end; the live
+loop below runs like the hardware bridge: a 10 Hz control loop that tracks the newest
+command with the bridge's pure pursuit and setpoint shaper on a unicycle, perceiving at
+2 Hz through :class:`~ompl_social.cruising.OnlineCruise` (velocities estimated from
+successive poses, re-planning every ``replan_period``). Both drive the same real
+VMD-RRT* and OR-Tools tour; the people are the scenario's, in the same simulated world.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ompl_social import load_scenario
+from ompl_social.cruising import (
+    CommandKind,
+    CruiseOptions,
+    OnlineCruise,
+    TrackerConfig,
+    cruise,
+)
+from ompl_social.cruising.policy import group_key
+from ompl_social.cruising.tracker import STOP, SetpointShaper, pure_pursuit, unicycle_step
+from ompl_social.cruising.world import Recorder, SimWorld
+
+#: a look-ahead of 0.3 m and turning on the spot beyond 30 degrees: with the bridge's
+#: defaults (0.6 m, 75 degrees) the arc that leaves an OOP dips a few centimetres into the
+#: gaze disc of the group just visited
+TRACKER = TrackerConfig(lookahead=0.3, turn_in_place=math.radians(30))
+#: plans converged enough that both loops drive nearly the same routes: fig14's groups
+#: re-form while the robot drives, so with rough plans (400 iterations) the two loops arrive
+#: seconds apart and one of them can meet a short-lived group the other never sees
+OPTS = CruiseOptions(plan_iterations=1500, plan_time=5.0, seed=1, tracker=TRACKER,
+                     replan_period=10.0)
+
+
+def live_cruise(name: str, opts: CruiseOptions, control_dt: float = 0.1,
+                perceive_every: int = 5):
+    """The bridge's loop without the MAVLink link: returns the policy and its record."""
+    sc = load_scenario(name)
+    world = SimWorld(sc, opts, np.random.default_rng(opts.seed))
+    rec = Recorder(world, sc.robot.radius, sc.params, opts.gaze_tolerance)
+    oc = OnlineCruise(sc, options=opts)
+    shaper = SetpointShaper(TRACKER)
+    pose = tuple(float(v) for v in sc.robot_pose)
+    gaze, cmd, t = [], None, 0.0
+    for tick in range(int(opts.max_time / control_dt)):
+        if tick % perceive_every == 0:
+            poses, _ = world.observe()
+            cmd = oc.step(pose, dict(zip(sc.ids, poses, strict=True)), t)
+            scene = oc.scene
+            gaze = [(group_key(scene, g.group), scene.members(g.group), g.radius)
+                    for g in scene.gaze_spaces]
+        if cmd.kind is CommandKind.END:
+            break
+        if cmd.kind is CommandKind.IDLE and not world.motion_pending():
+            break
+        raw = STOP
+        if cmd.kind is CommandKind.FOLLOW:
+            raw = pure_pursuit(cmd.path, pose, TRACKER, cmd.heading)
+        pose = unicycle_step(pose, shaper.shape(raw, control_dt), control_dt)
+        world.advance(control_dt, np.array(pose[:2]), oc.target)
+        t += control_dt
+        rec.sample(t, np.array(pose), gaze)
+    final = {group_key(oc.scene, k) for k in range(oc.scene.n_groups)}
+    success = (final - set(oc.unobservable) <= set(oc.visited) and not rec.gaze_entries
+               and min(rec.nearest) >= sc.params.d_thres)
+    oc.record = rec  # for failure messages
+    return oc, success
+
+
+@pytest.mark.parametrize("name", ["sta6_dyn0", "default", "fig14"])
+def test_offline_and_live_loops_visit_the_same_groups(name):
+    offline = cruise(load_scenario(name), options=OPTS)
+    live, live_success = live_cruise(name, OPTS)
+    visits = [a.group for a in offline.arrivals if a.visited]
+    assert len(visits) >= 3
+    assert [a.group for a in live.arrivals if a.visited] == visits
+    assert offline.success and live_success
