@@ -39,7 +39,7 @@ def test_facing_each_other_one_metre():
     assert sr[1, 0] == pytest.approx(sr[0, 1])
     assert spatial_confidence(poses)[0, 1] == pytest.approx(eta_of((1 + P.c) ** 2))
     assert eta_of((1 + P.c) ** 2) > P.a_thres
-    assert cluster_groups(poses).tolist() == [0, 0]
+    assert cluster_groups(poses, method="paper").tolist() == [0, 0]
 
 
 @pytest.mark.parametrize("d", [1.0, 2.0])
@@ -55,7 +55,7 @@ def test_back_to_back_gives_c_squared_over_d_squared(d):
     sr = social_relevance(poses)[0, 1]
     assert sr == pytest.approx(P.c**2 / d**2)
     assert spatial_confidence(poses)[0, 1] == pytest.approx(eta_of(P.c**2 / d**2))
-    assert cluster_groups(poses).tolist() == [0, 1]
+    assert cluster_groups(poses, method="paper").tolist() == [0, 1]
 
 
 def test_one_facing_the_others_back():
@@ -72,8 +72,9 @@ def test_oblique_heading_uses_cosine():
 def test_threshold_is_inclusive():
     poses = np.array([[0.0, 0.0, 0.3], [1.7, 0.2, 2.9]])
     eta = float(spatial_confidence(poses)[0, 1])
-    assert cluster_groups(poses, threshold=eta).tolist() == [0, 0]
-    assert cluster_groups(poses, threshold=np.nextafter(eta, 1.0)).tolist() == [0, 1]
+    assert cluster_groups(poses, threshold=eta, method="paper").tolist() == [0, 0]
+    assert cluster_groups(poses, threshold=np.nextafter(eta, 1.0),
+                          method="paper").tolist() == [0, 1]
 
 
 def test_chain_connects_through_components():
@@ -81,7 +82,7 @@ def test_chain_connects_through_components():
     poses = np.array([[0.0, 0.0, 0.0], [0.8, 0.4, 3 * np.pi / 4], [-0.2, 1.5, -0.5]])
     eta = spatial_confidence(poses)
     assert eta[0, 2] < P.a_thres <= min(eta[0, 1], eta[1, 2])
-    assert cluster_groups(poses).tolist() == [0, 0, 0]
+    assert cluster_groups(poses, method="paper").tolist() == [0, 0, 0]
 
 
 def test_empty_and_single():
@@ -151,7 +152,7 @@ def test_walking_abreast_joined_only_by_motion():
     vel = np.array([[1.2, 0.0], [1.2, 0.0]])
     assert cluster_groups(poses, method="paper").tolist() == [0, 1]
     assert cluster_groups(poses, velocities=vel, method="motion").tolist() == [0, 0]
-    assert cluster_groups(poses, velocities=vel).tolist() == [0, 0]  # default with velocities
+    assert cluster_groups(poses, velocities=vel).tolist() == [0, 0]  # default (auto)
     assert cluster_groups(poses, velocities=vel, method="paper").tolist() == [0, 1]
 
 
@@ -239,7 +240,7 @@ def _labels(name, method, params=P):
 
 
 def test_cocktail_party_paper_method_f1():
-    truth, pred = _labels("cocktail_party.csv", None)  # no velocities: paper method
+    truth, pred = _labels("cocktail_party.csv", "paper")
     s = score_frames(truth, pred, 2 / 3)
     assert s.f1 >= 0.75
     assert s.frames == 320

@@ -22,7 +22,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
 
+from ompl_social.model.fformation import FFormationParams, detect_fformations
 from ompl_social.model.params import SocialParams
 
 __all__ = [
@@ -32,6 +34,7 @@ __all__ = [
     "pair_confidence",
     "cluster_groups",
     "METHODS",
+    "PAIR_METHODS",
     "ClusterKind",
     "cluster_kinds",
     "canonical_labels",
@@ -117,8 +120,11 @@ def spatial_confidence(poses: ArrayLike, params: SocialParams | None = None) -> 
         return 1.0 - np.exp(-params.a * np.power(sr, params.b))
 
 
-#: Clustering methods accepted by :func:`cluster_groups` and :func:`pair_confidence`.
-METHODS = ("paper", "motion")
+#: Clustering methods accepted by :func:`cluster_groups` ("paper" and "motion" also by
+#: :func:`pair_confidence`, which thresholds a pair score).
+METHODS = ("auto", "paper", "motion", "fformation")
+#: Methods that threshold a pair confidence (eta or its motion-aware variant).
+PAIR_METHODS = ("paper", "motion")
 
 
 def _moving(v: NDArray[np.float64], params: SocialParams) -> NDArray[np.bool_]:
@@ -170,11 +176,12 @@ def motion_coherence(
     return np.where(_moving(v, params), np.exp(-r2), 0.0)
 
 
-def _resolve_method(method: str | None, velocities: ArrayLike | None) -> str:
+def _resolve_method(method: str | None, velocities: ArrayLike | None,
+                    accepted: tuple[str, ...] = METHODS) -> str:
     if method is None:
-        return "paper" if velocities is None else "motion"
-    if method not in METHODS:
-        raise ValueError(f"unknown clustering method {method!r}; accepted: {', '.join(METHODS)}")
+        return "auto" if "auto" in accepted else ("paper" if velocities is None else "motion")
+    if method not in accepted:
+        raise ValueError(f"unknown clustering method {method!r}; accepted: {', '.join(accepted)}")
     if method == "motion" and velocities is None:
         raise ValueError("method 'motion' needs velocities (vx, vy)")
     return method
@@ -215,7 +222,7 @@ def pair_confidence(
         Symmetric, in [0, 1], ones on the diagonal.
     """
     params = params or SocialParams()
-    method = _resolve_method(method, velocities)
+    method = _resolve_method(method, velocities, PAIR_METHODS)
     eta = spatial_confidence(poses, params)
     if method == "paper":
         return eta
@@ -242,6 +249,92 @@ def _components(adjacency: NDArray[np.bool_]) -> NDArray[np.int64]:
     return canonical_labels(labels)
 
 
+def _pair_radius(params: SocialParams, thr: float, method: str) -> float:
+    """Distance (m) beyond which no pair can reach confidence ``thr``.
+
+    eta <= 1 - exp(-a ((1 + c)^2 / d^2)^b) (both facing each other) bounds the paper's
+    score; for two walkers ``1 - (1 - w_h eta)(1 - m) >= thr`` needs ``w_h eta`` or ``m``
+    at least ``q = 1 - sqrt(1 - thr)``, and ``m <= exp(-d^2 / 2 sigma_d^2)``.
+    """
+    def paper_radius(q: float) -> float:
+        if q >= 1.0:
+            return 0.0
+        sr_min = (-np.log1p(-q) / params.a) ** (1.0 / params.b)
+        return float((1.0 + params.c) / np.sqrt(sr_min))
+
+    r = paper_radius(thr)
+    if method == "motion":
+        q = 1.0 - np.sqrt(1.0 - thr)
+        r_m = params.motion_distance * np.sqrt(2.0 * np.log(1.0 / q)) if q > 0 else np.inf
+        w = params.motion_heading_weight
+        r = max(r, float(r_m), paper_radius(q / w) if w > 0 and q / w < 1 else 0.0)
+    return r * (1.0 + 1e-6) + 1e-9
+
+
+def _pair_scores(p: NDArray[np.float64], v: NDArray[np.float64] | None,
+                 params: SocialParams, method: str, pairs: NDArray[np.int64]
+                 ) -> NDArray[np.float64]:
+    """:func:`pair_confidence` for the listed pairs only (same formulas, O(pairs))."""
+    i, j = pairs[:, 0], pairs[:, 1]
+    delta = p[j, :2] - p[i, :2]
+    dist2 = np.einsum("ij,ij->i", delta, delta)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        dist = np.sqrt(dist2)
+        cos_a = (np.cos(p[i, 2]) * delta[:, 0] + np.sin(p[i, 2]) * delta[:, 1]) / dist
+        cos_b = -(np.cos(p[j, 2]) * delta[:, 0] + np.sin(p[j, 2]) * delta[:, 1]) / dist
+        psi_a = np.maximum(np.nan_to_num(cos_a, nan=0.0), 0.0)
+        psi_b = np.maximum(np.nan_to_num(cos_b, nan=0.0), 0.0)
+        sr = (psi_a + params.c) * (psi_b + params.c) / dist2
+    sr[dist2 == 0] = np.inf
+    with np.errstate(over="ignore"):
+        eta: NDArray[np.float64] = 1.0 - np.exp(-params.a * np.power(sr, params.b))
+    if method == "paper" or v is None:
+        return eta
+    dv = v[j] - v[i]
+    r2 = (dist2 / (2 * params.motion_distance**2)
+          + np.einsum("ij,ij->i", dv, dv) / (2 * params.motion_speed**2))
+    m = np.exp(-r2)
+    walking = np.hypot(v[:, 0], v[:, 1]) >= params.static_speed
+    both = walking[i] & walking[j]
+    combined = 1.0 - (1.0 - params.motion_heading_weight * eta) * (1.0 - m)
+    out: NDArray[np.float64] = np.where(both, combined, eta)
+    return out
+
+
+def _threshold_components(p: NDArray[np.float64], v: NDArray[np.float64] | None,
+                          params: SocialParams, method: str, thr: float) -> NDArray[np.int64]:
+    """Connected components of the pairs with confidence >= thr, found through a k-d tree
+    of the people within :func:`_pair_radius` (O(n k) instead of the n x n matrix)."""
+    n = len(p)
+    if n == 0:
+        return np.zeros(0, dtype=np.int64)
+    pairs = cKDTree(p[:, :2]).query_pairs(_pair_radius(params, thr, method),
+                                          output_type="ndarray").astype(np.int64)
+    keep = pairs[_pair_scores(p, v, params, method, pairs) >= thr] if len(pairs) else pairs
+    adj = csr_matrix((np.ones(len(keep), dtype=bool), (keep[:, 0], keep[:, 1])),
+                     shape=(n, n)) if len(keep) else csr_matrix((n, n), dtype=bool)
+    _, labels = connected_components(adj, directed=False)
+    return canonical_labels(labels)
+
+
+def _auto_labels(p: NDArray[np.float64], v: NDArray[np.float64] | None,
+                 params: SocialParams, thr: float,
+                 fparams: FFormationParams | None) -> NDArray[np.int64]:
+    """Standing people by F-formation, walkers by the motion-aware score; no mixed group."""
+    n = len(p)
+    walking = (np.zeros(n, dtype=bool) if v is None
+               else np.hypot(v[:, 0], v[:, 1]) >= params.static_speed)
+    labels = np.zeros(n, dtype=np.int64)
+    stand, walk = np.flatnonzero(~walking), np.flatnonzero(walking)
+    if len(stand):
+        labels[stand] = detect_fformations(p[stand], fparams)
+    if len(walk):
+        assert v is not None
+        labels[walk] = (_threshold_components(p[walk], v[walk], params, "motion", thr)
+                        + (labels[stand].max() + 1 if len(stand) else 0))
+    return canonical_labels(labels)
+
+
 def cluster_groups(
     poses: ArrayLike,
     params: SocialParams | None = None,
@@ -249,13 +342,25 @@ def cluster_groups(
     threshold: float | None = None,
     velocities: ArrayLike | None = None,
     method: str | None = None,
+    fformation: FFormationParams | None = None,
 ) -> NDArray[np.int64]:
-    """Cluster people into groups, Section II.A.3.
+    """Cluster people into groups.
 
-    Edges with ``eta_ij < a_thres`` are cut (the cut set C); the groups are the connected
-    components of what remains (scipy.sparse.csgraph, equivalent to the paper's DFS).
-    Singletons are groups of one. With ``method="motion"`` eta is replaced by
+    ``method="paper"`` is Section II.A.3: edges with ``eta_ij < a_thres`` are cut (the cut
+    set C); the groups are the connected components of what remains (scipy.sparse.csgraph,
+    equivalent to the paper's DFS). With ``method="motion"`` eta is replaced by
     :func:`pair_confidence`, which adds a coherent-motion term for pairs that both walk.
+    Both look only at pairs a k-d tree finds within the distance where the score can still
+    reach the threshold, so a frame costs O(n k).
+
+    ``method="fformation"`` groups everyone as standing people by their o-space
+    (:func:`ompl_social.model.fformation.detect_fformations`).
+
+    ``method="auto"`` (the default) decides per person: people below
+    ``params.static_speed`` (everyone, without velocities) are grouped by F-formation,
+    walkers by the motion-aware score among walkers; a standing person and a walker are
+    never in one group (someone walking past or up to a conversation joins it once they
+    stop).
 
     Parameters
     ----------
@@ -263,17 +368,20 @@ def cluster_groups(
         x, y (m) and heading (rad).
     params : SocialParams, optional
     threshold : float, optional
-        Overrides ``params.a_thres``. The comparison is inclusive: ``eta == a_thres`` joins.
+        Overrides ``params.a_thres`` of the pair scores. The comparison is inclusive:
+        ``eta == a_thres`` joins.
     velocities : array_like of shape (n, 2), optional
         vx, vy in m/s.
-    method : {"paper", "motion"}, optional
-        "paper" is eqs 1-6 alone; "motion" needs velocities. Default: "motion" when
-        velocities are given, else "paper".
+    method : {"auto", "paper", "motion", "fformation"}, optional
+        Default "auto". "motion" needs velocities.
+    fformation : FFormationParams, optional
+        Constants of the F-formation detector ("auto" and "fformation").
 
     Returns
     -------
     ndarray of shape (n,)
         Integer labels, 0 for the group of person 0, then in order of first member.
+        Singletons are groups of one.
 
     Examples
     --------
@@ -283,8 +391,14 @@ def cluster_groups(
     """
     params = params or SocialParams()
     thr = params.a_thres if threshold is None else float(threshold)
-    eta = pair_confidence(poses, params, velocities=velocities, method=method)
-    return _components(eta >= thr)
+    method = _resolve_method(method, velocities)
+    p = _as_poses(poses)
+    v = None if velocities is None else _as_velocities(velocities, len(p))
+    if method == "fformation":
+        return detect_fformations(p, fformation)
+    if method == "auto":
+        return _auto_labels(p, v, params, thr, fformation)
+    return _threshold_components(p, v, params, method, thr)
 
 
 class ClusterKind(str, Enum):
