@@ -52,6 +52,15 @@ def _vmd(informed: bool) -> PlannerFactory:
     return make
 
 
+def _proxemics_gauss(si: Any, scene: PlanningScene, opts: dict[str, Any]) -> Any:
+    """RRTstar with an individual asymmetric-Gaussian proxemics cost (no groups)."""
+    from ompl_social.objectives.proxemics_gauss import ProxemicsGaussRRTstar
+
+    return ProxemicsGaussRRTstar(si, scene.field.poses, scene.bounds,
+                                 range=opts.get("range") or DEFAULT_RANGE,
+                                 spacing=opts.get("spacing") or DEFAULT_PLAN_SPACING)
+
+
 def _bitstar(si: Any) -> Any:
     return og.BITstar(si, "BITstar")
 
@@ -67,6 +76,7 @@ PLANNERS: dict[str, PlannerFactory] = {
     "BITstar": _builtin(_bitstar),
     "FMT": _builtin(og.FMT),
     "KPIECE1": _builtin(og.KPIECE1),
+    "ProxemicsGaussRRTstar": _proxemics_gauss,
     "VMDRRTstar": _vmd(True),
     "VMDRRTstar-uninformed": _vmd(False),
 }
