@@ -27,6 +27,7 @@ from scipy.optimize import differential_evolution, minimize_scalar
 
 from ompl_social.errors import DataError
 from ompl_social.experiments.evaluation import Frame, GroupScore, score_frames
+from ompl_social.model.group_tracking import GroupTracker
 from ompl_social.model.grouping import METHODS, _components, cluster_groups, pair_confidence
 from ompl_social.model.params import SocialParams
 
@@ -115,11 +116,31 @@ def split_frames(n: int, test_fraction: float, seed: int = 0,
     return idx[~is_test], idx[is_test]
 
 
-def predict_frames(frames: Sequence[Frame], params: SocialParams,
-                   method: str | None = None) -> list[NDArray[np.int64]]:
-    """Cluster every frame; ``method=None`` picks "motion" for frames with velocities."""
-    return [cluster_groups(f.poses, params, velocities=f.velocities, method=method)
-            for f in frames]
+#: Every detector :func:`predict_frames` runs: the per-frame methods of
+#: :func:`~ompl_social.model.grouping.cluster_groups` and "tracks" (a
+#: :class:`~ompl_social.model.group_tracking.GroupTracker` over the frames in time order).
+DETECTORS = (*METHODS, "tracks")
+
+
+def predict_frames(frames: Sequence[Frame], params: SocialParams, method: str | None = None,
+                   times: NDArray[np.float64] | None = None) -> list[NDArray[np.int64]]:
+    """Cluster every frame (``method=None``: the default, "auto").
+
+    ``method="tracks"`` feeds the frames in time order to a
+    :class:`~ompl_social.model.group_tracking.GroupTracker`; it needs ``times`` (s, one per
+    frame, e.g. from :func:`~ompl_social.experiments.evaluation.frame_times`).
+    """
+    if method != "tracks":
+        return [cluster_groups(f.poses, params, velocities=f.velocities, method=method)
+                for f in frames]
+    if times is None or len(times) != len(frames):
+        raise ValueError("method 'tracks' needs one time per frame")
+    tracker = GroupTracker(params)
+    out: list[NDArray[np.int64]] = [np.zeros(0, dtype=np.int64)] * len(frames)
+    for k in np.argsort(times, kind="stable"):
+        f = frames[k]
+        out[k] = tracker.update(f.ids, f.poses, f.velocities, float(times[k]))
+    return out
 
 
 def _objective_value(score: GroupScore, objective: str) -> float:

@@ -19,7 +19,8 @@ from numpy.typing import NDArray
 from ompl_social.errors import DataError
 
 __all__ = ["Frame", "read_frames", "write_predictions", "GroupScore", "score_frames",
-           "match_groups", "SizeScore", "score_by_size", "SIZE_BINS", "estimate_velocities"]
+           "match_groups", "SizeScore", "score_by_size", "SIZE_BINS", "estimate_velocities",
+           "frame_times", "flicker_per_minute"]
 
 
 @dataclass(frozen=True)
@@ -341,3 +342,80 @@ def estimate_velocities(frames: Sequence[Frame], seconds_per_unit: float) -> lis
             vel[fi][k] = vk
     return [Frame(f.frame, f.ids, f.poses, v, f.groups, f.rows)
             for f, v in zip(frames, vel, strict=True)]
+
+
+def frame_times(frames: Sequence[Frame],
+                seconds_per_unit: float | None = None) -> NDArray[np.float64]:
+    """Time (s) of every frame from its numeric id.
+
+    ``seconds_per_unit`` converts frame-id differences to seconds; without it, frames with
+    velocities infer it from the data: the median over people seen in consecutive frames of
+    distance travelled / (speed x frame-id difference).
+
+    Raises
+    ------
+    DataError
+        Frame ids that are not numbers, or no way to infer the unit.
+    """
+    try:
+        stamps = np.array([float(f.frame) for f in frames])
+    except ValueError:
+        raise DataError("frame ids must be numbers to give frames a time") from None
+    if seconds_per_unit is not None:
+        if not (seconds_per_unit > 0 and np.isfinite(seconds_per_unit)):
+            raise DataError(f"seconds per frame-id unit must be > 0, got {seconds_per_unit}")
+        return stamps * seconds_per_unit
+    ratios = []
+    last: dict[str, tuple[float, NDArray[np.float64], NDArray[np.float64]]] = {}
+    for fi in np.argsort(stamps, kind="stable"):
+        f = frames[fi]
+        if f.velocities is None:
+            raise DataError("frames have no velocities; give the seconds per frame-id unit "
+                            "(--frame-time)")
+        for k, pid in enumerate(f.ids):
+            if pid in last:
+                s0, p0, v0 = last[pid]
+                speed = 0.5 * (np.hypot(*v0) + np.hypot(*f.velocities[k]))
+                if speed > 0.5 and stamps[fi] > s0:
+                    moved = float(np.hypot(*(f.poses[k, :2] - p0)))
+                    ratios.append(moved / (speed * (stamps[fi] - s0)))
+            last[pid] = (float(stamps[fi]), f.poses[k, :2], f.velocities[k])
+    if not ratios:
+        raise DataError("cannot infer the time of the frames; give the seconds per frame-id "
+                        "unit (--frame-time)")
+    return stamps * float(np.median(ratios))
+
+
+def flicker_per_minute(frames: Sequence[Frame], predicted: Sequence[NDArray[np.int64]],
+                       times: NDArray[np.float64]) -> float:
+    """Label flicker: changes of a person's set of fellow group members per person-minute.
+
+    Between two consecutive frames in which a person appears, a change is counted when the
+    set of ids in their group differs; the total is divided by the summed time (min) over
+    those intervals. Independent of how the labels are numbered.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> fr = [Frame(str(k), ("a", "b"), np.zeros((2, 3)), None, None, (0, 1)) for k in range(3)]
+    >>> flicker_per_minute(fr, [np.array([0, 0]), np.array([0, 1]), np.array([0, 1])],
+    ...                    np.array([0.0, 30.0, 60.0]))
+    1.0
+    """
+    order = np.argsort(times, kind="stable")
+    mates: dict[str, tuple[float, frozenset[str]]] = {}
+    changes = 0
+    minutes = 0.0
+    for fi in order:
+        f, lab = frames[fi], np.asarray(predicted[fi])
+        groups: dict[int, list[str]] = {}
+        for pid, g in zip(f.ids, lab.tolist(), strict=True):
+            groups.setdefault(g, []).append(pid)
+        for pid, g in zip(f.ids, lab.tolist(), strict=True):
+            now = frozenset(groups[g]) - {pid}
+            if pid in mates:
+                t0, before = mates[pid]
+                minutes += (times[fi] - t0) / 60.0
+                changes += now != before
+            mates[pid] = (float(times[fi]), now)
+    return float(changes / minutes) if minutes > 0 else 0.0

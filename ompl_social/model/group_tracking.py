@@ -1,0 +1,242 @@
+"""Group tracking: stable group identities over time, with hysteresis on joining and leaving.
+
+A frame's detection (:func:`ompl_social.model.grouping.cluster_groups`, method "auto")
+says, for every pair of nearby people, whether they are in one group now (x = 1) or not
+(x = 0). The tracker keeps for every pair an evidence e in [0, 1], an exponentially
+weighted mean of x over the last few seconds,
+
+    e <- e + (x - e) (1 - exp(-dt / tau)),
+
+so two walkers are joined by coherent motion (distance, heading and speed similar) held
+over about ``tau`` seconds rather than by one frame's velocities, and an F-formation by
+orientation held over that time rather than by one head pose. A pair becomes linked when
+e reaches ``join`` and stays linked until e falls below ``leave`` (hysteresis: with the
+defaults a pair that starts or stops being detected together changes state after
+tau ln(1 / (1 - join)) = tau ln(1 / leave) = 1.8 s, not on a single noisy frame).
+Groups are the connected components of the linked pairs. Two people first seen in the
+same update start from that frame's detection (e = x), so a tracker's first frame is the
+detector's output.
+
+Group identities: each component takes the identity most of its members had in the
+previous update (largest overlap first), otherwise a new one; identities are never reused.
+
+References
+----------
+Hysteresis thresholding: Canny, "A computational approach to edge detection", IEEE TPAMI
+8(6), 1986. Temporal integration of group evidence: Vascon et al., "Detecting
+conversational groups in images and sequences: a robust game-theoretic approach", CVIU
+143, 2016 (frames integrated over a window); Yamaguchi, Berg, Ortiz & Berg, "Who are you
+with and where are you going?", CVPR 2011 (groups from trajectories).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Hashable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components
+
+from ompl_social.model.fformation import FFormationParams
+from ompl_social.model.grouping import cluster_groups
+from ompl_social.model.params import SocialParams
+
+__all__ = ["TrackingParams", "GroupTracker"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class TrackingParams:
+    """Constants of :class:`GroupTracker`.
+
+    ``tau`` (s): time constant of the pair evidence, 1.5 s: about two strides of a walker
+    (a stride lasts about 1.1 s at 1.3 m/s) and longer than a glance or a head turn
+    towards a passer-by, which last well under a second.
+    ``join`` / ``leave``: hysteresis thresholds on the evidence, 0.7 and 0.3 (symmetric
+    around 1/2: joining and leaving take equally long).
+    ``forget`` (s): people not seen for longer are dropped with their pairs.
+    """
+
+    tau: float = 1.5
+    join: float = 0.7
+    leave: float = 0.3
+    forget: float = 5.0
+
+    def __post_init__(self) -> None:
+        for name in ("tau", "join", "leave", "forget"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ValueError(f"TrackingParams.{name} must be a finite number, got {v!r}")
+            object.__setattr__(self, name, float(v))
+        if self.tau <= 0 or self.forget <= 0:
+            raise ValueError("TrackingParams.tau and forget must be > 0")
+        if not 0.0 < self.leave <= self.join < 1.0:
+            raise ValueError(f"TrackingParams needs 0 < leave <= join < 1, got leave "
+                             f"{self.leave}, join {self.join}")
+
+
+class GroupTracker:
+    """Stable group labels over a stream of frames (module docstring).
+
+    Parameters
+    ----------
+    params : SocialParams, optional
+        Used by the per-frame detection (``a_thres``, ``static_speed``, motion fields).
+    fformation : FFormationParams, optional
+        Constants of the F-formation detector.
+    tracking : TrackingParams, optional
+
+    Examples
+    --------
+    A pair talking, then one of them turns away and steps back: the pair stays one group
+    for about 1.8 s, then splits, and the first member keeps the group's identity.
+
+    >>> import numpy as np
+    >>> tr = GroupTracker()
+    >>> talk = np.array([[0.0, 0.0, 0.0], [1.2, 0.0, np.pi]])
+    >>> still = np.zeros((2, 2))
+    >>> tr.update(["a", "b"], talk, still, 0.0).tolist()
+    [0, 0]
+    >>> away = np.array([[0.0, 0.0, 0.0], [4.0, 0.0, 0.0]])
+    >>> [tr.update(["a", "b"], away, still, t).tolist() for t in (1.0, 2.0, 3.0)]
+    [[0, 0], [0, 1], [0, 1]]
+    """
+
+    def __init__(self, params: SocialParams | None = None, *,
+                 fformation: FFormationParams | None = None,
+                 tracking: TrackingParams | None = None) -> None:
+        self.params = params or SocialParams()
+        self.fformation = fformation
+        self.tracking = tracking or TrackingParams()
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every person, pair and identity."""
+        self._evidence: dict[tuple[Hashable, Hashable], float] = {}
+        self._linked: set[tuple[Hashable, Hashable]] = set()
+        self._last_seen: dict[Hashable, float] = {}
+        self._group_of: dict[Hashable, int] = {}
+        self._next_id = 0
+        self._t: float | None = None
+
+    @property
+    def time(self) -> float | None:
+        """Time of the last update (s), None before the first."""
+        return self._t
+
+    def update(self, ids: Sequence[Hashable], poses: ArrayLike, velocities: ArrayLike | None,
+               t: float) -> NDArray[np.int64]:
+        """Feed one frame; return each person's group identity.
+
+        Parameters
+        ----------
+        ids : sequence of hashable
+            Person ids, unique within the frame, stable across frames.
+        poses : array_like of shape (n, 3)
+            x, y (m), heading (rad).
+        velocities : array_like of shape (n, 2), optional
+            vx, vy (m/s); None treats everyone as standing.
+        t : float
+            Time (s), not earlier than the previous update's.
+
+        Returns
+        -------
+        ndarray of shape (n,)
+            Group identities (not renumbered: a group keeps its number across updates).
+        """
+        ids = list(ids)
+        if len(set(ids)) != len(ids):
+            raise ValueError("ids must be unique within a frame")
+        t = float(t)
+        if not math.isfinite(t):
+            raise ValueError(f"t must be finite, got {t}")
+        if self._t is not None and t < self._t:
+            raise ValueError(f"time went backwards: {t} after {self._t}")
+        labels = cluster_groups(poses, self.params, velocities=velocities, method="auto",
+                                fformation=self.fformation)
+        if len(labels) != len(ids):
+            raise ValueError(f"{len(ids)} ids for {len(labels)} poses")
+        dt = 0.0 if self._t is None else t - self._t
+        self._integrate(ids, labels, dt)
+        self._t = t
+        for pid in ids:
+            self._last_seen[pid] = t
+        self._forget(t)
+        return self._identities(ids)
+
+    def _integrate(self, ids: list[Hashable], labels: NDArray[np.int64], dt: float) -> None:
+        gain = 1.0 - math.exp(-dt / self.tracking.tau)
+        index = {pid: k for k, pid in enumerate(ids)}
+        together: set[tuple[Hashable, Hashable]] = set()
+        for g in np.unique(labels):
+            members = [ids[k] for k in np.flatnonzero(labels == g)]
+            for a in range(len(members)):
+                for b in range(a + 1, len(members)):
+                    together.add(_key(members[a], members[b]))
+        for key in together | {k for k in self._evidence if k[0] in index and k[1] in index}:
+            x = 1.0 if key in together else 0.0
+            if key not in self._evidence:
+                new = key[0] not in self._last_seen or key[1] not in self._last_seen
+                e = x if new else x * gain
+            else:
+                e = self._evidence[key] + (x - self._evidence[key]) * gain
+            self._evidence[key] = e
+            if e >= self.tracking.join or (key in self._linked and e >= self.tracking.leave):
+                self._linked.add(key)
+            else:
+                self._linked.discard(key)
+            if e < 1e-3 and key not in self._linked:
+                del self._evidence[key]
+
+    def _forget(self, t: float) -> None:
+        gone = {p for p, s in self._last_seen.items() if t - s > self.tracking.forget}
+        if not gone:
+            return
+        for p in gone:
+            del self._last_seen[p]
+            self._group_of.pop(p, None)
+        self._evidence = {k: e for k, e in self._evidence.items()
+                          if k[0] not in gone and k[1] not in gone}
+        self._linked = {k for k in self._linked if k[0] not in gone and k[1] not in gone}
+
+    def _identities(self, ids: list[Hashable]) -> NDArray[np.int64]:
+        n = len(ids)
+        index = {pid: k for k, pid in enumerate(ids)}
+        edges = [(index[a], index[b]) for a, b in self._linked if a in index and b in index]
+        if edges:
+            e = np.asarray(edges)
+            adj = csr_matrix((np.ones(len(e), dtype=bool), (e[:, 0], e[:, 1])), shape=(n, n))
+        else:
+            adj = csr_matrix((n, n), dtype=bool)
+        _, comp = connected_components(adj, directed=False)
+        # components claim previous identities, largest overlap first
+        claims: list[tuple[int, int, int]] = []
+        for c in np.unique(comp):
+            prev = [self._group_of[ids[k]] for k in np.flatnonzero(comp == c)
+                    if ids[k] in self._group_of]
+            for gid in set(prev):
+                claims.append((-prev.count(gid), gid, int(c)))
+        claims.sort()
+        taken: dict[int, int] = {}
+        used: set[int] = set()
+        for _, gid, c in claims:
+            if c not in taken and gid not in used:
+                taken[c] = gid
+                used.add(gid)
+        out = np.empty(n, dtype=np.int64)
+        for c in np.unique(comp):
+            if int(c) in taken:
+                out[comp == c] = taken[int(c)]
+            else:
+                out[comp == c] = self._next_id
+                self._next_id += 1
+        for pid, g in zip(ids, out.tolist(), strict=True):
+            self._group_of[pid] = g
+        return out
+
+
+def _key(a: Hashable, b: Hashable) -> tuple[Hashable, Hashable]:
+    """Order-independent key of a pair (ids of mixed types compare by their repr)."""
+    return (a, b) if repr(a) <= repr(b) else (b, a)
