@@ -15,12 +15,13 @@ $(VENV)/.installed: pyproject.toml
 demo: $(VENV)/.installed
 	$(BIN)/ompl-social demo --out $(OUT)
 
-test: $(VENV)/.installed
-	$(BIN)/ruff check ompl_social objectives hardware tests
+test: lint
 	$(BIN)/python -m pytest -q
 
+# ruff, then mypy --strict on the files listed in pyproject.toml ([tool.mypy])
 lint: $(VENV)/.installed
-	$(BIN)/ruff check ompl_social objectives hardware tests
+	$(BIN)/ruff check ompl_social objectives hardware tests benchmarks notebooks/make_notebooks.py
+	$(BIN)/mypy
 
 clean:
 	rm -rf $(VENV) $(OUT) build *.egg-info

@@ -10,14 +10,9 @@ Three threads with one job each:
 * the **commander** sends mode and arming commands (which wait for ACKs) so that the
   setpoint stream never pauses, as PX4's OFFBOARD switch requires.
 
-The planner is a :class:`Navigator`: any callable ``planner(robot, people)`` with ``robot``
-a :class:`~ompl_social.hardware.poses.PoseSample` and ``people`` a mapping of each person's
-mocap body name to (x, y, heading) in the world frame, answering with a
-:class:`~ompl_social.cruising.policy.Command` of the cruise policy (follow a sub-path and
-face a heading at its end, wait, nothing to do, end). A plug-in may also answer with a bare
-ndarray (k, 2) of waypoints, a tuple ``(path, heading)``, or None for "nothing (left) to
-do": :func:`as_command` reads them all. :class:`CruisePlanner` runs the online cruise
-(:class:`ompl_social.cruising.OnlineCruise`), the same policy as the simulated cruise.
+The planner is a :class:`~ompl_social.hardware.navigation.Navigator` (by default
+:class:`~ompl_social.hardware.navigation.CruisePlanner`: the online cruise, the same policy
+as the simulated cruise); its answers are :class:`~ompl_social.cruising.policy.Command`.
 """
 
 from __future__ import annotations
@@ -28,11 +23,9 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Protocol, cast
+from typing import cast
 
-import numpy as np
-
-from ompl_social.cruising.policy import Command, CommandKind
+from ompl_social.cruising.policy import CommandKind
 from ompl_social.hardware.errors import BridgeError
 from ompl_social.hardware.mavlink_link import (
     PX4_HOLD,
@@ -40,6 +33,12 @@ from ompl_social.hardware.mavlink_link import (
     ROVER_MODES,
     MavlinkLink,
     mavlink,
+)
+from ompl_social.hardware.navigation import (
+    CruisePlanner,
+    Navigator,
+    PlannerWorker,
+    as_command,
 )
 from ompl_social.hardware.poses import PoseSample, PoseSnapshot, PoseSource
 from ompl_social.hardware.safety import EStop, SafetyConfig
@@ -62,72 +61,7 @@ __all__ = [
     "format_status",
 ]
 
-if TYPE_CHECKING:
-    from ompl_social.cruising.online import OnlineCruise
-    from ompl_social.scene.scenario import Scenario
-
 log = logging.getLogger(__name__)
-
-
-People = dict[str, tuple[float, float, float]]
-
-
-class Navigator(Protocol):
-    """What the bridge calls for commands (see the module docstring)."""
-
-    def __call__(self, robot: PoseSample, people: People) -> Any: ...
-
-
-def as_command(answer: Any, t: float) -> Command:
-    """A navigator's answer as a :class:`~ompl_social.cruising.policy.Command`.
-
-    Raises ValueError for anything else, or for a path that is not finite (k, 2).
-    """
-    if isinstance(answer, Command):
-        cmd = answer
-    elif answer is None:
-        return Command(CommandKind.IDLE, t)
-    else:
-        heading = None
-        if isinstance(answer, tuple):  # (sub-path, heading to face at its end)
-            answer, heading = answer
-            heading = None if heading is None else float(heading)
-        cmd = Command(CommandKind.FOLLOW, t, path=np.asarray(answer, dtype=float),
-                      heading=heading)
-    if cmd.kind is CommandKind.FOLLOW:
-        path = cmd.path
-        if path is None or path.ndim != 2 or path.shape[1] != 2 or path.shape[0] == 0 \
-                or not np.all(np.isfinite(path)):
-            shape = None if path is None else path.shape
-            raise ValueError(f"planner returned a path of shape {shape} (expected finite "
-                             "(k, 2))")
-    return cmd
-
-
-class CruisePlanner:
-    """The online cruise (:class:`ompl_social.cruising.OnlineCruise`) as a :class:`Navigator`.
-
-    Parameters
-    ----------
-    scenario : Scenario
-        The scenario (``ompl_social.load_scenario``) the cruise plans in.
-    """
-
-    def __init__(self, scenario: Scenario) -> None:
-        from ompl_social.cruising.online import OnlineCruise
-
-        self.scenario = scenario
-        self._cruise = OnlineCruise(scenario)
-        self._t0 = time.monotonic()
-
-    @property
-    def cruise(self) -> OnlineCruise:
-        """The policy behind the answers (visited groups, arrivals, plans...)."""
-        return self._cruise
-
-    def __call__(self, robot: PoseSample, people: People) -> Command:
-        pose = np.array([robot.x, robot.y, robot.heading])
-        return self._cruise.step(pose, people, time.monotonic() - self._t0)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -215,51 +149,6 @@ def format_status(s: BridgeStatus) -> str:
             f"rejected {rej} fence {s.fence_stops}")
 
 
-class _PlannerWorker:
-    """Calls the planner with the newest poses, one call at a time, in its own thread."""
-
-    def __init__(self, planner: Navigator) -> None:
-        self.planner = planner
-        self._cond = threading.Condition()
-        self._pending: tuple[PoseSample, People] | None = None
-        self.answer: Command | None = None
-        self.answered_at: float | None = None
-        self.errors = 0
-        self.last_error: str | None = None
-        self._stop = False
-        self._thread = threading.Thread(target=self._run, name="planner", daemon=True)
-        self._thread.start()
-
-    def submit(self, robot: PoseSample, people: People) -> None:
-        with self._cond:
-            self._pending = (robot, people)
-            self._cond.notify()
-
-    def _run(self) -> None:
-        while True:
-            with self._cond:
-                while self._pending is None and not self._stop:
-                    self._cond.wait()
-                if self._stop:
-                    return
-                robot, people = self._pending  # type: ignore[misc]
-                self._pending = None
-            try:
-                cmd = as_command(self.planner(robot, people), time.monotonic())
-            except Exception as exc:  # noqa: BLE001 - no answer: the stale watchdog acts
-                self.errors += 1
-                self.last_error = f"{type(exc).__name__}: {exc}"
-                log.warning("planner failed: %s", self.last_error)
-                continue
-            with self._cond:
-                self.answer, self.answered_at = cmd, time.monotonic()
-
-    def close(self) -> None:
-        with self._cond:
-            self._stop = True
-            self._cond.notify()
-
-
 class Bridge:
     """Run the online cruise on live poses and stream setpoints to the vehicle.
 
@@ -316,7 +205,7 @@ class Bridge:
         self._engaged = threading.Event()
         self._hold_sent = False
         self._stream_started: float | None = None
-        self._worker: _PlannerWorker | None = None
+        self._worker: PlannerWorker | None = None
         self._t_engage = time.monotonic()
 
     # setup ------------------------------------------------------------------------------
@@ -398,7 +287,7 @@ class Bridge:
             threading.Thread(target=hold, name="hold", daemon=True).start()
 
     # loop -------------------------------------------------------------------------------
-    def _fault(self, now: float, snap: PoseSnapshot, worker: _PlannerWorker) -> str | None:
+    def _fault(self, now: float, snap: PoseSnapshot, worker: PlannerWorker) -> str | None:
         if self.estop.tripped:
             return f"e-stop ({self.estop.reason})"
         if self.link is not None:
@@ -467,7 +356,7 @@ class Bridge:
             self.link.wait_vehicle(cfg.connect_timeout)
             self.autopilot = self._detect_autopilot()
         self._wait_for_pose()
-        worker = self._worker = _PlannerWorker(self.planner)
+        worker = self._worker = PlannerWorker(self.planner)
         self._t_engage = time.monotonic()
         if self.link is not None:
             self._commander = threading.Thread(target=self._command_sequence,
@@ -507,7 +396,7 @@ class Bridge:
         assert self.status is not None
         return self.status
 
-    def _tick(self, now: float, dt: float, worker: _PlannerWorker) -> None:
+    def _tick(self, now: float, dt: float, worker: PlannerWorker) -> None:
         link = self.link
         if link is not None:
             link.heartbeat_if_due()
@@ -524,25 +413,8 @@ class Bridge:
             self._enter_stop(fault, now)
         if self.state == "starting" and self._engaged.is_set():
             self.state = "driving"
-        sp = STOP
-        if self.state == "driving" and robot is not None:
-            cmd = worker.answer
-            if cmd is not None and cmd.kind in (CommandKind.IDLE, CommandKind.END):
-                self.state, self.reason = ("done", "planner: nothing left to do") \
-                    if self.config.exit_when_done else ("driving", "waiting for a target")
-                sp = self.shaper.stop()
-            elif cmd is not None and cmd.kind is CommandKind.FOLLOW and cmd.path is not None:
-                pose = (robot.x, robot.y, robot.heading)
-                raw = pure_pursuit(cmd.path, pose, self.tracker, cmd.heading)
-                sp = self.shaper.shape(raw, dt)
-                if not self.fence.allows(pose, sp):
-                    self.fence_stops += 1
-                    if self.fence_stops == 1 or self.fence_stops % 50 == 0:
-                        log.warning("geofence: setpoint %s would leave %s, stopping", sp,
-                                    self.fence.bounds)
-                    sp = self.shaper.stop()
-        else:
-            sp = self.shaper.stop()
+        sp = self._setpoint(worker, robot, dt) if self.state == "driving" and robot is not None \
+            else self.shaper.stop()
         if self.state == "stopped" and now - (self.stopped_at or now) >= self.safety.hold_after:
             self._request_hold()
         if self._stream_started is None:
@@ -553,6 +425,33 @@ class Bridge:
                 link.send_odometry(robot.x, robot.y, robot.heading)
             else:
                 link.send_vision_pose(robot.x, robot.y, robot.heading)
+        self._publish(now, snap, sp, worker)
+
+    def _setpoint(self, worker: PlannerWorker, robot: PoseSample, dt: float) -> Setpoint:
+        """This tick's setpoint for the newest command: track, fence, or stop when done."""
+        cmd = worker.answer
+        if cmd is not None and cmd.kind in (CommandKind.IDLE, CommandKind.END):
+            self.state, self.reason = ("done", "planner: nothing left to do") \
+                if self.config.exit_when_done else ("driving", "waiting for a target")
+            return self.shaper.stop()
+        if cmd is None:
+            return STOP  # no answer yet
+        if cmd.kind is not CommandKind.FOLLOW or cmd.path is None:
+            return self.shaper.shape(STOP, dt)  # WAIT: slow down to a stand
+        pose = (robot.x, robot.y, robot.heading)
+        sp = self.shaper.shape(pure_pursuit(cmd.path, pose, self.tracker, cmd.heading), dt)
+        if not self.fence.allows(pose, sp):
+            self.fence_stops += 1
+            if self.fence_stops == 1 or self.fence_stops % 50 == 0:
+                log.warning("geofence: setpoint %s would leave %s, stopping", sp,
+                            self.fence.bounds)
+            sp = self.shaper.stop()
+        return sp
+
+    def _publish(self, now: float, snap: PoseSnapshot, sp: Setpoint,
+                 worker: PlannerWorker) -> None:
+        """Record this tick's :class:`BridgeStatus` and hand it to ``on_status``."""
+        link, robot = self.link, snap.robot
         since = worker.answered_at if worker.answered_at is not None else self._t_engage
         v = link.vehicle if link is not None else None
         self.status = BridgeStatus(
@@ -565,7 +464,7 @@ class Bridge:
         if self.on_status is not None:
             self.on_status(self.status)
 
-    def _shutdown(self, interrupted: bool, worker: _PlannerWorker) -> None:
+    def _shutdown(self, interrupted: bool, worker: PlannerWorker) -> None:
         """Leave the base stopped: zero setpoints for ``hold_after``, then HOLD."""
         if interrupted:
             self._enter_stop("interrupted", time.monotonic())

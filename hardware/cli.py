@@ -125,10 +125,8 @@ def add_sim_vehicle_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 
 def _load_scenario(name: str) -> Any:
-    try:
-        from ompl_social.scene.scenario import load_scenario
-    except ImportError as exc:  # pragma: no cover - the lead's module
-        raise BridgeError(f"cannot load scenarios: {exc}") from exc
+    from ompl_social.scene.scenario import load_scenario
+
     return load_scenario(name)
 
 
@@ -151,16 +149,49 @@ def _load_planner(spec: str | None, scenario: Any) -> Any:
         raise BridgeError(f"--planner {spec!r}: {exc}") from exc
 
 
+def _open_source(args: argparse.Namespace, frame: Any) -> Any:
+    """The pose source of ``--mocap`` (files and UDP streams with the age check)."""
+    from ompl_social.hardware.poses import MOCAP_BACKENDS, SampleValidator, open_pose_source
+
+    validator = None
+    if args.mocap.split(":", 1)[0] not in MOCAP_BACKENDS:
+        validator = SampleValidator(max_age=args.mocap_max_age or None)
+    return open_pose_source(args.mocap, robot=args.robot_body, frame=frame,
+                            validator=validator)
+
+
+def _status_printer(args: argparse.Namespace, tty: bool) -> Any:
+    """A status callback: one refreshed line on a terminal, a line a second otherwise."""
+    from ompl_social.hardware.bridge import format_status
+
+    last_print = [0.0]
+
+    def show(st: Any) -> None:
+        if args.quiet or st.t - last_print[0] < (0.2 if tty else 1.0):
+            return
+        last_print[0] = st.t
+        line = format_status(st)
+        if args.dry_run:
+            line = "[dry-run] " + line
+        print(("\r" + line + "\x1b[K") if tty else line, end="" if tty else "\n",
+              file=sys.stderr, flush=True)
+
+    return show
+
+
+def _exit_status(final: Any, estop_tripped: bool) -> int:
+    """0 done / duration over, 1 stopped by a fault, 130 Ctrl-C."""
+    if final.reason == "interrupted":
+        return 130
+    return 1 if estop_tripped or (final.state == "stopped" and final.reason not in (
+        "run ended", None)) else 0
+
+
 def run_bridge(args: argparse.Namespace) -> int:
     """``bridge`` entry point: 0 done / duration over, 1 stopped by a fault, 130 Ctrl-C."""
-    from ompl_social.hardware.bridge import Bridge, BridgeConfig, format_status
+    from ompl_social.hardware.bridge import Bridge, BridgeConfig
     from ompl_social.hardware.mavlink_link import MavlinkLink
-    from ompl_social.hardware.poses import (
-        MOCAP_BACKENDS,
-        FrameConvention,
-        SampleValidator,
-        open_pose_source,
-    )
+    from ompl_social.hardware.poses import FrameConvention
     from ompl_social.hardware.safety import EStop, KeyEStopListener, SafetyConfig, UdpEStopListener
     from ompl_social.hardware.tracker import TrackerConfig
 
@@ -182,14 +213,14 @@ def run_bridge(args: argparse.Namespace) -> int:
     stop_now = threading.Event()
     bridge_box: list[Bridge] = []
 
-    def on_term(signum: int, _frame: Any) -> None:
+    def on_term(_signum: int, _frame: Any) -> None:
         stop_now.set()
         if bridge_box:
             bridge_box[0].request_stop()
 
     interrupted_early = threading.Event()
 
-    def on_int(signum: int, _frame: Any) -> None:
+    def on_int(_signum: int, _frame: Any) -> None:
         # Ctrl-C while connecting: nothing is streamed yet, abort at once. Once the setpoint
         # loop runs: a flag it reads every tick, never an exception mid-tick (which could
         # leave a lock held and the base without its stop sequence)
@@ -205,11 +236,7 @@ def run_bridge(args: argparse.Namespace) -> int:
         old.append((signal.SIGTERM, signal.signal(signal.SIGTERM, on_term)))
         old.append((signal.SIGINT, signal.signal(signal.SIGINT, on_int)))
     try:
-        validator = None
-        if args.mocap.split(":", 1)[0] not in MOCAP_BACKENDS:
-            validator = SampleValidator(max_age=args.mocap_max_age or None)
-        source = open_pose_source(args.mocap, robot=args.robot_body, frame=frame,
-                                  validator=validator)
+        source = _open_source(args, frame)
         closers.append(source)
         source.start()
         link = None
@@ -222,22 +249,10 @@ def run_bridge(args: argparse.Namespace) -> int:
             closers.append(UdpEStopListener(estop, "127.0.0.1", args.estop_port))
         if sys.stdin is not None and sys.stdin.isatty():
             KeyEStopListener(estop)
-        last_print = [0.0]
         tty = sys.stderr.isatty()
-
-        def show(st: Any) -> None:
-            if args.quiet or st.t - last_print[0] < (0.2 if tty else 1.0):
-                return
-            last_print[0] = st.t
-            line = format_status(st)
-            if args.dry_run:
-                line = "[dry-run] " + line
-            print(("\r" + line + "\x1b[K") if tty else line, end="" if tty else "\n",
-                  file=sys.stderr, flush=True)
-
         bridge = Bridge(link, source, planner, bounds=tuple(scenario.bounds), tracker=tracker,
                         safety=safety, config=config, estop=estop,
-                        geofence_margin=args.fence_margin, on_status=show)
+                        geofence_margin=args.fence_margin, on_status=_status_printer(args, tty))
         bridge_box.append(bridge)
         if interrupted_early.is_set():
             bridge.interrupt()
@@ -248,10 +263,7 @@ def run_bridge(args: argparse.Namespace) -> int:
             print(file=sys.stderr)
         print(f"bridge: {final.state}" + (f" ({final.reason})" if final.reason else ""),
               file=sys.stderr)
-        if final.reason == "interrupted":
-            return 130
-        return 1 if estop.tripped or (final.state == "stopped" and final.reason not in (
-            "run ended", None)) else 0
+        return _exit_status(final, estop.tripped)
     finally:
         for c in reversed(closers):
             c.close()

@@ -1,6 +1,6 @@
 """MAVLink link to the vehicle: connection, heartbeat, commands with ACKs, setpoints, tlog.
 
-Facts used here are in DESIGN.md section 7 (checked with pymavlink 2.4.50).
+The MAVLink facts used here are in docs/design.md, "MAVLink" (checked with pymavlink 2.4.50).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from ompl_social.hardware.errors import BridgeError
 # set before pymavlink picks its dialect (pymavlink also switches on hearing a v2 peer).
 os.environ.setdefault("MAVLINK20", "1")
 
-from pymavlink import mavutil  # noqa: E402
+from pymavlink import mavutil
 
 __all__ = [
     "TlogWriter",
@@ -89,7 +89,7 @@ class TlogWriter:
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._f = open(self.path, "ab")  # noqa: SIM115 - closed in close()
+        self._f = open(self.path, "ab")
         self._lock = threading.Lock()
         self._flushed = time.time()
 
@@ -173,7 +173,7 @@ class MavlinkLink:
                 device, baud=baud, source_system=source_system,
                 source_component=source_component, autoreconnect=device.startswith("tcp:"),
                 retries=1, reconnect_delay=0.2)
-        except Exception as exc:  # noqa: BLE001 - socket / serial errors of many kinds
+        except Exception as exc:
             raise BridgeError(f"cannot open MAVLink connection {url!r}: {exc}") from exc
         self.source_system, self.source_component = source_system, source_component
         self.tlog = TlogWriter(tlog) if tlog is not None else None
@@ -196,7 +196,7 @@ class MavlinkLink:
         while not self._stop.is_set():
             try:
                 msg = self.conn.recv_match(blocking=True, timeout=0.1)
-            except Exception as exc:  # noqa: BLE001 - link gone; the watchdog stops the base
+            except Exception as exc:
                 if self._stop.is_set():
                     return
                 self.error = f"MAVLink link {self.url!r} failed: {exc}"
@@ -307,7 +307,7 @@ class MavlinkLink:
             with self._state_lock:
                 while True:
                     for t, ack in self._acks:
-                        if t >= sent and self._ack_matches(ack, command, ts, tc):
+                        if t >= sent and self._ack_matches(ack, command, ts):
                             self._acks.remove((t, ack))
                             if ack.result == mavlink.MAV_RESULT_IN_PROGRESS:
                                 deadline = time.monotonic() + timeout
@@ -321,7 +321,7 @@ class MavlinkLink:
                      attempt + 1)
         return CommandResult(command, None, retries + 1)
 
-    def _ack_matches(self, ack: Any, command: int, ts: int, tc: int) -> bool:
+    def _ack_matches(self, ack: Any, command: int, ts: int) -> bool:
         if ack.command != command or ack.get_srcSystem() != ts:
             return False
         tsys = getattr(ack, "target_system", 0) or 0
@@ -392,7 +392,7 @@ class MavlinkLink:
         self._rx.join(timeout=1.0)
         try:
             self.conn.close()
-        except Exception:  # noqa: BLE001 - already closed
+        except Exception:
             pass
         if self.tlog is not None:
             self.tlog.close()

@@ -80,7 +80,7 @@ class EStop:
 
     def install_signal(self, signum: int = signal.SIGUSR1) -> Any:
         """Trip on a POSIX signal (default SIGUSR1); main thread only. Returns old handler."""
-        return signal.signal(signum, lambda s, f: self.trip(f"signal {signal.Signals(s).name}"))
+        return signal.signal(signum, lambda s, _f: self.trip(f"signal {signal.Signals(s).name}"))
 
 
 class UdpEStopListener:

@@ -8,7 +8,8 @@ acceleration limits, LOCAL_POSITION_NED / ATTITUDE telemetry. Its true pose (and
 scenario's people, if given) go out as a mocap stream in the UDP JSON wire format that
 :class:`~ompl_social.hardware.poses.UdpPoseSource` reads.
 
-ArduPilot SITL cannot be installed here (DESIGN.md section 7); this is its stand-in.
+ArduPilot SITL cannot be installed from the package registries (docs/design.md, "MAVLink"); this
+is its stand-in.
 """
 
 from __future__ import annotations
@@ -121,7 +122,7 @@ class SimVehicle:
         try:
             self.conn = mavutil.mavlink_connection(
                 cfg.listen, source_system=cfg.system, source_component=cfg.component)
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:
             raise BridgeError(f"sim-vehicle cannot open {cfg.listen!r}: {exc}") from exc
         self._mocap = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self._target_active = False

@@ -7,7 +7,18 @@ positions and gaze spaces (eqs 13-19), order the visits, and plan with VMD-RRT*.
 
 from __future__ import annotations
 
-from ompl_social.cruising import CruiseOptions, CruiseResult, cruise
+from ompl_social.cruising import (
+    Command,
+    CommandKind,
+    CruiseOptions,
+    CruisePolicy,
+    CruiseResult,
+    EndReason,
+    FailureKind,
+    OnlineCruise,
+    TrackerConfig,
+    cruise,
+)
 from ompl_social.cruising.tour import visit_order
 from ompl_social.errors import DataError, OmplSocialError, PlanningError, ScenarioError
 from ompl_social.model.geometry import Circle, Polygon
@@ -50,6 +61,8 @@ _LAZY = {
     "SocialValidityChecker": "planning",
     "SocialMotionValidator": "planning",
     "PLANNERS": "planning",
+    "PlanStatus": "planning",
+    "PlanFailure": "planning",
     "VMDObjective": "objectives.vmd",
 }
 
@@ -70,6 +83,15 @@ def __dir__() -> list[str]:
 
 __all__ = [
     "PLANNERS",
+    "Command",
+    "CommandKind",
+    "CruisePolicy",
+    "EndReason",
+    "FailureKind",
+    "OnlineCruise",
+    "PlanFailure",
+    "PlanStatus",
+    "TrackerConfig",
     "CruiseOptions",
     "CruiseResult",
     "PlanResult",

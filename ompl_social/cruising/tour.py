@@ -4,7 +4,7 @@ The robot starts at its position and visits every target (each group's OOP) once
 returning. OR-Tools routing solves closed tours from a depot, so a dummy depot is added
 whose arcs cost nothing: leaving it for the robot's node and returning to it from the last
 target, which makes the closed tour over {dummy, robot, targets} an open path from the
-robot (DESIGN.md section 6).
+robot (docs/design.md, "Tour and cruise").
 
 References
 ----------

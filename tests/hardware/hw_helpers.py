@@ -50,7 +50,7 @@ class StraightLinePlanner:
         self.calls = 0
         self.hang = threading.Event()  # set: the next call never returns (stale planner)
 
-    def __call__(self, robot, people):
+    def __call__(self, robot, _people):
         self.calls += 1
         if self.hang.is_set():
             threading.Event().wait()
@@ -175,7 +175,7 @@ class MavproxyRouter:
 
     def __init__(self, master: str, outs: list[str], state_dir: Path) -> None:
         state_dir.mkdir(parents=True, exist_ok=True)
-        self.log = open(state_dir / "mavproxy.out", "wb")  # noqa: SIM115
+        self.log = open(state_dir / "mavproxy.out", "wb")
         self.proc = subprocess.Popen(mavproxy_command(master, outs, state_dir),
                                      stdout=self.log, stderr=subprocess.STDOUT,
                                      stdin=subprocess.DEVNULL, start_new_session=True)

@@ -12,10 +12,10 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from hw_helpers import StraightLinePlanner  # noqa: E402
+from hw_helpers import StraightLinePlanner
 
 
-def make_planner(scenario):
+def make_planner(_scenario):
     text = os.environ.get("HW_TEST_WAYPOINTS", "2,1")
     wps = [tuple(float(v) for v in p.split(",")) for p in text.split(";")]
     return StraightLinePlanner(wps)

@@ -239,7 +239,7 @@ def test_sim_vehicle_bad_listen_url():
 
 
 def test_ompl_social_cli_has_both_commands_with_one_line_errors():
-    """The lead's ``ompl-social`` entry point wires in bridge and sim-vehicle."""
+    """The ``ompl-social`` entry point wires in bridge and sim-vehicle."""
     res = subprocess.run([sys.executable, "-m", "ompl_social", "bridge", "--connect", "bogus",
                           "--mocap", "udp:127.0.0.1:0", "--scenario", "default", "--planner",
                           PLUGIN], capture_output=True, text=True, timeout=60,

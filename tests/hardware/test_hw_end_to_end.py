@@ -73,7 +73,7 @@ class Rig:
         def run() -> None:
             try:
                 self.result = self.bridge.run(duration=duration)
-            except BaseException as exc:  # noqa: BLE001 - re-raised in the test thread
+            except BaseException as exc:
                 self.error = exc
 
         self._thread = threading.Thread(target=run, daemon=True)

@@ -55,7 +55,7 @@ def test_bad_connection_strings_are_one_line_errors(url):
     assert "expected" in str(exc.value) or "port" in str(exc.value)
 
 
-def test_no_vehicle_is_a_clear_error(tmp_path):
+def test_no_vehicle_is_a_clear_error():
     link = MavlinkLink(f"udpout:127.0.0.1:{free_udp_port()}")
     t0 = time.monotonic()
     with pytest.raises(BridgeError, match="no vehicle heartbeat"):
@@ -210,7 +210,7 @@ def test_bridge_reports_a_vehicle_that_refuses_to_arm(tmp_path):
                                       mocap_to=(("127.0.0.1", src.port),))).start()
     link = MavlinkLink(f"udpout:127.0.0.1:{port}", tlog=tmp_path / "r.tlog")
     try:
-        bridge = Bridge(link, src, lambda robot, people: np.array([[3.0, 0.0]]),
+        bridge = Bridge(link, src, lambda _robot, _people: np.array([[3.0, 0.0]]),
                         bounds=(-5, -5, 5, 5))
         with pytest.raises(BridgeError, match="vehicle refused arming: MAV_RESULT_FAILED"):
             bridge.run(duration=10.0)

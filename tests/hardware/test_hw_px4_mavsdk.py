@@ -48,11 +48,11 @@ class Px4Autopilot:
         self.action.subscribe_arm_disarm(self._on_arm)
         self.direct.subscribe_message("SET_POSITION_TARGET_LOCAL_NED", self._on_setpoint)
 
-    def _on_mode(self, result, mode, _ud) -> None:
+    def _on_mode(self, _result, mode, _ud) -> None:
         with self._lock:
             self.modes.append((time.monotonic(), mode))
 
-    def _on_arm(self, result, arm, _ud) -> None:
+    def _on_arm(self, _result, arm, _ud) -> None:
         with self._lock:
             self.arms.append((time.monotonic(), bool(arm.arm)))
 

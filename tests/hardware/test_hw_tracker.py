@@ -9,6 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from ompl_social.cruising.tracker import TrackerError
+from ompl_social.errors import OmplSocialError
 from ompl_social.hardware.errors import BridgeError
 from ompl_social.hardware.tracker import (
     STOP,
@@ -87,8 +89,10 @@ def test_geofence_refuses_a_setpoint_that_would_leave_and_allows_turning():
 
 
 def test_configs_validate():
-    with pytest.raises(BridgeError, match="max_speed"):
+    # the tracker is shared with the simulated cruise: its own error, still a user error
+    with pytest.raises(TrackerError, match="max_speed") as exc:
         TrackerConfig(max_speed=-1.0)
+    assert isinstance(exc.value, OmplSocialError)
     with pytest.raises(BridgeError, match="bounds"):
         Geofence(bounds=(0.0, 0.0, math.nan, 1.0))
     with pytest.raises(BridgeError, match="no room"):
