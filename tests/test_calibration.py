@@ -33,7 +33,7 @@ def test_split_is_blocked_disjoint_and_seeded():
 
 def test_threshold_fit_on_cocktail_party():
     frames, _, _ = read_frames(DATA / "cocktail_party.csv")
-    res = calibrate(frames, seed=0)
+    res = calibrate(frames, "paper", seed=0)
     assert res.method == "paper" and res.objective == "gcff"
     assert set(res.overrides) == {"a_thres"}
     assert 0.55 <= res.overrides["a_thres"] <= 0.9  # the plateau of data/README's analysis
@@ -88,3 +88,14 @@ def test_bad_params_file(tmp_path, text, match):
 def test_missing_params_file(tmp_path):
     with pytest.raises(DataError, match="file not found"):
         read_params_file(tmp_path / "none.yaml")
+
+
+def test_calibrate_default_is_auto_and_fformation_has_nothing_to_fit():
+    frames, _, _ = read_frames(DATA / "eth_ucy_zara01.csv")
+    res = calibrate(frames[:120], seed=0, blocks=4, test_fraction=0.25)
+    assert res.method == "auto" and res.objective == "micro"
+    assert res.train.micro_f1 >= res.default_train.micro_f1 - 1e-9
+    with pytest.raises(DataError, match="nothing to fit"):
+        calibrate(frames[:20], method="fformation")
+    with pytest.raises(DataError, match="time of every frame"):
+        calibrate(frames[:20], method="tracks")

@@ -73,11 +73,33 @@ def test_groups_default_output_in_cwd_and_png(party, tmp_path):
     assert (work / "fig.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_groups_street_data_motion_by_default(tmp_path):
+def test_groups_street_data_auto_by_default(tmp_path):
     street = head(DATA / "eth_ucy_zara01.csv", tmp_path / "street.csv", 60)
     p = run("groups", street, cwd=tmp_path)
     assert p.returncode == 0, p.stderr
-    assert "method motion" in p.stdout
+    assert "method auto" in p.stdout
+    assert "everyone alone" in p.stdout and "everyone together" in p.stdout
+    # frame times are inferred from vx, vy, so flicker is reported
+    assert "label flicker" in p.stdout
+
+
+@pytest.mark.parametrize("method", ["auto", "paper", "motion", "fformation", "tracks"])
+def test_groups_every_method(tmp_path, method):
+    street = head(DATA / "eth_ucy_zara01.csv", tmp_path / "street.csv", 40)
+    p = run("groups", street, "--method", method, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert f"method {method}," in p.stdout
+    rows = [ln.split() for ln in p.stdout.splitlines() if ln.strip().startswith(("2/3", "1 "))]
+    assert len(rows) == 2  # T = 2/3 and T = 1, frame-averaged and micro
+    assert all(0.0 <= float(x) <= 1.0 for r in rows for x in r[1:7])
+
+
+def test_groups_tracks_needs_times(party, tmp_path):
+    line = assert_one_line_error(run("groups", party, "--method", "tracks", cwd=tmp_path))
+    assert "tracks" in line and "--frame-time" in line
+    p = run("groups", party, "--method", "tracks", "--frame-time", "1e-6", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert "label flicker" in p.stdout
 
 
 def test_groups_refuses_to_overwrite_input(party, tmp_path):

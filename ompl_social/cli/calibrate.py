@@ -6,7 +6,7 @@ import argparse
 import os
 from pathlib import Path
 
-from ompl_social.cli.groups import add_data_arguments, load
+from ompl_social.cli.groups import _times, add_data_arguments, load
 from ompl_social.errors import DataError, OmplSocialError
 
 
@@ -54,9 +54,10 @@ def run(args: argparse.Namespace) -> int:
     if frames[0].groups is None:
         raise DataError(f"{args.file}: no 'group' column; calibration needs ground truth")
     fit = [k.strip() for k in args.fit.split(",") if k.strip()]
+    times = _times(args, frames, required=args.method == "tracks")
     res = calibrate(frames, args.method, fit=fit, params=params, objective=args.objective,
                     test_fraction=args.test_fraction, seed=args.seed, blocks=args.blocks,
-                    maxiter=args.maxiter)
+                    maxiter=args.maxiter, times=times)
     pick = "micro_f1" if res.objective == "micro" else "f1"
     name = "micro F1" if res.objective == "micro" else "GCFF F1"
     print(f"{args.file}: method {res.method}, maximising {name} at T = 2/3; "

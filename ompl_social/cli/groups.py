@@ -10,16 +10,18 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ompl_social.errors import DataError, OmplSocialError
+from ompl_social.experiments.calibration import DETECTORS
 from ompl_social.experiments.evaluation import (
     Frame,
     GroupScore,
     estimate_velocities,
+    flicker_per_minute,
+    frame_times,
     read_frames,
     score_by_size,
     score_frames,
     write_predictions,
 )
-from ompl_social.model.grouping import METHODS
 from ompl_social.model.params import SocialParams
 
 
@@ -28,16 +30,19 @@ def add_data_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", metavar="FILE.csv",
                    help="frames in the layout of data/README.md: frame, person, x, y, theta"
                    "[, vx, vy][, group]")
-    p.add_argument("--method", choices=METHODS, default=None,
-                   help="paper: eqs 1-6 only; motion: adds coherent motion for walking pairs "
-                   "(default: motion when the file has vx, vy, else paper)")
+    p.add_argument("--method", choices=DETECTORS, default=None,
+                   help="auto (default): standing people by F-formation, walkers by coherent "
+                   "motion; paper: eqs 1-6 only; motion: eqs 1-6 plus coherent motion for "
+                   "walking pairs; fformation: everyone by o-space; tracks: auto integrated "
+                   "over time with hysteresis (GroupTracker)")
     p.add_argument("--params", metavar="PARAMS.yaml",
                    help="SocialParams overrides (a mapping of field names to numbers, as "
                    "written by calibrate)")
     p.add_argument("--frame-time", type=float, metavar="SECONDS",
-                   help="estimate velocities from consecutive frames when the file has no "
-                   "vx, vy: seconds per unit of the frame column (e.g. 1e-6 for microsecond "
-                   "stamps, 0.04 for frame numbers at 25 Hz)")
+                   help="seconds per unit of the frame column (e.g. 1e-6 for microsecond "
+                   "stamps, 0.04 for frame numbers at 25 Hz): velocities are estimated from "
+                   "consecutive frames when the file has no vx, vy, and frames get times for "
+                   "--method tracks (inferred from vx, vy when not given)")
 
 
 def load(args: argparse.Namespace) -> tuple[list[Frame], list[dict[str, str]], list[str],
@@ -52,9 +57,7 @@ def load(args: argparse.Namespace) -> tuple[list[Frame], list[dict[str, str]], l
     frames, rows, columns = read_frames(args.file)
     if not frames:
         raise DataError(f"{args.file}: no data rows")
-    if args.frame_time is not None:
-        if frames[0].velocities is not None:
-            raise DataError(f"{args.file}: has vx, vy columns already; drop --frame-time")
+    if args.frame_time is not None and frames[0].velocities is None:
         frames = estimate_velocities(frames, args.frame_time)
     if args.method == "motion" and frames[0].velocities is None:
         raise DataError(f"{args.file}: method 'motion' needs velocities: add vx, vy columns "
@@ -93,8 +96,9 @@ def run(args: argparse.Namespace) -> int:
         raise OmplSocialError(f"--png-frames must be >= 1, got {args.png_frames}")
     out = _out_path(args)
     frames, rows, columns, params = load(args)
-    method = args.method or ("motion" if frames[0].velocities is not None else "paper")
-    predicted = predict_frames(frames, params, method)
+    method = args.method or "auto"
+    times = _times(args, frames, required=method == "tracks")
+    predicted = predict_frames(frames, params, method, times)
     try:
         write_predictions(out, rows, columns, frames, predicted)
     except OSError as exc:
@@ -103,10 +107,13 @@ def run(args: argparse.Namespace) -> int:
     print(f"{args.file}: {len(frames)} frames, {len(rows)} rows; method {method}, "
           f"a_thres {params.a_thres:g}; {n_groups} clusters (singletons included)")
     print(f"wrote {out}")
+    if times is not None:
+        print(f"label flicker: {flicker_per_minute(frames, predicted, times):.2f} changes of a "
+              "person's group per minute")
     truth = [f.groups for f in frames]
     if truth[0] is not None:
-        scores = [score_frames(truth, predicted, t) for t in (2 / 3, 1.0)]
-        print(format_scores(scores))
+        print(format_scores([score_frames(truth, predicted, t) for t in (2 / 3, 1.0)]))
+        print(format_baselines(truth))
         print(format_sizes(truth, predicted))
     if args.png:
         from ompl_social.viz import scene as plotting
@@ -119,6 +126,30 @@ def run(args: argparse.Namespace) -> int:
             raise OmplSocialError(f"cannot write {args.png}: {exc.strerror}") from None
         print(f"wrote {args.png}")
     return 0
+
+
+def _times(args: argparse.Namespace, frames: Sequence[Frame],
+           required: bool) -> NDArray[np.float64] | None:
+    """Frame times (s) from --frame-time or inferred from vx, vy; None when unavailable and
+    not required."""
+    try:
+        return frame_times(frames, args.frame_time)
+    except DataError as exc:
+        if required:
+            raise DataError(f"{args.file}: method 'tracks': {exc}") from None
+        return None
+
+
+def format_baselines(truth: Sequence[NDArray[np.int64]]) -> str:
+    """F1 of the trivial detectors: everyone alone, everyone in one group."""
+    lines = ["  trivial baselines     GCFF F1 2/3   micro F1 2/3   GCFF F1 1   micro F1 1"]
+    for name, make in (("everyone alone", lambda n: np.arange(n)),
+                       ("everyone together", lambda n: np.zeros(n, dtype=np.int64))):
+        pred = [make(len(t)) for t in truth]
+        s23, s1 = score_frames(truth, pred, 2 / 3), score_frames(truth, pred, 1.0)
+        lines.append(f"  {name:<20}  {s23.f1:11.3f}  {s23.micro_f1:13.3f}  {s1.f1:10.3f}  "
+                     f"{s1.micro_f1:11.3f}")
+    return "\n".join(lines)
 
 
 def format_scores(scores: Sequence[GroupScore]) -> str:

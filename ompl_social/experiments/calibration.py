@@ -28,7 +28,13 @@ from scipy.optimize import differential_evolution, minimize_scalar
 from ompl_social.errors import DataError
 from ompl_social.experiments.evaluation import Frame, GroupScore, score_frames
 from ompl_social.model.group_tracking import GroupTracker
-from ompl_social.model.grouping import METHODS, _components, cluster_groups, pair_confidence
+from ompl_social.model.grouping import (
+    METHODS,
+    PAIR_METHODS,
+    _components,
+    cluster_groups,
+    pair_confidence,
+)
 from ompl_social.model.params import SocialParams
 
 __all__ = [
@@ -37,6 +43,7 @@ __all__ = [
     "split_frames",
     "predict_frames",
     "FIT_BOUNDS",
+    "DETECTORS",
     "read_params_file",
     "write_params_file",
 ]
@@ -159,6 +166,7 @@ def calibrate(
     seed: int = 0,
     blocks: int = 10,
     maxiter: int = 20,
+    times: NDArray[np.float64] | None = None,
 ) -> CalibrationResult:
     """Fit clustering parameters to labelled frames by maximising F1 on the train frames.
 
@@ -166,13 +174,15 @@ def calibrate(
     ----------
     frames : sequence of Frame
         With ground truth (``groups``); in time order.
-    method : {"paper", "motion"}, optional
-        Default: "motion" when every frame has velocities, else "paper".
+    method : {"auto", "paper", "motion", "tracks"}, optional
+        Default "auto" (in which ``a_thres`` and the motion fields apply to walkers only).
+        "fformation" has no SocialParams field to fit.
     fit : sequence of str
         SocialParams fields to fit, from :data:`FIT_BOUNDS`. ``("a_thres",)`` alone is a 1-D
-        search: a grid of 19 thresholds on pair confidences computed once, then
-        ``scipy.optimize.minimize_scalar`` (bounded) around the best grid point. More fields
-        use ``scipy.optimize.differential_evolution`` (seeded, started from ``params``).
+        search for "paper" and "motion": a grid of 19 thresholds on pair confidences
+        computed once, then ``scipy.optimize.minimize_scalar`` (bounded) around the best
+        grid point. More fields, or the other methods, use
+        ``scipy.optimize.differential_evolution`` (seeded, started from ``params``).
     params : SocialParams, optional
         Starting values and every field not fitted.
     objective : {"gcff", "micro"}, optional
@@ -184,6 +194,8 @@ def calibrate(
         See :func:`split_frames`.
     maxiter : int
         Generations of differential evolution.
+    times : ndarray, optional
+        Time (s) of every frame, needed by ``method="tracks"``.
 
     Returns
     -------
@@ -196,47 +208,56 @@ def calibrate(
     """
     params = params or SocialParams()
     frames = list(frames)
-    method, objective, fit = _check_request(frames, method, objective, fit)
+    method, objective, fit = _check_request(frames, method, objective, fit, times)
     train_idx, test_idx = split_frames(len(frames), test_fraction, seed, blocks)
     train = [frames[i] for i in train_idx]
     test = [frames[i] for i in test_idx]
 
-    def score(p: SocialParams, fr: list[Frame]) -> GroupScore:
-        return score_frames([f.groups for f in fr], predict_frames(fr, p, method), t)
+    def score(p: SocialParams, idx: NDArray[np.int64]) -> GroupScore:
+        fr = [frames[i] for i in idx]
+        tt = None if times is None else np.asarray(times)[idx]
+        return score_frames([f.groups for f in fr], predict_frames(fr, p, method, tt), t)
 
-    if fit == ("a_thres",):
+    if fit == ("a_thres",) and method in PAIR_METHODS:
         overrides = _fit_threshold(train, params, method, objective, t)
     else:
         def loss(x: NDArray[np.float64]) -> float:
             p = params.with_overrides(dict(zip(fit, map(float, x), strict=True)))
-            return -_objective_value(score(p, train), objective)
+            return -_objective_value(score(p, train_idx), objective)
 
         overrides = _fit_evolution(loss, fit, params, seed, maxiter)
 
     fitted = params.with_overrides(overrides)
     return CalibrationResult(
         method=method, objective=objective, t=t, overrides=overrides, params=fitted,
-        train=score(fitted, train), test=score(fitted, test) if test else None,
-        default_train=score(params, train), default_test=score(params, test) if test else None,
+        train=score(fitted, train_idx), test=score(fitted, test_idx) if test else None,
+        default_train=score(params, train_idx),
+        default_test=score(params, test_idx) if test else None,
         n_train=len(train), n_test=len(test),
     )
 
 
 def _check_request(frames: list[Frame], method: str | None, objective: str | None,
-                   fit: Sequence[str]) -> tuple[str, str, tuple[str, ...]]:
+                   fit: Sequence[str], times: NDArray[np.float64] | None
+                   ) -> tuple[str, str, tuple[str, ...]]:
     """Validate :func:`calibrate`'s arguments; return the method, objective and fields."""
     if not frames:
         raise ValueError("no frames to calibrate on")
     if any(f.groups is None for f in frames):
         raise DataError("calibration needs a 'group' column (ground truth)")
     has_v = all(f.velocities is not None for f in frames)
-    if method is None:
-        method = "motion" if has_v else "paper"
-    elif method not in METHODS:
-        raise ValueError(f"unknown clustering method {method!r}; accepted: {', '.join(METHODS)}")
+    method = method or "auto"
+    if method not in DETECTORS:
+        raise ValueError(f"unknown clustering method {method!r}; accepted: "
+                         f"{', '.join(DETECTORS)}")
     if method == "motion" and not has_v:
         raise DataError("method 'motion' needs velocities (vx, vy columns, or estimate them "
                         "from consecutive frames)")
+    if method == "tracks" and (times is None or len(times) != len(frames)):
+        raise DataError("method 'tracks' needs the time of every frame")
+    if method == "fformation":
+        raise DataError("method 'fformation' uses no SocialParams field: its constants are "
+                        "physical (FFormationParams, docs/grouping.md); nothing to fit")
     objective = objective or ("micro" if has_v else "gcff")
     if objective not in ("gcff", "micro"):
         raise ValueError(f"unknown objective {objective!r}; accepted: gcff, micro")
