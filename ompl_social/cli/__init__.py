@@ -30,6 +30,7 @@ COMMANDS = (
     "cruise",
     "table2",
     "table3",
+    "crowd",
     "demo",
 )
 

@@ -1,0 +1,194 @@
+"""``ompl-social crowd``: episodes among a recorded crowd, scored with social-navigation metrics."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import os
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+from ompl_social.errors import OmplSocialError
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    from ompl_social.scene.crowd import FORMATS
+
+    p = sub.add_parser("crowd", help="run robot tasks among a recorded crowd and score them",
+                       description="Sample crossing tasks from a recording of pedestrians, "
+                       "run each with every --planner among the recorded people (who do not "
+                       "react to the robot), and write DIR/episodes.csv (one row per episode, "
+                       "every metric) and DIR/steps.csv (one row per time step).")
+    p.add_argument("file", metavar="FILE",
+                   help="ETH/UCY obsmat.txt, 'frame id x y' text, TrajNet++ .ndjson or the "
+                   "project's CSV (data/README.md)")
+    p.add_argument("--format", choices=FORMATS, default=None,
+                   help="file format (default: from the file name)")
+    p.add_argument("--fps", type=float, default=None,
+                   help="annotated frames per second (default: the file's, else 2.5)")
+    p.add_argument("--episodes", type=int, default=10, metavar="N",
+                   help="tasks to sample (default 10); every planner runs every task")
+    p.add_argument("--planner", action="append", metavar="NAME",
+                   help="planner (repeat for several; default VMDRRTstar)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the tasks and the planners")
+    p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument("--ray", metavar="ADDRESS", default=None,
+                   help="run the episodes on Ray ('local' starts one here, 'auto' joins a "
+                   "running cluster, or ray://HOST:PORT); needs the ray package")
+    p.add_argument("--iterations", type=int, default=1500,
+                   help="planner iterations per query (default 1500)")
+    p.add_argument("--replan", type=float, default=1.0, metavar="SECONDS",
+                   help="seconds between perception and planning steps (default 1)")
+    p.add_argument("--dt", type=float, default=0.2, metavar="SECONDS",
+                   help="control step (default 0.2)")
+    p.add_argument("--max-speed", type=float, default=1.0, metavar="M/S",
+                   help="robot speed limit (default 1.0)")
+    p.add_argument("--png", metavar="FIG.png",
+                   help="draw the first episode (robot path, tracks, groups)")
+    p.add_argument("--out", metavar="DIR", required=True, help="output folder")
+    p.set_defaults(func=run)
+
+
+def _check(args: argparse.Namespace) -> None:
+    if args.episodes < 1:
+        raise OmplSocialError(f"--episodes must be >= 1, got {args.episodes}")
+    if args.workers < 1:
+        raise OmplSocialError(f"--workers must be >= 1, got {args.workers}")
+    if args.iterations < 1:
+        raise OmplSocialError(f"--iterations must be >= 1, got {args.iterations}")
+    for name in ("replan", "dt", "max_speed"):
+        v = getattr(args, name)
+        if not (math.isfinite(v) and 0 < v <= 100):
+            raise OmplSocialError(f"--{name.replace('_', '-')} must be in (0, 100], got {v:g}")
+    if os.path.exists(args.out) and not os.path.isdir(args.out):
+        raise OmplSocialError(f"--out {args.out} exists and is not a directory")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ompl_social.experiments.episodes import (
+        EpisodeConfig,
+        Job,
+        run_jobs,
+        sample_tasks,
+    )
+    from ompl_social.planning import resolve_planner_name
+    from ompl_social.scene.crowd import read_recording
+
+    _check(args)
+    planners = [resolve_planner_name(p) for p in (args.planner or ["VMDRRTstar"])]
+    rec = read_recording(args.file, args.format, fps=args.fps)
+    cfg = EpisodeConfig(dt=args.dt, replan_period=args.replan,
+                        plan_iterations=args.iterations, max_speed=args.max_speed)
+    tasks = sample_tasks(rec, args.episodes, args.seed, cfg)
+    jobs = [Job(task, planner, args.seed) for task in tasks for planner in planners]
+    print(f"{args.file}: {len(rec.tracks)} people, {rec.duration:.1f} s at {1 / rec.dt:g} fps; "
+          f"{len(tasks)} tasks x {len(planners)} planner(s)", flush=True)
+    results = run_jobs(rec, jobs, cfg, workers=args.workers, ray_address=args.ray,
+                       progress=_progress(len(jobs)))
+    rows = [r for r, _ in results]
+    steps = [s for _, ss in results for s in ss]
+    _write(args.out, rows, steps)
+    print(format_summary(rows))
+    print(f"wrote {os.path.join(args.out, 'episodes.csv')} and "
+          f"{os.path.join(args.out, 'steps.csv')}")
+    if args.png:
+        _figure(args.png, rec, tasks[0], planners, args.seed, cfg)
+        print(f"wrote {args.png}")
+    return 0
+
+
+def _progress(total: int) -> Any:
+    def show(done: int, _total: int) -> None:
+        if sys.stderr.isatty():
+            print(f"\r{done}/{total} episodes", end="" if done < total else "\n",
+                  file=sys.stderr, flush=True)
+    return show
+
+
+def _write(out: str, rows: Sequence[dict[str, Any]], steps: Sequence[dict[str, Any]]) -> None:
+    from ompl_social.experiments.episodes import EPISODE_COLUMNS, STEP_COLUMNS
+
+    try:
+        os.makedirs(out, exist_ok=True)
+        for name, cols, data in (("episodes.csv", EPISODE_COLUMNS, rows),
+                                 ("steps.csv", STEP_COLUMNS, steps)):
+            with open(os.path.join(out, name), "w", newline="", encoding="utf-8") as f:
+                w = csv.DictWriter(f, fieldnames=list(cols), extrasaction="ignore")
+                w.writeheader()
+                w.writerows({k: round(v, 6) if isinstance(v, float) else v
+                             for k, v in r.items()} for r in data)
+    except OSError as exc:
+        raise OmplSocialError(f"cannot write to {out}: {exc.strerror}") from None
+
+
+#: Metrics the printed summary shows.
+SUMMARY = ("success", "collision", "timeout", "time_to_goal", "path_length", "spl",
+           "min_distance", "personal_space_compliance", "time_intimate", "time_in_o_space",
+           "time_in_gaze_space", "passes_between_members", "jerk")
+
+
+def format_summary(rows: Sequence[dict[str, Any]], metrics: Sequence[str] = SUMMARY) -> str:
+    """One line per planner and metric: mean [95 % interval] (n)."""
+    from ompl_social.experiments.episodes import summarise
+
+    lines = []
+    for s in summarise(rows, metrics):
+        lines.append(f"{s['planner']} ({s['n']} episodes)")
+        for m in metrics:
+            lines.append(f"  {m:<26} {s[m]:8.3f}  [{s[m + '_lo']:.3f}, {s[m + '_hi']:.3f}]"
+                         f"  n={s[m + '_n']}")
+    return "\n".join(lines)
+
+
+def _figure(path: str, rec: Any, task: Any, planners: Sequence[str], seed: int,
+            cfg: Any) -> None:
+    """The first task, every planner's driven path over the people's tracks and groups."""
+    import numpy as np
+
+    from ompl_social.experiments.episodes import run_episode
+    from ompl_social.viz import scene as plotting
+
+    plt = plotting._mpl()
+    fig, ax = plt.subplots(figsize=(7.5, 7.5))
+    episodes = [run_episode(rec, task, p, seed, cfg) for p in planners]
+    tr = episodes[0].trace
+    for j in range(tr.people.shape[1]):
+        xy = tr.people[:, j]
+        ok = ~np.isnan(xy[:, 0])
+        if ok.any():
+            ax.plot(xy[ok, 0], xy[ok, 1], color="0.6", lw=0.8)
+            ax.plot(xy[ok, 0][-1], xy[ok, 1][-1], "o", color="0.4", ms=3)
+    seen: set[tuple[int, ...]] = set()
+    for views in tr.groups[:: max(1, int(round(2.0 / cfg.dt)))]:
+        for g in views:
+            ax.add_patch(plt.Circle(g.o_space[:2], g.o_space[2], fill=False, color="#2ca02c",
+                                    lw=0.8, alpha=0.7,
+                                    label=None if seen else "o-space (every 2 s)"))
+            if g.gaze is not None:
+                ax.add_patch(plt.Circle(g.gaze[:2], g.gaze[2], fill=False, ls="--",
+                                        color="#9467bd", lw=0.8, alpha=0.7,
+                                        label=None if seen else "gaze space (every 2 s)"))
+            seen.add(g.members)
+    colours = ["#d62728", "#1f77b4", "#ff7f0e", "#17becf", "#8c564b"]
+    for ep, colour in zip(episodes, colours, strict=False):
+        r = ep.trace.robot
+        ax.plot(r[:, 0], r[:, 1], color=colour, lw=2,
+                label=f"{ep.row['planner']}: {ep.row['outcome']}, "
+                      f"min dist {ep.row['min_distance']:.2f} m")
+    ax.plot(*task.start, "ks", ms=7, label="start")
+    ax.plot(*task.goal, "k*", ms=11, label="goal")
+    xmin, ymin, xmax, ymax = rec.bounds
+    ax.set_xlim(xmin, xmax)
+    ax.set_ylim(ymin, ymax)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(f"{rec.name}: task {task.index} from t = {task.t0:.1f} s "
+                 "(grey: recorded people, who do not react)", fontsize=9)
+    ax.legend(loc="upper left", fontsize=7)
+    try:
+        plotting.save(fig, path)
+    except OSError as exc:
+        raise OmplSocialError(f"cannot write {path}: {exc.strerror}") from None
