@@ -1,0 +1,109 @@
+"""GroupTracker: hysteresis on joining and leaving, stable identities, flicker on real data."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from conftest import DATA
+
+from ompl_social.experiments.calibration import predict_frames
+from ompl_social.experiments.evaluation import (
+    flicker_per_minute,
+    frame_times,
+    read_frames,
+    score_frames,
+)
+from ompl_social.model.group_tracking import GroupTracker, TrackingParams
+from ompl_social.model.params import SocialParams
+
+TALK = np.array([[0.0, 0.0, 0.0], [1.2, 0.0, np.pi]])
+APART = np.array([[0.0, 0.0, 0.0], [4.0, 0.0, 0.0]])
+STILL = np.zeros((2, 2))
+
+
+def test_first_frame_is_the_detection():
+    tr = GroupTracker()
+    assert tr.update(["a", "b"], TALK, STILL, 0.0).tolist() == [0, 0]
+    assert GroupTracker().update(["a", "b"], APART, STILL, 0.0).tolist() == [0, 1]
+
+
+def test_one_noisy_frame_does_not_split_a_group():
+    tr = GroupTracker()
+    for k in range(10):
+        tr.update(["a", "b"], TALK, STILL, 0.4 * k)
+    lab = tr.update(["a", "b"], APART, STILL, 4.0)  # one frame of a bad head pose
+    assert lab[0] == lab[1]
+    assert tr.update(["a", "b"], TALK, STILL, 4.4).tolist() == lab.tolist()
+
+
+def test_leaving_and_joining_take_the_hysteresis_time():
+    prm = TrackingParams()
+    tr = GroupTracker(tracking=prm)
+    tr.update(["a", "b"], TALK, STILL, 0.0)
+    t_leave = prm.tau * math.log(1.0 / prm.leave)
+    times = np.arange(1, 60) * 0.1
+    split = next(t for t in times if len(set(tr.update(["a", "b"], APART, STILL, t))) == 2)
+    assert split == pytest.approx(t_leave, abs=0.11)
+    start = split
+    e_split = math.exp(-split / prm.tau)  # evidence left when the pair split
+    t_join = prm.tau * math.log((1.0 - e_split) / (1.0 - prm.join))
+    joined = next(t for t in start + times
+                  if len(set(tr.update(["a", "b"], TALK, STILL, t))) == 1)
+    assert joined - start == pytest.approx(t_join, abs=0.11)
+
+
+def test_identities_are_stable_and_survive_a_newcomer():
+    tr = GroupTracker()
+    first = tr.update(["a", "b", "c"], np.vstack([TALK, [[8.0, 8.0, 0.0]]]),
+                      np.zeros((3, 2)), 0.0)
+    assert first[0] == first[1] != first[2]
+    # a fourth person appears elsewhere; later frames keep the identities
+    for k in range(1, 6):
+        lab = tr.update(["c", "d", "a", "b"],
+                        np.vstack([[[8.0, 8.0, 0.0], [-5.0, 3.0, 1.0]], TALK]),
+                        np.zeros((4, 2)), float(k))
+        assert lab[2] == lab[3] == first[0] and lab[0] == first[2]
+        assert lab[1] not in (first[0], first[2])
+
+
+def test_people_unseen_for_long_are_forgotten():
+    tr = GroupTracker(tracking=TrackingParams(forget=2.0))
+    tr.update(["a", "b"], TALK, STILL, 0.0)
+    tr.update(["c"], np.array([[9.0, 9.0, 0.0]]), np.zeros((1, 2)), 5.0)
+    # a and b come back after the forget time: treated as new, their detection counts
+    assert tr.update(["a", "b"], APART, STILL, 6.0).tolist()[0] != \
+        tr.update(["a", "b"], APART, STILL, 6.0).tolist()[1]
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"tau": 0.0}, "tau"), ({"join": 0.2, "leave": 0.5}, "leave"),
+    ({"forget": float("inf")}, "forget")])
+def test_bad_tracking_params(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        TrackingParams(**kwargs)
+
+
+def test_bad_updates_raise():
+    tr = GroupTracker()
+    with pytest.raises(ValueError, match="unique"):
+        tr.update(["a", "a"], TALK, STILL, 0.0)
+    with pytest.raises(ValueError, match="ids"):
+        tr.update(["a"], TALK, STILL, 0.0)
+    tr.update(["a", "b"], TALK, STILL, 1.0)
+    with pytest.raises(ValueError, match="backwards"):
+        tr.update(["a", "b"], TALK, STILL, 0.5)
+
+
+def test_tracking_the_street_lowers_flicker_and_keeps_f1():
+    frames, _, _ = read_frames(DATA / "eth_ucy_seq_hotel.csv")
+    frames = frames[:400]
+    times = frame_times(frames)
+    assert times[1] - times[0] == pytest.approx(0.4, rel=0.02)  # 10 frames at 25 Hz
+    truth = [f.groups for f in frames]
+    per_frame = predict_frames(frames, SocialParams(), "auto")
+    tracked = predict_frames(frames, SocialParams(), "tracks", times)
+    assert flicker_per_minute(frames, tracked, times) < \
+        0.5 * flicker_per_minute(frames, per_frame, times)
+    assert score_frames(truth, tracked).micro_f1 >= score_frames(truth, per_frame).micro_f1 - 0.01
