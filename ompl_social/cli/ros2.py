@@ -1,0 +1,58 @@
+"""``ompl-social ros2``: the ROS 2 node (groups, social costmap, plan, goal, cmd_vel).
+
+Needs the ``ros2`` extra (rclpy and the message packages from PyPI). The options below are
+shortcuts for the node's ROS parameters; everything after ``--ros-args`` goes to ROS
+(``-p name:=value``, ``-r from:=to``, ``--params-file``), see docs/ros2.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from ompl_social.errors import OmplSocialError
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "ros2", help="run the ROS 2 node (needs the ros2 extra)",
+        description="Subscribe to people (geometry_msgs/PoseArray), odom (nav_msgs/Odometry) "
+        "and map (nav_msgs/OccupancyGrid); publish social_markers, social_goal, "
+        "social_costmap, social_plan, social_status and, with --drive, cmd_vel, from the "
+        "online cruise policy. Runs until Ctrl-C (or --duration). ROS parameters after "
+        "--ros-args (e.g. --ros-args -p max_speed:=0.3 -r odom:=/robot/odom).")
+    p.add_argument("scenario", nargs="?", default=None,
+                   help="scenario file or built-in name (parameter scenario; default: default)")
+    p.add_argument("--drive", action="store_true", default=None,
+                   help="publish cmd_vel (parameter drive)")
+    p.add_argument("--planner", default=None, help="planner name (parameter planner)")
+    p.add_argument("--iterations", type=int, default=None, metavar="N",
+                   help="stop each plan after N iterations (parameter plan_iterations)")
+    p.add_argument("--mcap", default=None, metavar="RUN.mcap",
+                   help="record inputs and outputs as an MCAP file (parameter mcap)")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="stop after S seconds (default: run until Ctrl-C)")
+    p.add_argument("--ros-args", dest="ros_args", nargs=argparse.REMAINDER, default=[],
+                   help="the rest of the line goes to ROS 2")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.duration is not None and not args.duration > 0:
+        raise OmplSocialError(f"--duration must be > 0, got {args.duration:g}")
+    try:
+        from ompl_social.ros2.node import run_node
+    except ModuleNotFoundError as exc:
+        raise OmplSocialError(f"the ROS 2 node needs the {exc.name} package: pip install "
+                              "'ompl-social[ros2]'") from None
+    params = {name: value for name, value in (
+        ("scenario", args.scenario), ("drive", args.drive), ("planner", args.planner),
+        ("plan_iterations", args.iterations), ("mcap", args.mcap)) if value is not None}
+    if args.scenario is not None:
+        from ompl_social.scene.scenario import load_scenario
+
+        load_scenario(args.scenario)  # a bad file: one line before ROS starts
+    status = run_node(params, args.ros_args, duration=args.duration)
+    print(json.dumps(status), file=sys.stdout)
+    return 0

@@ -1,0 +1,141 @@
+"""Settings of the ROS 2 node, read from its ROS parameters and checked in one place.
+
+Every parameter has a default (:data:`PARAMETERS`); :func:`NodeConfig.from_values` checks the
+values a node was given and raises :class:`Ros2Error` naming the parameter and what it
+accepts, so ``ompl-social ros2`` exits with one line and status 2 on a bad value.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from ompl_social.errors import OmplSocialError
+
+__all__ = ["Ros2Error", "NodeConfig", "PARAMETERS"]
+
+
+class Ros2Error(OmplSocialError, ValueError):
+    """A ROS 2 node setting is out of range, or ROS 2 is not installed."""
+
+
+#: name -> (default, description). Numbers are metres, seconds, m/s, rad/s, Hz.
+PARAMETERS: dict[str, tuple[Any, str]] = {
+    "scenario": ("default", "scenario file or built-in name (map, obstacles, parameters)"),
+    "planner": ("VMDRRTstar", "planner name of ompl_social.planning (case-insensitive)"),
+    "plan_time": (0.1, "time budget per plan, s"),
+    "plan_iterations": (0, "stop each plan after this many iterations (0: time budget)"),
+    "seed": (0, "planner seed"),
+    "map_frame": ("map", "global frame of people, plans, goals and the costmap (REP 105)"),
+    "odom_frame": ("odom", "odometry frame; placed in map_frame by odom_in_map"),
+    "base_frame": ("base_link", "robot body frame (child frame of the odometry)"),
+    "odom_in_map": ([0.0, 0.0, 0.0], "fixed pose x, y, yaw of odom_frame in map_frame"),
+    "people_ids": ("", "comma-separated ids of the PoseArray's poses, in order (default: the "
+                   "scenario's ids when the counts match, else person0, person1, ...)"),
+    "drive": (False, "publish geometry_msgs/Twist on cmd_vel"),
+    "control_rate": (10.0, "cmd_vel rate, Hz"),
+    "publish_rate": (2.0, "markers, costmap and status rate, Hz"),
+    "costmap_resolution": (0.1, "social costmap cell size, m"),
+    "max_speed": (0.5, "forward speed limit, m/s"),
+    "max_yaw_rate": (1.0, "turn-rate limit, rad/s"),
+    "max_accel": (0.5, "forward acceleration limit, m/s^2"),
+    "max_yaw_accel": (3.0, "turn-rate change limit, rad/s^2"),
+    "lookahead": (0.6, "pure-pursuit look-ahead distance, m"),
+    "reach_tolerance": (0.25, "distance at which a sub-goal or OOP counts as reached, m"),
+    "replan_period": (5.0, "re-plan a sub-path not reached after this long, s"),
+    "people_timeout": (1.0, "people older than this stop the base, s"),
+    "odom_timeout": (0.5, "odometry older than this stops the base, s"),
+    "planner_timeout": (2.0, "a planner silent for this long stops the base, s"),
+    "occupied_threshold": (65, "map cells at or above this value are obstacles (0-100)"),
+    "mcap": ("", "record inputs and outputs to this MCAP file ('' : do not)"),
+}
+
+_POSITIVE = ("plan_time", "control_rate", "publish_rate", "costmap_resolution", "max_speed",
+             "max_yaw_rate", "max_accel", "max_yaw_accel", "lookahead", "reach_tolerance",
+             "replan_period", "people_timeout", "odom_timeout", "planner_timeout")
+_NAMES = ("scenario", "planner", "map_frame", "odom_frame", "base_frame")
+
+
+@dataclass(frozen=True)
+class NodeConfig:
+    """The checked parameters (see :data:`PARAMETERS` for their meaning)."""
+
+    scenario: str
+    planner: str
+    plan_time: float
+    plan_iterations: int
+    seed: int
+    map_frame: str
+    odom_frame: str
+    base_frame: str
+    odom_in_map: tuple[float, float, float]
+    people_ids: tuple[str, ...]
+    drive: bool
+    control_rate: float
+    publish_rate: float
+    costmap_resolution: float
+    max_speed: float
+    max_yaw_rate: float
+    max_accel: float
+    max_yaw_accel: float
+    lookahead: float
+    reach_tolerance: float
+    replan_period: float
+    people_timeout: float
+    odom_timeout: float
+    planner_timeout: float
+    occupied_threshold: int
+    mcap: str
+
+    @classmethod
+    def from_values(cls, values: dict[str, Any]) -> NodeConfig:
+        """Check ``values`` (parameter name -> value; missing ones take their default).
+
+        Examples
+        --------
+        >>> NodeConfig.from_values({"drive": True}).control_rate
+        10.0
+        >>> NodeConfig.from_values({"max_speed": -1.0})
+        Traceback (most recent call last):
+        ...
+        ompl_social.ros2.config.Ros2Error: parameter max_speed: expected a positive finite \
+number, got -1.0
+        """
+        unknown = sorted(set(values) - set(PARAMETERS))
+        if unknown:
+            raise Ros2Error(f"unknown parameter {unknown[0]}; known: {', '.join(PARAMETERS)}")
+        v = {k: values.get(k, d) for k, (d, _) in PARAMETERS.items()}
+        for name in _POSITIVE:
+            x = v[name]
+            if isinstance(x, bool) or not isinstance(x, (int, float)) \
+                    or not math.isfinite(x) or x <= 0:
+                raise Ros2Error(f"parameter {name}: expected a positive finite number, got "
+                                f"{x!r}")
+            v[name] = float(x)
+        for name in _NAMES:
+            if not isinstance(v[name], str) or not v[name].strip():
+                raise Ros2Error(f"parameter {name}: expected a non-empty string, got "
+                                f"{v[name]!r}")
+        for name, low, high in (("plan_iterations", 0, 10**9), ("seed", 0, 2**31 - 1),
+                                ("occupied_threshold", 1, 100)):
+            x = v[name]
+            if isinstance(x, bool) or not isinstance(x, int) or not low <= x <= high:
+                raise Ros2Error(f"parameter {name}: expected an integer in [{low}, {high}], "
+                                f"got {x!r}")
+        if not isinstance(v["drive"], bool):
+            raise Ros2Error(f"parameter drive: expected true or false, got {v['drive']!r}")
+        off = v["odom_in_map"]
+        if not isinstance(off, (list, tuple)) or len(off) != 3 or not all(
+                isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c)
+                for c in off):
+            raise Ros2Error(f"parameter odom_in_map: expected 3 finite numbers x, y, yaw, got "
+                            f"{off!r}")
+        v["odom_in_map"] = tuple(float(c) for c in off)
+        if not isinstance(v["people_ids"], str) or not isinstance(v["mcap"], str):
+            raise Ros2Error("parameters people_ids and mcap: expected strings")
+        ids = tuple(s.strip() for s in v["people_ids"].split(",") if s.strip())
+        if len(set(ids)) != len(ids):
+            raise Ros2Error(f"parameter people_ids: ids must be distinct, got {v['people_ids']!r}")
+        v["people_ids"] = ids
+        return cls(**v)

@@ -1,0 +1,229 @@
+"""Record runs as ROS 2 messages in an MCAP file (read by Foxglove and ``ros2 bag``).
+
+:class:`McapRecorder` writes the dictionaries of :mod:`ompl_social.ros2.messages` as CDR
+messages with their ros2msg schemas (the ``ros2`` MCAP profile rosbag2 writes), using the
+``mcap`` and ``mcap-ros2-support`` packages only: neither rclpy nor a ROS distribution is
+needed. The ROS 2 node records through it, and :func:`record_cruise` turns a simulated cruise
+(:func:`ompl_social.cruising.cruise`) into the same topics.
+
+Topics (all in the ``map`` frame, REP 105):
+
+=====================  ===============================  ====================================
+topic                  type                             what
+=====================  ===============================  ====================================
+``/people``            geometry_msgs/msg/PoseArray      people's poses, in scenario order
+``/odom``              nav_msgs/msg/Odometry            the robot's pose
+``/cmd_vel``           geometry_msgs/msg/Twist          forward speed and turn rate commanded
+``/social_markers``    visualization_msgs/msg/MarkerArray  groups, OOPs, gaze spaces
+``/social_goal``       geometry_msgs/msg/PoseStamped    the OOP the robot is heading for
+``/social_plan``       nav_msgs/msg/Path                the sub-path being followed
+``/social_costmap``    nav_msgs/msg/OccupancyGrid       the social cost (see ``costmap``)
+``/social_status``     std_msgs/msg/String              JSON: state, target, visited groups
+=====================  ===============================  ====================================
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import threading
+from collections.abc import Iterator
+from typing import IO, Any
+
+import numpy as np
+
+from ompl_social.errors import OmplSocialError
+from ompl_social.ros2 import messages as m
+from ompl_social.ros2.definitions import schema
+
+__all__ = ["McapRecorder", "McapError", "TOPIC_TYPES", "record_cruise", "read_topics",
+           "read_messages"]
+
+#: ROS 2 type of each recorded topic.
+TOPIC_TYPES = {
+    "/people": "geometry_msgs/msg/PoseArray",
+    "/odom": "nav_msgs/msg/Odometry",
+    "/cmd_vel": "geometry_msgs/msg/Twist",
+    "/social_markers": "visualization_msgs/msg/MarkerArray",
+    "/social_goal": "geometry_msgs/msg/PoseStamped",
+    "/social_plan": "nav_msgs/msg/Path",
+    "/social_costmap": "nav_msgs/msg/OccupancyGrid",
+    "/social_status": "std_msgs/msg/String",
+}
+
+
+class McapError(OmplSocialError):
+    """An MCAP file cannot be written or read (missing package, bad path, bad file)."""
+
+
+def _writer_class() -> Any:
+    try:
+        from mcap_ros2.writer import Writer
+    except ModuleNotFoundError as exc:
+        raise McapError(f"recording MCAP needs the {exc.name} package: pip install "
+                        "'ompl-social[ros2]' (mcap, mcap-ros2-support)") from None
+    return Writer
+
+
+class McapRecorder:
+    """Thread-safe writer of ROS 2 messages (dicts) to one MCAP file.
+
+    Parameters
+    ----------
+    path : str
+        Output file; its directory must exist. Written on :meth:`close`'s summary.
+    """
+
+    def __init__(self, path: str) -> None:
+        writer_cls = _writer_class()
+        d = os.path.dirname(os.path.abspath(path))
+        if not os.path.isdir(d):
+            raise McapError(f"cannot write {path}: {d} is not a directory")
+        try:
+            self._file: IO[bytes] = open(path, "wb")  # closed in close()
+        except OSError as exc:
+            raise McapError(f"cannot write {path}: {exc.strerror}") from None
+        self.path = path
+        self._writer = writer_cls(self._file)
+        self._schemas: dict[str, Any] = {}
+        self._lock = threading.Lock()
+        self.counts: dict[str, int] = {}
+        self.closed = False
+
+    def write(self, topic: str, msg: dict[str, Any], t: float,
+              type_name: str | None = None) -> None:
+        """Write ``msg`` on ``topic`` logged at ``t`` seconds (the run's clock).
+
+        ``type_name`` defaults to the topic's entry of :data:`TOPIC_TYPES`.
+        """
+        name = type_name or TOPIC_TYPES[topic]
+        ns = max(0, int(round(t * 1e9)))
+        with self._lock:
+            if self.closed:
+                return
+            sch = self._schemas.get(name)
+            if sch is None:
+                sch = self._schemas[name] = self._writer.register_msgdef(name, schema(name))
+            seq = self.counts.get(topic, 0)
+            self._writer.write_message(topic, sch, msg, log_time=ns, publish_time=ns,
+                                       sequence=seq)
+            self.counts[topic] = seq + 1
+
+    def close(self) -> None:
+        """Write the summary and close the file (idempotent)."""
+        with self._lock:
+            if self.closed:
+                return
+            self.closed = True
+            self._writer.finish()
+            self._file.close()
+
+    def __enter__(self) -> McapRecorder:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def read_messages(path: str, topics: list[str] | None = None
+                  ) -> Iterator[tuple[str, float, Any]]:
+    """(topic, log time in s, decoded message) of each message of an MCAP file, in time order.
+
+    Decoded messages are objects with the message's fields as attributes.
+    """
+    try:
+        from mcap.reader import make_reader
+        from mcap_ros2.decoder import DecoderFactory
+    except ModuleNotFoundError as exc:
+        raise McapError(f"reading MCAP needs the {exc.name} package: pip install "
+                        "'ompl-social[ros2]'") from None
+    try:
+        with open(path, "rb") as f:
+            reader = make_reader(f, decoder_factories=[DecoderFactory()])
+            for _sch, ch, msg, dec in reader.iter_decoded_messages(topics=topics):
+                yield ch.topic, msg.log_time / 1e9, dec
+    except OSError as exc:
+        raise McapError(f"cannot read {path}: {exc.strerror}") from None
+    except Exception as exc:  # the mcap reader raises many kinds
+        raise McapError(f"{path}: not a readable MCAP file ({type(exc).__name__}: {exc})"
+                        ) from None
+
+
+def read_topics(path: str) -> dict[str, tuple[str, int]]:
+    """Each topic of an MCAP file with its schema name and message count (from the summary)."""
+    try:
+        from mcap.reader import make_reader
+    except ModuleNotFoundError as exc:
+        raise McapError(f"reading MCAP needs the {exc.name} package") from None
+    try:
+        with open(path, "rb") as f:
+            summary = make_reader(f).get_summary()
+    except OSError as exc:
+        raise McapError(f"cannot read {path}: {exc.strerror}") from None
+    except Exception as exc:
+        raise McapError(f"{path}: not a readable MCAP file ({exc})") from None
+    if summary is None or summary.statistics is None:
+        raise McapError(f"{path}: MCAP file without a summary (not closed?)")
+    counts = summary.statistics.channel_message_counts
+    return {ch.topic: (summary.schemas[ch.schema_id].name, counts.get(cid, 0))
+            for cid, ch in summary.channels.items()}
+
+
+def record_cruise(result: Any, path: str, *, frame: str = "map",
+                  rate: float = 10.0) -> dict[str, int]:
+    """Write a simulated cruise (a :class:`~ompl_social.cruising.CruiseResult`) as the
+    node's topics.
+
+    People and robot poses are resampled at ``rate`` Hz from the cruise's trajectory; the
+    commanded twist is the robot's finite-difference velocity; each sub-goal decision
+    publishes the goal; each arrival the status. Markers and costmap are recorded once, from
+    the last perception (``result.final_scene``). Returns the message count per topic.
+    """
+    times = np.asarray(result.times, dtype=float)
+    robot = np.asarray(result.robot, dtype=float)
+    people = np.asarray(result.people, dtype=float)
+    if len(times) == 0:
+        raise McapError("the cruise has no samples to record")
+    step = 1.0 / rate
+    sample = np.arange(times[0], times[-1] + 1e-9, step)
+    idx = np.clip(np.searchsorted(times, sample, side="right") - 1, 0, len(times) - 1)
+    events = _cruise_events(result, frame)
+    with McapRecorder(path) as rec:
+        prev = robot[idx[0]]
+        for t, i in zip(sample, idx, strict=True):
+            cur = robot[i]
+            d = np.hypot(*(cur[:2] - prev[:2]))
+            dth = np.arctan2(np.sin(cur[2] - prev[2]), np.cos(cur[2] - prev[2]))
+            tw = (float(d / step), float(dth / step))
+            rec.write("/people", m.pose_array(people[i], frame, t), t)
+            rec.write("/odom", m.odometry(cur, frame, "base_link", t, tw), t)
+            rec.write("/cmd_vel", m.twist(*tw), t)
+            while events and events[0][0] <= t:
+                et, topic, msg = events.pop(0)
+                rec.write(topic, msg, et)
+            prev = cur
+        for et, topic, msg in events:
+            rec.write(topic, msg, et)
+        scene = getattr(result, "final_scene", None)
+        if scene is not None:
+            t_end = float(sample[-1])
+            rec.write("/social_markers", m.markers(scene, frame, t_end), t_end)
+            rec.write("/social_costmap", m.costmap(scene, frame, t_end), t_end)
+        return dict(rec.counts)
+
+
+def _cruise_events(result: Any, frame: str) -> list[tuple[float, str, dict[str, Any]]]:
+    events: list[tuple[float, str, dict[str, Any]]] = []
+    for sg in result.subgoals:
+        x, y = sg.position
+        events.append((float(sg.time), "/social_goal",
+                       m.pose_stamped(x, y, 0.0, frame, float(sg.time))))
+    visited: list[str] = []
+    for a in result.arrivals:
+        if a.visited:
+            visited.append("+".join(a.group))
+        status = {"state": "driving", "target": "+".join(a.group), "visited": list(visited),
+                  "arrive_rate": round(float(a.arrive_rate), 4)}
+        events.append((float(a.time), "/social_status", {"data": json.dumps(status)}))
+    events.sort(key=lambda e: e[0])
+    return events
