@@ -190,12 +190,15 @@ class Recording:
                     bounds: tuple[float, float, float, float] | None = None) -> Scenario:
         """A snapshot at ``t``: the people present, each moving on with their velocity.
 
-        At scene time 0 the scenario's poses and velocities are the recording's at ``t``
-        (what :func:`~ompl_social.scene.analysis.analyse_scene` perceives).
+        At scene time 0 the scenario's positions and velocities are the recording's at
+        ``t`` (what :func:`~ompl_social.scene.analysis.analyse_scene` perceives); a walker
+        faces along the velocity (as a scenario's walkers do), and anyone slower than
+        :data:`SLOW` stands with the recorded heading.
         """
         ids, poses, vel = self.state(t)
         people = tuple(Person(pid, float(p[0]), float(p[1]), float(p[2]),
-                              velocity=(float(v[0]), float(v[1])))
+                              velocity=(float(v[0]), float(v[1]))
+                              if math.hypot(v[0], v[1]) >= SLOW else None)
                        for pid, p, v in zip(ids, poses, vel, strict=True))
         box = bounds or self.bounds
         rob = robot or Robot(0.5 * (box[0] + box[2]), 0.5 * (box[1] + box[3]))
