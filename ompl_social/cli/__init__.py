@@ -32,6 +32,7 @@ COMMANDS = (
     "table3",
     "crowd",
     "demo",
+    "ros2",
 )
 
 #: Subcommands registered by other subpackages: (module, function name).
