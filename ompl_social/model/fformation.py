@@ -123,96 +123,120 @@ def member_costs(poses: NDArray[np.float64], centre: NDArray[np.float64],
     return out
 
 
-def _blocked(xy: NDArray[np.float64], tree: cKDTree, members: NDArray[np.int64],
-             centre: NDArray[np.float64], r: float) -> bool:
-    """True when someone stands within ``r`` of the segment from a member to ``centre``."""
-    if r <= 0:
-        return False
-    reach = float(np.max(np.hypot(*(xy[members] - centre).T))) + r
-    near = np.asarray(tree.query_ball_point(centre, reach), dtype=np.int64)
-    if len(near) <= 1:
-        return False
+def _blocked(xy: list[tuple[float, float]], near: list[int], members: list[int],
+             centre: tuple[float, float], r: float) -> bool:
+    """True when someone in ``near`` stands within ``r`` of the segment from a member to
+    ``centre`` (scalar arithmetic: groups and neighbourhoods are small)."""
+    cx, cy = centre
     for i in members:
-        a = xy[i]
-        seg = centre - a
-        length2 = float(seg @ seg)
+        ax, ay = xy[i]
+        sx, sy = cx - ax, cy - ay
+        length2 = sx * sx + sy * sy
         if length2 < 1e-12:
             continue
-        others = near[near != i]
-        q = xy[others] - a
-        s = np.clip(q @ seg / length2, 0.0, 1.0)
-        # the member's own disc (s near 0) is not an obstacle
-        d = np.hypot(*(q - s[:, None] * seg).T)
-        if np.any((d < r) & (s * math.sqrt(length2) > r)):
-            return True
+        length = math.sqrt(length2)
+        for j in near:
+            if j == i:
+                continue
+            qx, qy = xy[j][0] - ax, xy[j][1] - ay
+            s = min(max((qx * sx + qy * sy) / length2, 0.0), 1.0)
+            # the member's own disc (the first r of the segment) is not an obstacle
+            if s * length > r and math.hypot(qx - s * sx, qy - s * sy) < r:
+                return True
     return False
 
 
 @dataclass
 class _Group:
     members: list[int]
-    total: NDArray[np.float64]  # sum of the members' votes
+    sx: float  # sum of the members' votes, x
+    sy: float  # and y
     cost: float  # sum of member_costs at the centre (without the group cost)
 
     @property
-    def centre(self) -> NDArray[np.float64]:
-        return self.total / len(self.members)
+    def centre(self) -> tuple[float, float]:
+        n = len(self.members)
+        return self.sx / n, self.sy / n
 
 
 class _Merger:
-    """Agglomerative minimisation of E over a sparse graph of candidate pairs."""
+    """Agglomerative minimisation of E over a sparse graph of candidate pairs.
+
+    The candidate pairs are scored with numpy at once; the merges that follow touch a few
+    people each and use scalar arithmetic.
+    """
 
     def __init__(self, poses: NDArray[np.float64], prm: FFormationParams) -> None:
         self.p = poses
         self.prm = prm
         self.votes = ospace_votes(poses, prm.stride)
         self.tree = cKDTree(poses[:, :2])
+        self.xy: list[tuple[float, float]] = [(float(x), float(y)) for x, y in poses[:, :2]]
+        self.heading: list[float] = poses[:, 2].tolist()
         self.groups: list[_Group | None] = [
-            _Group([i], self.votes[i].copy(), 0.0) for i in range(len(poses))]
+            _Group([i], float(v[0]), float(v[1]), 0.0) for i, v in enumerate(self.votes)]
         self.nbrs: list[set[int]] = [set() for _ in range(len(poses))]
         self.heap: list[tuple[float, int, int, int, int]] = []
         self.size = [1] * len(poses)
+        self.k_r = 1.0 / prm.radius_sd**2
+        self.k_a = 1.0 / prm.angle_sd**2
 
-    def candidate_pairs(self) -> NDArray[np.int64]:
-        """Pairs within ``reach`` whose merge as two lone people lowers E (vectorised)."""
+    def candidate_pairs(self) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+        """Pairs within ``reach`` whose merge as two lone people lowers E, with their merged
+        cost (vectorised)."""
         found = self.tree.query_pairs(self.prm.reach, output_type="ndarray")
         pairs: NDArray[np.int64] = np.asarray(found, dtype=np.int64).reshape(-1, 2)
-        if len(pairs) == 0:
-            return pairs
         centre = 0.5 * (self.votes[pairs[:, 0]] + self.votes[pairs[:, 1]])
         cost = (member_costs(self.p[pairs[:, 0]], centre, self.prm)
                 + member_costs(self.p[pairs[:, 1]], centre, self.prm))
-        kept: NDArray[np.int64] = pairs[cost < self.prm.group_cost]
-        return kept
+        keep = cost < self.prm.group_cost
+        return pairs[keep], cost[keep]
+
+    def cost_at(self, members: list[int], cx: float, cy: float) -> float:
+        total = 0.0
+        d0, two_pi = self.prm.stride, 2.0 * math.pi
+        for i in members:
+            dx, dy = cx - self.xy[i][0], cy - self.xy[i][1]
+            phi = (math.atan2(dy, dx) - self.heading[i] + math.pi) % two_pi - math.pi
+            total += (math.hypot(dx, dy) - d0) ** 2 * self.k_r + phi * phi * self.k_a
+        return total
 
     def merged(self, a: _Group, b: _Group) -> _Group:
         members = a.members + b.members
-        total = a.total + b.total
-        cost = float(np.sum(member_costs(self.p[members], total / len(members), self.prm)))
-        return _Group(members, total, cost)
+        sx, sy = a.sx + b.sx, a.sy + b.sy
+        n = len(members)
+        return _Group(members, sx, sy, self.cost_at(members, sx / n, sy / n))
 
-    def push(self, i: int, j: int) -> None:
+    def push(self, i: int, j: int, cost: float | None = None) -> None:
         gi, gj = self.groups[i], self.groups[j]
         if gi is None or gj is None:
             return
-        m = self.merged(gi, gj)
-        delta = m.cost - gi.cost - gj.cost - self.prm.group_cost
+        c = self.merged(gi, gj).cost if cost is None else cost
+        delta = c - gi.cost - gj.cost - self.prm.group_cost
         if delta < 0:
             heapq.heappush(self.heap, (delta, i, j, self.size[i], self.size[j]))
 
-    def run(self, pairs: NDArray[np.int64]) -> list[_Group | None]:
-        for i, j in pairs.tolist():
+    def visible(self, g: _Group) -> bool:
+        r = self.prm.body_radius
+        if r <= 0:
+            return True
+        cx, cy = g.centre
+        reach = max(math.hypot(cx - self.xy[i][0], cy - self.xy[i][1]) for i in g.members) + r
+        near = self.tree.query_ball_point((cx, cy), reach)
+        return len(near) <= 1 or not _blocked(self.xy, near, g.members, (cx, cy), r)
+
+    def run(self, pairs: NDArray[np.int64], costs: NDArray[np.float64]) -> list[_Group | None]:
+        for (i, j), c in zip(pairs.tolist(), costs.tolist(), strict=True):
             self.nbrs[i].add(j)
             self.nbrs[j].add(i)
-            self.push(i, j)
+            self.push(i, j, c)
         while self.heap:
             _, i, j, si, sj = heapq.heappop(self.heap)
             gi, gj = self.groups[i], self.groups[j]
             if gi is None or gj is None or self.size[i] != si or self.size[j] != sj:
                 continue  # stale: one side has merged since
             m = self.merged(gi, gj)
-            if _blocked(self.p[:, :2], self.tree, np.asarray(m.members), m.centre,
-                        self.prm.body_radius):
+            if not self.visible(m):
                 continue
             self.groups[i], self.groups[j] = m, None
             self.size[i] = len(m.members)
@@ -295,4 +319,4 @@ def detect_fformations(poses: ArrayLike, params: FFormationParams | None = None
     if len(p) == 0:
         return np.zeros(0, dtype=np.int64)
     merger = _Merger(p, prm)
-    return _labels(merger.run(merger.candidate_pairs()), len(p))
+    return _labels(merger.run(*merger.candidate_pairs()), len(p))
