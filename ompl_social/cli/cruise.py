@@ -52,11 +52,14 @@ def options_from_args(args: argparse.Namespace, seed: int | None = None,
         raise OmplSocialError(f"--iterations must be >= 1, got {args.iterations}")
     if args.max_cycles < 1:
         raise OmplSocialError(f"--max-cycles must be >= 1, got {args.max_cycles}")
+    seed = args.seed if seed is None else seed
+    if seed < 0:
+        raise OmplSocialError(f"--seed must be an integer >= 0, got {seed}")
     return CruiseOptions(
         planner=planner or args.planner,
         plan_time=max(args.plan_time, 2.0) if args.iterations else args.plan_time,
         plan_iterations=args.iterations,
-        seed=args.seed if seed is None else seed,
+        seed=seed,
         speed=args.speed, noise_xy=args.noise, noise_heading=args.noise / 2,
         tracker=TrackerConfig(max_speed=args.speed) if args.track else None,
         max_cycles=args.max_cycles, wait_for_robot=not args.no_wait)
@@ -89,65 +92,40 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ompl_social.cli.outputs import Outputs, save_figure, write_text
     from ompl_social.cruising import cruise
     from ompl_social.planning import resolve_planner_name
     from ompl_social.scene.scenario import load_scenario
 
+    outputs = Outputs([args.scenario])
+    json_path = outputs.file("--json", args.json, stdout_ok=True)
+    fig_path = outputs.file("--out", args.out, kind="figure")
+    gif_path = outputs.file("--gif", args.gif, kind="gif")
     sc = load_scenario(args.scenario)
     params = params_for(sc, args.r_rob)
     opts = options_from_args(args, planner=resolve_planner_name(args.planner))
-    for path in (args.out, args.gif):
-        if path and path != "-":
-            _check_writable(path)
     res = cruise(sc, params, opts)
     # with --json - stdout carries only the JSON; the summary and notes go to stderr
-    say = sys.stderr if args.json == "-" else sys.stdout
+    say = sys.stderr if json_path == "-" else sys.stdout
     print(format_summary(res), file=say)
-    if args.json:
-        text = res.to_json(indent=1)
-        if args.json == "-":
-            sys.stdout.write(text + "\n")
-        else:
-            _write(args.json, text)
-            print(f"wrote {args.json}", file=say)
-    if args.out:
-        from ompl_social.viz import scene as plotting
+    if json_path:
+        write_text(json_path, res.to_json(indent=1))
+        if json_path != "-":
+            print(f"wrote {json_path}", file=say)
+    if fig_path:
         from ompl_social.viz.cruise import cruise_figure
 
-        try:
-            plotting.save(cruise_figure(sc, res), args.out)
-        except OSError as exc:
-            raise OmplSocialError(f"cannot write {args.out}: {exc.strerror}") from None
-        print(f"wrote {args.out}", file=say)
-    if args.gif:
+        save_figure(cruise_figure(sc, res), fig_path)
+        print(f"wrote {fig_path}", file=say)
+    if gif_path:
+        from ompl_social.cli.outputs import replacing
         from ompl_social.viz.cruise import cruise_animation
 
-        try:
-            n = cruise_animation(sc, res, args.gif, frame_dt=max(1.0, res.duration / 40))
-        except OSError as exc:
-            raise OmplSocialError(f"cannot write {args.gif}: {exc.strerror}") from None
-        print(f"wrote {args.gif} ({n} frames)", file=say)
+        with replacing(gif_path, suffix=".part.gif") as tmp:
+            n = cruise_animation(sc, res, str(tmp), frame_dt=max(1.0, res.duration / 40))
+        print(f"wrote {gif_path} ({n} frames)", file=say)
     # outputs are written either way; the status tells scripts whether the cruise succeeded
     return 0 if res.success else 1
-
-
-def _check_writable(path: str) -> None:
-    import os
-
-    d = os.path.dirname(os.path.abspath(path))
-    if os.path.exists(d) and not os.path.isdir(d):
-        raise OmplSocialError(f"cannot write {path}: {d} is not a directory")
-
-
-def _write(path: str, text: str) -> None:
-    import os
-
-    try:
-        os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-        with open(path, "w", encoding="utf-8") as f:
-            f.write(text + "\n")
-    except OSError as exc:
-        raise OmplSocialError(f"cannot write {path}: {exc.strerror}") from None
 
 
 def format_summary(res: CruiseResult) -> str:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import os
 
 from ompl_social.errors import OmplSocialError
 
@@ -20,6 +19,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ompl_social.cli.cruise import format_summary
+    from ompl_social.cli.outputs import Outputs, save_figure, write_text
     from ompl_social.cli.show import format_scene
     from ompl_social.cruising import CruiseOptions, cruise
     from ompl_social.scene.analysis import analyse_scene
@@ -27,13 +27,9 @@ def run(args: argparse.Namespace) -> int:
     from ompl_social.viz import scene as plotting
     from ompl_social.viz.cruise import cruise_figure
 
-    out = args.out
-    if os.path.exists(out) and not os.path.isdir(out):
-        raise OmplSocialError(f"--out {out} exists and is not a directory")
-    try:
-        os.makedirs(out, exist_ok=True)
-    except OSError as exc:
-        raise OmplSocialError(f"cannot create {out}: {exc.strerror}") from None
+    if args.seed < 0:
+        raise OmplSocialError(f"--seed must be an integer >= 0, got {args.seed}")
+    out = Outputs().folder("--out", args.out)
     sc = load_scenario("default")
     scene = analyse_scene(sc)
     print(format_scene(scene))
@@ -41,15 +37,10 @@ def run(args: argparse.Namespace) -> int:
     res = cruise(sc, options=CruiseOptions(seed=args.seed))
     print(format_summary(res))
     print()
-    try:
-        plotting.save(plotting.scene_figure(sc, scene.poses, scene.labels, scene.field,
-                                            scene.oops, title=f"{sc.name} at t = 0 s"),
-                      os.path.join(out, "scene.png"))
-        plotting.save(cruise_figure(sc, res), os.path.join(out, "cruise.png"))
-        with open(os.path.join(out, "cruise.json"), "w", encoding="utf-8") as f:
-            f.write(res.to_json(indent=1) + "\n")
-    except OSError as exc:
-        raise OmplSocialError(f"cannot write to {out}: {exc.strerror}") from None
+    save_figure(plotting.scene_figure(sc, scene.poses, scene.labels, scene.field, scene.oops,
+                                      title=f"{sc.name} at t = 0 s"), str(out / "scene.png"))
+    save_figure(cruise_figure(sc, res), str(out / "cruise.png"))
+    write_text(str(out / "cruise.json"), res.to_json(indent=1))
     for name in ("scene.png", "cruise.png", "cruise.json"):
-        print(f"wrote {os.path.join(out, name)}")
+        print(f"wrote {out / name}")
     return 0

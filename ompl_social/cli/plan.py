@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import argparse
-import json
+import sys
 from typing import TYPE_CHECKING
 
 from ompl_social.errors import OmplSocialError
@@ -34,6 +34,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ompl_social.cli.outputs import Outputs, json_text, save_figure, write_text
     from ompl_social.planning import (
         PlanningScene,
         parse_goal,
@@ -43,6 +44,9 @@ def run(args: argparse.Namespace) -> int:
     from ompl_social.scene.analysis import analyse_scene
     from ompl_social.scene.scenario import load_scenario
 
+    outputs = Outputs([args.scenario])
+    json_path = outputs.file("--json", args.json, stdout_ok=True)
+    fig_path = outputs.file("--out", args.out, kind="figure")
     name = resolve_planner_name(args.planner)
     sc = load_scenario(args.scenario)
     an = analyse_scene(sc, t=args.at)
@@ -51,24 +55,19 @@ def run(args: argparse.Namespace) -> int:
         raise OmplSocialError(f"group G{group + 1} has no admissible observation position")
     scene = PlanningScene.from_analysis(an, target=group)
     res = plan_path(scene, sc.robot_pose[:2], point, planner=name, time=args.time,
-                    seed=args.seed, with_tree=bool(args.out))
-    print(format_result(res, sc.name))
-    if args.json:
-        try:
-            with open(args.json, "w") as f:
-                json.dump(res.to_dict(), f, indent=2)
-        except OSError as exc:
-            raise OmplSocialError(f"cannot write {args.json}: {exc.strerror}") from None
-        print(f"wrote {args.json}")
-    if args.out:
-        from ompl_social.viz import scene as plotting
+                    seed=args.seed, with_tree=bool(fig_path))
+    # with --json - stdout carries only the JSON; the summary goes to stderr
+    say = sys.stderr if json_path == "-" else sys.stdout
+    print(format_result(res, sc.name), file=say)
+    if json_path:
+        write_text(json_path, json_text(res.to_dict()))
+        if json_path != "-":
+            print(f"wrote {json_path}", file=say)
+    if fig_path:
         from ompl_social.viz.plan import plan_figure
 
-        try:
-            plotting.save(plan_figure(an, res), args.out)
-        except OSError as exc:
-            raise OmplSocialError(f"cannot write {args.out}: {exc.strerror}") from None
-        print(f"wrote {args.out}")
+        save_figure(plan_figure(an, res), fig_path)
+        print(f"wrote {fig_path}", file=say)
     if name == "BITstar":
         # OMPL's BITstar keeps its graph (and so our Python checker and validator) alive
         # until exit, where nanobind would report "leaked instances" (docs/design.md, "OMPL
@@ -76,7 +75,6 @@ def run(args: argparse.Namespace) -> int:
         # BITstar child does.
         import gc
         import os
-        import sys
 
         del res, scene, an
         gc.collect()

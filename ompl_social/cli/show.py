@@ -7,8 +7,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ompl_social.errors import OmplSocialError
-
 if TYPE_CHECKING:
     from ompl_social.scene.analysis import SceneAnalysis
 
@@ -24,22 +22,22 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ompl_social.cli.outputs import Outputs, save_figure
     from ompl_social.scene.analysis import analyse_scene
     from ompl_social.scene.scenario import load_scenario
 
+    outputs = Outputs([args.scenario])
+    fig_path = outputs.file("--out", args.out, kind="figure")
     sc = load_scenario(args.scenario)
     scene = analyse_scene(sc, t=args.time)
     print(format_scene(scene))
-    if args.out:
+    if fig_path:
         from ompl_social.viz import scene as plotting
 
         fig = plotting.scene_figure(sc, scene.poses, scene.labels, scene.field, scene.oops,
                                     title=f"{sc.name} at t = {args.time:g} s")
-        try:
-            plotting.save(fig, args.out)
-        except OSError as exc:
-            raise OmplSocialError(f"cannot write {args.out}: {exc.strerror}") from None
-        print(f"wrote {args.out}")
+        save_figure(fig, fig_path)
+        print(f"wrote {fig_path}")
     return 0
 
 

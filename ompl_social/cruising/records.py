@@ -5,7 +5,6 @@ vertices; Fig. 9: nearest distance and T_ddm)."""
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from dataclasses import dataclass, field
 from enum import Enum
@@ -15,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ompl_social.cruising.options import CruiseOptions
+from ompl_social.jsonio import dumps
 from ompl_social.scene.analysis import SceneAnalysis
 
 __all__ = ["GroupKey", "NamedEnum", "EndReason", "FailureKind", "Arrival", "SubGoal", "Decision",
@@ -254,4 +254,4 @@ class CruiseResult:
         }
 
     def to_json(self, indent: int | None = None) -> str:
-        return json.dumps(self.to_dict(), indent=indent, allow_nan=False, default=float)
+        return dumps(self.to_dict(), indent=indent)

@@ -1,0 +1,123 @@
+"""Outputs of the commands: all checked before any is written, never an input, written whole,
+a failed write is an error (exit 2, one line), strict JSON."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from ompl_social.cli.outputs import OutputError, Outputs, write_bytes
+from ompl_social.jsonio import dumps
+
+EMPTY = """\
+name: empty
+map: {bounds: [0, 0, 10, 10]}
+robot: {x: 1.0, y: 1.0}
+people: []
+"""
+
+
+def _cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "ompl_social", *args], capture_output=True,
+                          text=True, cwd=cwd, timeout=300)
+
+
+def _one_line_exit_2(p, *needles):
+    assert p.returncode == 2, (p.stdout, p.stderr)
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in p.stderr, p.stderr
+    for n in needles:
+        assert n in lines[0], lines[0]
+    assert "wrote" not in p.stdout
+
+
+def _tree(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*"))
+            if p.is_file()}
+
+
+@pytest.fixture
+def scenario(tmp_path):
+    path = tmp_path / "s.yaml"
+    path.write_text((Path(__file__).parents[1] / "ompl_social/scene/builtin/sta6_dyn0.yaml")
+                    .read_text())
+    return path
+
+
+@pytest.mark.parametrize("cmd", [
+    ["plan", "{s}", "--to", "G1", "--time", "0.05", "--json", "{s}"],
+    ["cruise", "{s}", "--iterations", "50", "--max-cycles", "1", "--json", "{s}"],
+    ["show", "{s}", "--out", "{s}"],
+])
+def test_an_input_is_never_an_output(tmp_path, scenario, cmd):
+    before = _tree(tmp_path)
+    p = _cli(*[c.format(s=scenario) for c in cmd])
+    _one_line_exit_2(p, str(scenario), "input")
+    assert _tree(tmp_path) == before
+
+
+def test_every_output_is_checked_before_any_is_written(tmp_path):
+    p = _cli("cruise", "sta6_dyn0", "--iterations", "50", "--json", str(tmp_path / "k.json"),
+             "--out", str(tmp_path / "f.xyz"))
+    _one_line_exit_2(p, "--out", "xyz", "png")
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("bad", ["folder", "under_file"])
+def test_outputs_that_cannot_be_files_are_refused(tmp_path, bad):
+    (tmp_path / "folder").mkdir()
+    (tmp_path / "plain").write_text("x")
+    target = tmp_path / "folder" if bad == "folder" else tmp_path / "plain" / "p.json"
+    before = _tree(tmp_path)
+    p = _cli("plan", "sta6_dyn0", "--to", "G1", "--time", "0.05", "--json", str(target))
+    _one_line_exit_2(p, "--json", str(target))
+    assert _tree(tmp_path) == before
+
+
+def test_a_failed_write_fails():
+    assert os.path.exists("/dev/full")  # Linux: every write fails with ENOSPC
+    p = _cli("plan", "sta6_dyn0", "--to", "G1", "--time", "0.05", "--json", "/dev/full")
+    _one_line_exit_2(p, "/dev/full")
+
+
+def test_demo_with_a_bad_seed_leaves_no_folder(tmp_path):
+    p = _cli("demo", "--seed", "-1", "--out", str(tmp_path / "out"))
+    _one_line_exit_2(p, "--seed")
+    assert not (tmp_path / "out").exists()
+
+
+def test_json_is_strict_without_people(tmp_path):
+    sc = tmp_path / "empty.yaml"
+    sc.write_text(EMPTY)
+    out = tmp_path / "p.json"
+    p = _cli("plan", str(sc), "--to", "8,8", "--time", "0.05", "--json", str(out))
+    assert p.returncode == 0, p.stderr
+    text = out.read_text()
+    assert "Infinity" not in text and "NaN" not in text
+    assert json.loads(text)["min_person_distance"] is None
+    p = _cli("cruise", str(sc), "--iterations", "50", "--json", "-")
+    assert p.returncode == 0, p.stderr
+    assert json.loads(p.stdout)["summary"]["plans"] == 0
+
+
+def test_write_bytes_replaces_whole_or_not_at_all(tmp_path):
+    target = tmp_path / "a.txt"
+    target.write_text("old")
+    write_bytes(target, b"new")
+    assert target.read_text() == "new"
+    assert [p.name for p in tmp_path.iterdir()] == ["a.txt"]  # no temporary left
+    with pytest.raises(OutputError, match="cannot write"):
+        write_bytes(tmp_path / "a.txt" / "b", b"x")
+    assert target.read_text() == "new"
+
+
+def test_outputs_check_names_the_option(tmp_path):
+    with pytest.raises(OutputError, match="--gif .*expected a .gif"):
+        Outputs().file("--gif", str(tmp_path / "a.png"), kind="gif")
+    assert Outputs().file("--json", "-", stdout_ok=True) == "-"
+    assert dumps({"d": float("inf")}, indent=None) == '{"d": null}'
