@@ -107,3 +107,23 @@ def test_tracking_the_street_lowers_flicker_and_keeps_f1():
     assert flicker_per_minute(frames, tracked, times) < \
         0.5 * flicker_per_minute(frames, per_frame, times)
     assert score_frames(truth, tracked).micro_f1 >= score_frames(truth, per_frame).micro_f1 - 0.01
+
+
+def test_track_window_joins_walkers_abreast_not_crossers():
+    from ompl_social.model.tracks import TrackWindow
+
+    tw = TrackWindow(2.0)
+    pairs = None
+    for k in range(6):
+        t = 0.4 * k
+        poses = np.array([[t, 0.0, 0.0], [t, 0.9, 0.0],             # friends abreast
+                          [3.0 - t, -2.0 + t, 2.36], [3.0 - t, 2.0 - t, -2.36]])  # crossing
+        vel = np.array([[1.0, 0.0], [1.0, 0.0], [-1.0, 1.0], [-1.0, -1.0]])
+        pairs = tw.update(["a", "b", "c", "d"], poses, vel, t)
+    assert pairs.tolist() == [[0, 1]]
+    # frames older than the window are dropped
+    assert len(tw._frames) == 6
+    tw.update(["a"], np.zeros((1, 3)), np.ones((1, 2)), 10.0)
+    assert len(tw._frames) == 1
+    with pytest.raises(ValueError, match="window"):
+        TrackWindow(0.0)

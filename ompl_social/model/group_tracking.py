@@ -40,9 +40,10 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
-from ompl_social.model.fformation import FFormationParams
-from ompl_social.model.grouping import cluster_groups
+from ompl_social.model.fformation import FFormationParams, detect_fformations
+from ompl_social.model.grouping import _as_poses, _as_velocities
 from ompl_social.model.params import SocialParams
+from ompl_social.model.tracks import TrackWindow
 
 __all__ = ["TrackingParams", "GroupTracker"]
 
@@ -56,22 +57,25 @@ class TrackingParams:
     towards a passer-by, which last well under a second.
     ``join`` / ``leave``: hysteresis thresholds on the evidence, 0.7 and 0.3 (symmetric
     around 1/2: joining and leaving take equally long).
+    ``window`` (s): track history over which walkers' coherence is averaged
+    (:class:`~ompl_social.model.tracks.TrackWindow`), 2 s.
     ``forget`` (s): people not seen for longer are dropped with their pairs.
     """
 
     tau: float = 1.5
+    window: float = 2.0
     join: float = 0.7
     leave: float = 0.3
     forget: float = 5.0
 
     def __post_init__(self) -> None:
-        for name in ("tau", "join", "leave", "forget"):
+        for name in ("tau", "window", "join", "leave", "forget"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ValueError(f"TrackingParams.{name} must be a finite number, got {v!r}")
             object.__setattr__(self, name, float(v))
-        if self.tau <= 0 or self.forget <= 0:
-            raise ValueError("TrackingParams.tau and forget must be > 0")
+        if self.tau <= 0 or self.forget <= 0 or self.window <= 0:
+            raise ValueError("TrackingParams.tau, window and forget must be > 0")
         if not 0.0 < self.leave <= self.join < 1.0:
             raise ValueError(f"TrackingParams needs 0 < leave <= join < 1, got leave "
                              f"{self.leave}, join {self.join}")
@@ -120,6 +124,7 @@ class GroupTracker:
         self._group_of: dict[Hashable, int] = {}
         self._next_id = 0
         self._t: float | None = None
+        self._window = TrackWindow(self.tracking.window)
 
     @property
     def time(self) -> float | None:
@@ -154,27 +159,39 @@ class GroupTracker:
             raise ValueError(f"t must be finite, got {t}")
         if self._t is not None and t < self._t:
             raise ValueError(f"time went backwards: {t} after {self._t}")
-        labels = cluster_groups(poses, self.params, velocities=velocities, method="auto",
-                                fformation=self.fformation)
-        if len(labels) != len(ids):
-            raise ValueError(f"{len(ids)} ids for {len(labels)} poses")
+        p = _as_poses(poses)
+        if len(p) != len(ids):
+            raise ValueError(f"{len(ids)} ids for {len(p)} poses")
+        v = np.zeros((len(p), 2)) if velocities is None else _as_velocities(velocities, len(p))
         dt = 0.0 if self._t is None else t - self._t
-        self._integrate(ids, labels, dt)
+        self._integrate(ids, self._together(ids, p, v, t), dt)
         self._t = t
         for pid in ids:
             self._last_seen[pid] = t
         self._forget(t)
         return self._identities(ids)
 
-    def _integrate(self, ids: list[Hashable], labels: NDArray[np.int64], dt: float) -> None:
+    def _together(self, ids: list[Hashable], p: NDArray[np.float64], v: NDArray[np.float64],
+                  t: float) -> set[tuple[Hashable, Hashable]]:
+        """This frame's pairs in one group: standing people in one F-formation, walkers
+        moving together over the track window (no mixed pair, as in method "auto")."""
+        together: set[tuple[Hashable, Hashable]] = set()
+        stand = np.flatnonzero(np.hypot(v[:, 0], v[:, 1]) < self.params.static_speed)
+        if len(stand) > 1:
+            labels = detect_fformations(p[stand], self.fformation)
+            for g in np.unique(labels):
+                members = [ids[k] for k in stand[labels == g]]
+                for a in range(len(members)):
+                    for b in range(a + 1, len(members)):
+                        together.add(_key(members[a], members[b]))
+        for i, j in self._window.update(ids, p, v, t, self.params).tolist():
+            together.add(_key(ids[i], ids[j]))
+        return together
+
+    def _integrate(self, ids: list[Hashable], together: set[tuple[Hashable, Hashable]],
+                   dt: float) -> None:
         gain = 1.0 - math.exp(-dt / self.tracking.tau)
         index = {pid: k for k, pid in enumerate(ids)}
-        together: set[tuple[Hashable, Hashable]] = set()
-        for g in np.unique(labels):
-            members = [ids[k] for k in np.flatnonzero(labels == g)]
-            for a in range(len(members)):
-                for b in range(a + 1, len(members)):
-                    together.add(_key(members[a], members[b]))
         for key in together | {k for k in self._evidence if k[0] in index and k[1] in index}:
             x = 1.0 if key in together else 0.0
             if key not in self._evidence:
