@@ -94,9 +94,11 @@ class Outputs:
     def _check_parent(option: str, target: Path) -> None:
         anchor = _nearest_existing(target.parent)
         if not anchor.is_dir():
-            raise OutputError(f"{option} {target}: {anchor} is not a folder")
+            raise OutputError(f"{option} {target}: cannot write under {anchor}: it is not a "
+                              "folder")
         if not os.access(anchor, os.W_OK | os.X_OK):
-            raise OutputError(f"{option} {target}: folder {anchor} is not writable")
+            raise OutputError(f"{option} {target}: cannot write in {anchor}: the folder is not "
+                              "writable")
 
     @staticmethod
     def _check_format(option: str, target: Path, kind: str) -> None:

@@ -20,6 +20,8 @@ ompl_social.errors.ScenarioError: lab.yaml: robot.radius: expected a number > 0,
 from __future__ import annotations
 
 import math
+import re
+import reprlib
 from pathlib import Path
 from typing import Any
 
@@ -28,7 +30,7 @@ import yaml
 from ompl_social.errors import ScenarioError
 
 __all__ = ["Ctx", "read_yaml", "line_of", "as_mapping", "as_list", "as_number", "as_angle",
-           "as_pair"]
+           "as_pair", "quote", "MAX_EXPANDED"]
 
 
 class _Map(dict[Any, Any]):
@@ -45,8 +47,43 @@ class _Seq(list[Any]):
     lines: list[int]
 
 
+#: Most values a document may expand to through anchors and aliases (a "billion laughs"
+#: document expands exponentially); a scenario has a few thousand.
+MAX_EXPANDED = 1_000_000
+
+_QUOTE = reprlib.Repr()
+_QUOTE.maxstring = _QUOTE.maxother = _QUOTE.maxlong = 60
+_QUOTE.maxlist = _QUOTE.maxdict = 6
+_QUOTE.maxlevel = 3
+
+
+def quote(value: Any) -> str:
+    """A short ``repr`` of ``value`` for messages (never the whole of a huge value).
+
+    Examples
+    --------
+    >>> quote(10 ** 400)[:12], len(quote(10 ** 400)) <= 60
+    ('1000000000000', True)
+    """
+    return _QUOTE.repr(value)
+
+
 class _LineLoader(yaml.SafeLoader):  # type: ignore[misc]  # PyYAML ships no type stubs
-    """``yaml.SafeLoader`` building :class:`_Map` and :class:`_Seq` for mappings and lists."""
+    """``yaml.SafeLoader`` building :class:`_Map` and :class:`_Seq` for mappings and lists,
+    and refusing documents that expand to more than :data:`MAX_EXPANDED` values."""
+
+    def __init__(self, stream: str) -> None:
+        super().__init__(stream)
+        self.expanded: dict[int, int] = {}
+
+
+def _expanded(loader: _LineLoader, node: Any, children: list[Any]) -> None:
+    """Record how many values ``node`` expands to; refuse an alias bomb."""
+    n = 1 + sum(loader.expanded.get(id(c), 1) for c in children)
+    if n > MAX_EXPANDED:
+        raise ScenarioError(f"the document expands to more than {MAX_EXPANDED} values "
+                            "through anchors and aliases", line=node.start_mark.line + 1)
+    loader.expanded[id(node)] = n
 
 
 def _construct_map(loader: _LineLoader, node: yaml.MappingNode) -> _Map:
@@ -55,12 +92,16 @@ def _construct_map(loader: _LineLoader, node: yaml.MappingNode) -> _Map:
     out.lines = {}
     for knode, vnode in node.value:
         key = loader.construct_object(knode, deep=True)
+        if isinstance(key, (list, dict)):
+            raise ScenarioError(f"a mapping key must be a name, got {_kind(key)}",
+                                line=knode.start_mark.line + 1)
         if key in out:
             raise ScenarioError(
                 f"duplicate key {key!r}", line=knode.start_mark.line + 1, field=str(key)
             )
         out[key] = loader.construct_object(vnode, deep=True)
         out.lines[key] = knode.start_mark.line + 1
+    _expanded(loader, node, [v for pair in node.value for v in pair])
     return out
 
 
@@ -68,6 +109,7 @@ def _construct_seq(loader: _LineLoader, node: yaml.SequenceNode) -> _Seq:
     out = _Seq(loader.construct_object(v, deep=True) for v in node.value)
     out.line = node.start_mark.line + 1
     out.lines = [v.start_mark.line + 1 for v in node.value]
+    _expanded(loader, node, list(node.value))
     return out
 
 
@@ -81,6 +123,10 @@ def read_yaml(path: Path) -> Any:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise ScenarioError("file not found", source=str(path)) from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"not UTF-8 text (byte {exc.start})", source=str(path)) from None
+    except IsADirectoryError:
+        raise ScenarioError("is a folder, not a YAML file", source=str(path)) from None
     except OSError as exc:
         raise ScenarioError(f"cannot read file ({exc.strerror})", source=str(path)) from None
     try:
@@ -124,7 +170,7 @@ def _kind(value: Any) -> str:
         return "a list"
     if value is None:
         return "nothing"
-    return repr(value)
+    return quote(value)
 
 
 def as_mapping(ctx: Ctx, value: Any, path: str, line: int | None,
@@ -152,20 +198,28 @@ def as_list(ctx: Ctx, container: Any, key: Any, path: str) -> list[Any]:
     return value
 
 
+_FLOAT = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
+
+
 def as_number(ctx: Ctx, container: Any, key: Any, path: str, *, positive: bool = False,
               nonneg: bool = False) -> float:
     """``container[key]`` as a finite float (> 0 with ``positive``, >= 0 with ``nonneg``)."""
     value = container[key]
     line = line_of(container, key)
+    if isinstance(value, str) and _FLOAT.match(value.strip()):
+        value = float(value)  # YAML 1.1 reads 1e-1 (no dot) as a string
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ctx.fail(f"expected a number, got {value!r}", path, line)
-    v = float(value)
+        raise ctx.fail(f"expected a number, got {_kind(value)}", path, line)
+    try:
+        v = float(value)
+    except OverflowError:
+        v = math.inf
     if not math.isfinite(v):
-        raise ctx.fail(f"expected a finite number, got {value!r}", path, line)
+        raise ctx.fail(f"expected a finite number, got {quote(value)}", path, line)
     if positive and v <= 0:
-        raise ctx.fail(f"expected a number > 0, got {value!r}", path, line)
+        raise ctx.fail(f"expected a number > 0, got {quote(value)}", path, line)
     if nonneg and v < 0:
-        raise ctx.fail(f"expected a number >= 0, got {value!r}", path, line)
+        raise ctx.fail(f"expected a number >= 0, got {quote(value)}", path, line)
     return v
 
 
@@ -179,6 +233,6 @@ def as_pair(ctx: Ctx, container: Any, key: Any, path: str) -> tuple[float, float
     """``container[key]`` as a list [x, y] of two numbers."""
     value = container[key]
     if not isinstance(value, list) or len(value) != 2:
-        raise ctx.fail(f"expected a list [x, y] of two numbers, got {value!r}", path,
+        raise ctx.fail(f"expected a list [x, y] of two numbers, got {_kind(value)}", path,
                        line_of(container, key))
     return (as_number(ctx, value, 0, f"{path}[0]"), as_number(ctx, value, 1, f"{path}[1]"))
