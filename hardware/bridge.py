@@ -10,6 +10,11 @@ Three threads with one job each:
 * the **commander** sends mode and arming commands (which wait for ACKs) so that the
   setpoint stream never pauses, as PX4's OFFBOARD switch requires.
 
+The vehicle is supervised (:mod:`~ompl_social.hardware.supervision`): the bridge drives
+only once the heartbeat reports the mode it asked for and arming; a later mode or arming
+change it did not command latches a stop that only a restart clears, and a stop ends in
+HOLD confirmed by the heartbeat (``BridgeStatus.hold`` says when it was not).
+
 The planner is a :class:`~ompl_social.hardware.navigation.Navigator` (by default
 :class:`~ompl_social.hardware.navigation.CruisePlanner`: the online cruise, the same policy
 as the simulated cruise); its answers are :class:`~ompl_social.cruising.policy.Command`.
@@ -28,9 +33,9 @@ from typing import cast
 from ompl_social.cruising.policy import CommandKind
 from ompl_social.hardware.errors import BridgeError
 from ompl_social.hardware.mavlink_link import (
-    PX4_HOLD,
     PX4_OFFBOARD,
     ROVER_MODES,
+    CommandResult,
     MavlinkLink,
     mavlink,
 )
@@ -42,6 +47,11 @@ from ompl_social.hardware.navigation import (
 )
 from ompl_social.hardware.poses import PoseSample, PoseSnapshot, PoseSource
 from ompl_social.hardware.safety import EStop, SafetyConfig
+from ompl_social.hardware.supervision import (
+    HoldRequester,
+    VehicleSupervisor,
+    check_vehicle_type,
+)
 from ompl_social.hardware.tracker import (
     STOP,
     Geofence,
@@ -89,6 +99,21 @@ class BridgeConfig:
         End the run (HOLD) when the planner answers None.
     command_timeout : float
         Seconds to wait for each COMMAND_ACK (three retries).
+    vehicle_types : tuple of int or None
+        MAV_TYPEs the bridge drives (default: MAV_TYPE_GROUND_ROVER only); None accepts
+        any (an explicit override; ArduPilot vehicles must still run the Rover firmware).
+    hold_timeout : float
+        Seconds the shutdown keeps requesting HOLD until the heartbeat reports it.
+    px4_setpoints : {"velocity", "body"}
+        PX4 only: ``velocity`` sends the world velocity vector (LOCAL_NED, type_mask 3527),
+        which PX4's differential and Ackermann rovers follow (their heading follows the
+        velocity direction; yaw and yaw rate are ignored); ``body`` sends BODY_NED forward
+        speed and yaw rate (type_mask 1511), which only a vehicle that honours yaw rate
+        follows.
+    ekf_origin : tuple of float or None
+        (lat, lon, alt) sent as SET_GPS_GLOBAL_ORIGIN before GUIDED (ArduPilot without GPS).
+    estop_disarm : bool
+        On an e-stop, disarm once the base is stopped (after ``hold_after``).
     """
 
     rate_hz: float = 10.0
@@ -101,19 +126,31 @@ class BridgeConfig:
     px4_prestream: float = 1.5
     exit_when_done: bool = True
     command_timeout: float = 1.0
+    vehicle_types: tuple[int, ...] | None = (mavlink.MAV_TYPE_GROUND_ROVER,)
+    hold_timeout: float = 5.0
+    px4_setpoints: str = "velocity"
+    ekf_origin: tuple[float, float, float] | None = None
+    estop_disarm: bool = False
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.rate_hz) and 2.0 < self.rate_hz <= 100.0):
             raise BridgeError(f"bridge rate {self.rate_hz!r} Hz: expected 2 < rate <= 100")
         if self.autopilot not in ("auto", "ardupilot", "px4"):
             raise BridgeError(f"autopilot {self.autopilot!r}: expected auto, ardupilot or px4")
-        for name in ("connect_timeout", "pose_timeout", "command_timeout"):
+        for name in ("connect_timeout", "pose_timeout", "command_timeout", "hold_timeout"):
             if not getattr(self, name) > 0:
                 raise BridgeError(f"{name} must be positive")
         if self.forward_pose not in (None, "vision", "odometry"):
             raise BridgeError(f"forward_pose {self.forward_pose!r}: expected vision or odometry")
         if not self.px4_prestream > 1.0:
             raise BridgeError("px4_prestream must exceed 1 s (PX4 rejects OFFBOARD otherwise)")
+        if self.px4_setpoints not in ("velocity", "body"):
+            raise BridgeError(f"px4_setpoints {self.px4_setpoints!r}: expected velocity or "
+                              "body")
+        o = self.ekf_origin
+        if o is not None and not (len(o) == 3 and all(math.isfinite(v) for v in o)
+                                  and -90 <= o[0] <= 90 and -180 <= o[1] <= 180):
+            raise BridgeError(f"ekf_origin {o!r}: expected LAT,LON,ALT (degrees, degrees, m)")
 
 
 @dataclass(frozen=True)
@@ -132,6 +169,9 @@ class BridgeStatus:
     rejected: dict[str, int] = field(default_factory=dict)
     fence_stops: int = 0
     armed: bool | None = None
+    people: int = 0
+    people_expired: int = 0
+    hold: str | None = None
 
 
 def format_status(s: BridgeStatus) -> str:
@@ -143,10 +183,11 @@ def format_status(s: BridgeStatus) -> str:
         return "  -  " if not math.isfinite(a) else f"{a:4.1f}s"
 
     reason = f" [{s.reason}]" if s.reason else ""
+    expired = f" ({s.people_expired} expired)" if s.people_expired else ""
     return (f"{s.state:8s}{reason} pose {pose} v {s.setpoint.forward:4.2f} "
             f"w {s.setpoint.yaw_rate:+5.2f} | vehicle {age(s.vehicle_age)} mocap "
-            f"{age(s.mocap_age)} planner {age(s.planner_age)} | poses {s.accepted} "
-            f"rejected {rej} fence {s.fence_stops}")
+            f"{age(s.mocap_age)} planner {age(s.planner_age)} | people {s.people}{expired} "
+            f"| poses {s.accepted} rejected {rej} fence {s.fence_stops}")
 
 
 class Bridge:
@@ -203,7 +244,14 @@ class Bridge:
         self._commander: threading.Thread | None = None
         self._command_error: str | None = None
         self._engaged = threading.Event()
-        self._hold_sent = False
+        self._engaged_at: float | None = None
+        self.supervisor: VehicleSupervisor | None = None
+        self.holder: HoldRequester | None = None
+        self.takeover: str | None = None
+        self._disarm_sent = False
+        self._stop_reason: str | None = None
+        self._people_expired = 0
+        self._n_people = 0
         self._stream_started: float | None = None
         self._worker: PlannerWorker | None = None
         self._t_engage = time.monotonic()
@@ -237,6 +285,30 @@ class Bridge:
         raise BridgeError(f"vehicle autopilot type {ap} is neither ArduPilot (3) nor PX4 (12):"
                           " pass --autopilot ardupilot|px4")
 
+    def _wait_streaming(self, seconds: float) -> bool:
+        """Wait until setpoints (and forwarded poses) have streamed ``seconds``; False if the
+        run stops meanwhile."""
+        while (self._stream_started is None
+               or time.monotonic() - self._stream_started < seconds):
+            if self._stop_requested.wait(0.05) or self.state == "stopped":
+                return False
+        return True
+
+    def _refusal(self, what: str, res: CommandResult, since: float) -> str:
+        """One line: what the vehicle refused, its MAV_RESULT and what it said (STATUSTEXT)."""
+        assert self.link is not None
+        outcome = ("no COMMAND_ACK" if res.result is None else
+                   f"{mavlink.enums['MAV_RESULT'][res.result].name}")
+        msg = f"vehicle refused {what}: {outcome} after {res.attempts} attempt(s)"
+        said = self.link.recent_statustext(since)
+        if said:
+            msg += "; vehicle says: " + "; ".join(dict.fromkeys(said))
+        if self.autopilot == "ardupilot" and any("position" in t.lower() or "origin" in
+                                                 t.lower() for t in said):
+            msg += (" (indoors without GPS: give --ekf-origin LAT,LON,ALT and --forward-pose,"
+                    " and set the EKF to use external navigation)")
+        return msg
+
     def _command_sequence(self) -> None:
         """Commander thread: mode change and arming, while the loop keeps streaming."""
         assert self.link is not None
@@ -244,47 +316,43 @@ class Bridge:
         try:
             if self.autopilot == "px4":
                 # PX4 accepts OFFBOARD only after > 1 s of setpoints at > 2 Hz.
-                while (self._stream_started is None or time.monotonic() - self._stream_started
-                       < self.config.px4_prestream):
-                    if self._stop_requested.wait(0.05) or self.state == "stopped":
-                        return
+                if not self._wait_streaming(self.config.px4_prestream):
+                    return
+                since = time.monotonic()
                 res = self.link.set_mode(*PX4_OFFBOARD, **kw)
                 what = "OFFBOARD mode"
             else:
+                if self.config.ekf_origin is not None:
+                    for _ in range(3):
+                        self.link.set_gps_origin(*self.config.ekf_origin)
+                if self.config.forward_pose and not self._wait_streaming(0.5):
+                    return  # the EKF needs external navigation before GUIDED
+                since = time.monotonic()
                 res = self.link.set_mode(ROVER_MODES["GUIDED"], **kw)
                 what = "GUIDED mode"
             if res.accepted and self.config.arm:
                 if self.state == "stopped":
                     return
+                since = time.monotonic()
                 res, what = self.link.arm(True, **kw), "arming"
             if not res.accepted:
-                outcome = ("no COMMAND_ACK" if res.result is None else
-                           f"{mavlink.enums['MAV_RESULT'][res.result].name}")
-                self._command_error = f"vehicle refused {what}: {outcome} after " \
-                                      f"{res.attempts} attempt(s)"
+                time.sleep(0.2)  # STATUSTEXT reasons may trail the ACK
+                self._command_error = self._refusal(what, res, since - 0.5)
                 return
+            self._engaged_at = time.monotonic()
             self._engaged.set()
         except BridgeError as exc:
             self._command_error = str(exc)
 
-    def _request_hold(self, blocking: bool = False) -> None:
-        if self.link is None or self._hold_sent:
+    def _request_hold(self) -> None:
+        """Start requesting HOLD (retried until the heartbeat reports it), unless the vehicle
+        was taken over: then it is the operator's."""
+        if self.link is None or self.takeover is not None:
             return
-        self._hold_sent = True
-        link = self.link
-        mode = PX4_HOLD if self.autopilot == "px4" else (ROVER_MODES["HOLD"], 0)
-
-        def hold() -> None:
-            try:
-                res = link.set_mode(*mode, timeout=0.5, retries=2)
-                log.info("HOLD requested: %s", "accepted" if res.accepted else res.result)
-            except BridgeError as exc:
-                log.warning("HOLD not sent: %s", exc)
-
-        if blocking:
-            hold()
-        else:
-            threading.Thread(target=hold, name="hold", daemon=True).start()
+        if self.holder is None:
+            assert self.autopilot is not None
+            self.holder = HoldRequester(self.link, self.autopilot)
+        self.holder.start()
 
     # loop -------------------------------------------------------------------------------
     def _fault(self, now: float, snap: PoseSnapshot, worker: PlannerWorker) -> str | None:
@@ -304,21 +372,51 @@ class Bridge:
             return self._command_error
         return None
 
+    def _supervise(self, now: float) -> str | None:
+        """Drive only in the confirmed mode; a mode / arming change not commanded is a
+        takeover (latched, no HOLD: the vehicle is the operator's)."""
+        sup = self.supervisor
+        if sup is None:
+            return None
+        if self.state == "starting" and self._engaged.is_set():
+            if sup.engaged_at is None:
+                sup.engaged(self._engaged_at or now)
+            ok, fault = sup.confirm(now)
+            if ok:
+                self.state = "driving"
+            return None if fault is None else str(fault)
+        if self.state == "driving":
+            taken = sup.takeover()
+            if taken is not None:
+                self.takeover = str(taken)
+                return self.takeover
+        return None
+
     def _enter_stop(self, reason: str, now: float) -> None:
         if self.state != "stopped":
             log.warning("stopping the base: %s", reason)
             self.state, self.reason, self.stopped_at = "stopped", reason, now
 
-    def _send(self, sp: Setpoint) -> None:
-        if self.link is None:
+    def _send(self, sp: Setpoint, heading: float | None = None) -> None:
+        """Send ``sp``: BODY_NED speed and yaw rate, or for a PX4 rover the world velocity
+        vector pointing where the turn is heading (``heading``: the robot's, world ENU)."""
+        link = self.link
+        if link is None:
             return
         try:
-            self.link.send_velocity(sp.forward, sp.yaw_rate)
+            if self.autopilot == "px4" and self.config.px4_setpoints == "velocity":
+                east, north = px4_velocity(sp, heading, self.tracker.heading_gain)
+                link.send_velocity_ned(north, east)
+            else:
+                link.send_velocity(sp.forward, sp.yaw_rate)
         except ValueError:  # non-finite: never on the wire
-            self.link.send_velocity(0.0, 0.0)
+            link.send_velocity(0.0, 0.0)
 
-    def request_stop(self) -> None:
-        """Ask :meth:`run` to stop the base and return (thread-safe)."""
+    def request_stop(self, reason: str | None = None) -> None:
+        """Ask :meth:`run` to stop the base and return (thread-safe); ``reason`` is recorded
+        as the way the run ended (e.g. "terminated (SIGTERM)")."""
+        if reason is not None and self._stop_reason is None:
+            self._stop_reason = reason
         self._stop_requested.set()
 
     @property
@@ -335,26 +433,36 @@ class Bridge:
         self._interrupt_requested.set()
         self._stop_requested.set()
 
+    def _connect(self) -> None:
+        """Wait for the vehicle, decide the autopilot, refuse a vehicle not to be driven."""
+        cfg = self.config
+        if self.link is None:
+            return
+        vehicle = self.link.wait_vehicle(cfg.connect_timeout)
+        self.autopilot = self._detect_autopilot()
+        check_vehicle_type(vehicle, self.autopilot, cfg.vehicle_types)
+        self.supervisor = VehicleSupervisor(self.link, self.autopilot, expect_armed=cfg.arm)
+
     def run(self, duration: float | None = None) -> BridgeStatus:
         """Engage the vehicle and run the loop until done, stopped, or ``duration`` s.
 
-        The base is left stopped (zero velocity, then HOLD) whatever ends the run,
-        including Ctrl-C.
+        The base is left stopped (zero velocity, then HOLD confirmed by the heartbeat)
+        whatever ends the run, including Ctrl-C, unless the vehicle was taken over.
 
         Returns
         -------
         BridgeStatus
-            The last status (``state`` and ``reason`` say how the run ended).
+            The last status: ``state`` and ``reason`` say how the run ended (a refused mode
+            or arming is state "stopped" with the vehicle's reasons), ``hold`` whether HOLD
+            was confirmed.
 
         Raises
         ------
         BridgeError
-            No vehicle, no robot pose, or the vehicle refused the mode or arming.
+            No vehicle, a vehicle that is not a ground rover, or no robot pose.
         """
         cfg = self.config
-        if self.link is not None:
-            self.link.wait_vehicle(cfg.connect_timeout)
-            self.autopilot = self._detect_autopilot()
+        self._connect()
         self._wait_for_pose()
         worker = self._worker = PlannerWorker(self.planner)
         self._t_engage = time.monotonic()
@@ -369,16 +477,19 @@ class Bridge:
         next_tick = time.monotonic()
         last_tick = next_tick - period
         interrupted = False
-        error: str | None = None
         try:
             while not self._stop_requested.is_set():
                 now = time.monotonic()
                 if t_end is not None and now >= t_end:
                     break
-                self._tick(now, now - last_tick, worker)
+                try:
+                    self._tick(now, now - last_tick, worker)
+                except Exception as exc:  # never "run ended" for a crash of the loop
+                    log.exception("setpoint loop failed")
+                    self._enter_stop(f"bridge error: {type(exc).__name__}: {exc}", now)
+                    break
                 last_tick = now
                 if self.state == "done" or (self.state == "stopped" and self._command_error):
-                    error = self._command_error
                     break
                 next_tick += period
                 delay = next_tick - time.monotonic()
@@ -391,10 +502,15 @@ class Bridge:
         finally:
             interrupted = interrupted or self._interrupt_requested.is_set()
             self._shutdown(interrupted, worker)
-        if error:
-            raise BridgeError(error)
         assert self.status is not None
         return self.status
+
+    def _people(self, snap: PoseSnapshot, now: float) -> dict[str, tuple[float, float, float]]:
+        """People seen within ``people_timeout``; older ones are dropped (and counted)."""
+        fresh = {name: (p.x, p.y, p.heading) for name, p in snap.people.items()
+                 if now - p.received <= self.safety.people_timeout}
+        self._n_people, self._people_expired = len(fresh), len(snap.people) - len(fresh)
+        return fresh
 
     def _tick(self, now: float, dt: float, worker: PlannerWorker) -> None:
         link = self.link
@@ -404,28 +520,47 @@ class Bridge:
         robot = snap.robot
         fresh = snap.robot_age(now) <= self.safety.mocap_timeout
         if robot is not None and fresh:
-            worker.submit(robot, {name: (p.x, p.y, p.heading)
-                                  for name, p in snap.people.items()})
-        fault = self._fault(now, snap, worker)
-        if fault is None and dt > self.safety.loop_timeout:
-            fault = f"setpoint loop stalled for {dt:.1f} s"
+            worker.submit(robot, self._people(snap, now))
+        # the loop's own watchdog first: after a freeze every input looks stale too
+        fault = f"setpoint loop stalled for {dt:.1f} s" if dt > self.safety.loop_timeout \
+            else self._fault(now, snap, worker)
+        if fault is None:
+            fault = self._supervise(now)
         if fault is not None:
             self._enter_stop(fault, now)
-        if self.state == "starting" and self._engaged.is_set():
-            self.state = "driving"
+        if self.supervisor is None and self.state == "starting" and self._engaged.is_set():
+            self.state = "driving"  # dry run: nothing to confirm
         sp = self._setpoint(worker, robot, dt) if self.state == "driving" and robot is not None \
             else self.shaper.stop()
         if self.state == "stopped" and now - (self.stopped_at or now) >= self.safety.hold_after:
             self._request_hold()
+            if self.config.estop_disarm and self.estop.tripped and not self._disarm_sent:
+                self._disarm()
         if self._stream_started is None:
             self._stream_started = now
-        self._send(sp)
+        self._send(sp, None if robot is None else robot.heading)
         if link is not None and self.config.forward_pose and robot is not None and fresh:
             if self.config.forward_pose == "odometry":
                 link.send_odometry(robot.x, robot.y, robot.heading)
             else:
                 link.send_vision_pose(robot.x, robot.y, robot.heading)
         self._publish(now, snap, sp, worker)
+
+    def _disarm(self) -> None:
+        """E-stop with ``estop_disarm``: disarm (in a thread: the ACK wait must not block)."""
+        link = self.link
+        self._disarm_sent = True
+        if link is None:
+            return
+
+        def disarm() -> None:
+            try:
+                res = link.arm(False, timeout=0.5, retries=3)
+                log.warning("e-stop: disarm %s", "accepted" if res.accepted else res.result)
+            except BridgeError as exc:
+                log.warning("e-stop: disarm not sent: %s", exc)
+
+        threading.Thread(target=disarm, name="disarm", daemon=True).start()
 
     def _setpoint(self, worker: PlannerWorker, robot: PoseSample, dt: float) -> Setpoint:
         """This tick's setpoint for the newest command: track, fence, or stop when done."""
@@ -460,17 +595,32 @@ class Bridge:
             vehicle_age=link.vehicle_age() if link is not None else math.nan,
             mocap_age=snap.robot_age(now), planner_age=now - since, accepted=snap.accepted,
             rejected=snap.rejected, fence_stops=self.fence_stops,
-            armed=None if v is None else v.armed)
+            armed=None if v is None else v.armed, people=self._n_people,
+            people_expired=self._people_expired,
+            hold=None if self.holder is None else self.holder.outcome)
         if self.on_status is not None:
             self.on_status(self.status)
 
+    def _hold_outcome(self) -> str | None:
+        """Request HOLD until confirmed or ``hold_timeout``; the outcome (None: no link)."""
+        if self.link is None:
+            return None
+        if self.takeover is not None:
+            return "HOLD not requested: the vehicle was taken over"
+        self._request_hold()
+        assert self.holder is not None
+        return str(self.holder.finish(self.config.hold_timeout))
+
     def _shutdown(self, interrupted: bool, worker: PlannerWorker) -> None:
-        """Leave the base stopped: zero setpoints for ``hold_after``, then HOLD."""
+        """Leave the base stopped: zero setpoints for ``hold_after``, then a confirmed HOLD."""
         if interrupted:
             self._enter_stop("interrupted", time.monotonic())
+        elif self._stop_reason is not None:
+            self._enter_stop(self._stop_reason, time.monotonic())
         elif self.state in ("starting", "driving"):
             self._enter_stop("run ended", time.monotonic())
         worker.close()
+        hold = None
         if self.link is not None:
             t_end = time.monotonic() + self.safety.hold_after
             while True:
@@ -479,10 +629,51 @@ class Bridge:
                 if time.monotonic() >= t_end:
                     break
                 time.sleep(1.0 / self.config.rate_hz)
-            self._request_hold(blocking=True)
+            stream = threading.Event()
+
+            def keep_streaming() -> None:  # zero setpoints and heartbeats while HOLD waits
+                link = self.link
+                assert link is not None
+                while not stream.wait(1.0 / self.config.rate_hz):
+                    link.heartbeat_if_due()
+                    self._send(STOP)
+
+            th = threading.Thread(target=keep_streaming, name="stop-stream", daemon=True)
+            th.start()
+            try:
+                hold = self._hold_outcome()
+            finally:
+                stream.set()
+                th.join(1.0)
             self._send(STOP)
             if self.link.tlog is not None:
                 self.link.tlog.flush()
         if self.status is not None:
             self.status = BridgeStatus(**{**self.status.__dict__, "state": self.state,
-                                          "reason": self.reason, "setpoint": STOP})
+                                          "reason": self.reason, "setpoint": STOP,
+                                          "hold": hold})
+
+
+def px4_velocity(sp: Setpoint, heading: float | None, heading_gain: float,
+                 creep: float = 0.02) -> tuple[float, float]:
+    """The world velocity vector (east, north) a PX4 rover follows for ``sp``.
+
+    PX4's differential and Ackermann rovers ignore yaw and yaw rate in offboard mode and
+    steer their heading towards the velocity direction. The direction sent is the heading
+    the turn leads to, ``heading + yaw_rate / heading_gain`` (for a turn on the spot that is
+    the direction the tracker turns to); its length is the forward speed, or ``creep`` m/s
+    while turning on the spot, since a zero vector has no direction.
+
+    Examples
+    --------
+    >>> px4_velocity(Setpoint(0.5, 0.0), 0.0, 1.5)
+    (0.5, 0.0)
+    >>> e, n = px4_velocity(Setpoint(0.0, 1.5), 0.0, 1.5)
+    >>> round(math.degrees(math.atan2(n, e)), 1), round(math.hypot(e, n), 3)
+    (57.3, 0.02)
+    """
+    if heading is None or not math.isfinite(heading) or sp.is_stop:
+        return 0.0, 0.0
+    bearing = heading + max(-math.pi, min(math.pi, sp.yaw_rate / heading_gain))
+    speed = sp.forward if sp.forward > 0 else creep
+    return speed * math.cos(bearing), speed * math.sin(bearing)

@@ -47,6 +47,18 @@ def _triple(text: str) -> tuple[float, float, float]:
     return vals  # type: ignore[return-value]
 
 
+def _floats(n: int, what: str) -> Any:
+    def parse(text: str) -> tuple[float, ...]:
+        try:
+            vals = tuple(float(v) for v in text.split(","))
+        except ValueError:
+            vals = ()
+        if len(vals) != n or not all(math.isfinite(v) for v in vals):
+            raise argparse.ArgumentTypeError(f"{text!r}: expected {what}")
+        return vals
+    return parse
+
+
 def add_bridge_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Add ``bridge``: run the online cruise on live poses and stream setpoints."""
     p = subparsers.add_parser(
@@ -68,19 +80,44 @@ def add_bridge_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--frame", choices=("enu", "flu", "ned", "yup"), default="enu",
                    help="axes of the mocap source (default enu)")
     p.add_argument("--units", choices=("m", "mm"), default="m", help="mocap length unit")
+    p.add_argument("--frame-offset", type=_floats(2, "X,Y (metres)"), default=(0.0, 0.0),
+                   metavar="X,Y", help="world position of the mocap origin, m, added after "
+                   "the axes are mapped (default 0,0)")
+    p.add_argument("--yaw-offset", type=float, default=0.0, metavar="RAD",
+                   help="added to every mocap heading, rad (default 0)")
     p.add_argument("--rate", type=float, default=10.0, help="setpoint rate, Hz (default 10)")
     p.add_argument("--max-speed", type=float, default=0.5, help="m/s (default 0.5)")
     p.add_argument("--max-yaw-rate", type=float, default=1.0, help="rad/s (default 1.0)")
     p.add_argument("--max-accel", type=float, default=0.5, help="m/s^2 (default 0.5)")
+    p.add_argument("--min-turn-radius", type=float, default=0.0, metavar="M",
+                   help="Ackermann base: smallest turning radius, m; no turning on the spot "
+                   "(default 0: a differential base)")
     p.add_argument("--mocap-timeout", type=float, default=0.5, help="s (default 0.5)")
     p.add_argument("--mocap-max-age", type=float, default=0.5,
                    help="reject UDP/replay samples stamped older than this, s (sender and "
                    "bridge share a clock); 0 disables (default 0.5)")
     p.add_argument("--planner-timeout", type=float, default=2.0, help="s (default 2)")
     p.add_argument("--vehicle-timeout", type=float, default=2.5, help="s (default 2.5)")
+    p.add_argument("--people-timeout", type=float, default=1.0,
+                   help="drop a person not seen for this long, s (default 1)")
     p.add_argument("--fence-margin", type=float, default=0.2, help="m from the map bounds")
     p.add_argument("--estop-port", type=int, default=None,
-                   help="listen for a UDP 'ESTOP' datagram on 127.0.0.1:PORT")
+                   help="listen for a UDP 'ESTOP' datagram on --estop-host:PORT")
+    p.add_argument("--estop-host", default="127.0.0.1",
+                   help="address the UDP e-stop listens on (default 127.0.0.1; 0.0.0.0: "
+                   "every interface, for a remote e-stop box)")
+    p.add_argument("--estop-disarm", action="store_true",
+                   help="on an e-stop, also disarm the vehicle once it is stopped")
+    p.add_argument("--any-vehicle-type", action="store_true",
+                   help="drive a vehicle whose heartbeat is not MAV_TYPE_GROUND_ROVER")
+    p.add_argument("--px4-setpoints", choices=("velocity", "body"), default="velocity",
+                   help="PX4: world velocity vector (rovers steer along it; default) or "
+                   "body speed + yaw rate")
+    p.add_argument("--ekf-origin", type=_floats(3, "LAT,LON,ALT"), default=None,
+                   metavar="LAT,LON,ALT", help="ArduPilot without GPS: send this EKF origin "
+                   "(SET_GPS_GLOBAL_ORIGIN) before GUIDED")
+    p.add_argument("--hold-timeout", type=float, default=5.0,
+                   help="s the shutdown retries HOLD until the heartbeat reports it (default 5)")
     p.add_argument("--tlog", type=Path, default=None,
                    help="telemetry log (default runs/bridge-<time>.tlog)")
     p.add_argument("--forward-pose", nargs="?", const="vision", default=None,
@@ -119,6 +156,12 @@ def add_sim_vehicle_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--robot-body", default="robot")
     p.add_argument("--mocap-rate", type=float, default=30.0, help="Hz (default 30)")
     p.add_argument("--prearm-fail", action="store_true", help="refuse to arm")
+    p.add_argument("--personality", choices=("rover", "copter", "px4-rover"), default="rover",
+                   help="ArduPilot Rover (default), an ArduPilot copter, or a PX4 rover that "
+                   "steers along the velocity vector")
+    p.add_argument("--needs-position", action="store_true",
+                   help="refuse GUIDED and arming without an EKF origin and external "
+                   "navigation, as ArduPilot does indoors without GPS")
     p.add_argument("--duration", type=float, default=None, help="exit after this many s")
     p.set_defaults(func=run_sim_vehicle)
     return p
@@ -179,35 +222,75 @@ def _status_printer(args: argparse.Namespace, tty: bool) -> Any:
     return show
 
 
+#: ``bridge`` exit statuses besides 0 (done) and 2 (bad input).
+EXIT_FAULT, EXIT_HOLD_UNCONFIRMED, EXIT_INTERRUPTED, EXIT_TERMINATED = 1, 3, 130, 143
+TERMINATED = "terminated (SIGTERM)"
+
+
+def hold_unconfirmed(final: Any) -> bool:
+    """HOLD was needed and the heartbeat never reported it."""
+    hold = final.hold
+    return hold is not None and hold != "confirmed" and not hold.startswith(
+        "HOLD not requested")
+
+
 def _exit_status(final: Any, estop_tripped: bool) -> int:
-    """0 done / duration over, 1 stopped by a fault, 130 Ctrl-C."""
+    """3 HOLD not confirmed, 130 Ctrl-C, 143 SIGTERM, 1 stopped by a fault, 0 otherwise."""
+    if hold_unconfirmed(final):
+        return EXIT_HOLD_UNCONFIRMED
     if final.reason == "interrupted":
-        return 130
-    return 1 if estop_tripped or (final.state == "stopped" and final.reason not in (
+        return EXIT_INTERRUPTED
+    if final.reason == TERMINATED:
+        return EXIT_TERMINATED
+    return EXIT_FAULT if estop_tripped or (final.state == "stopped" and final.reason not in (
         "run ended", None)) else 0
 
 
-def run_bridge(args: argparse.Namespace) -> int:
-    """``bridge`` entry point: 0 done / duration over, 1 stopped by a fault, 130 Ctrl-C."""
-    from ompl_social.hardware.bridge import Bridge, BridgeConfig
-    from ompl_social.hardware.mavlink_link import MavlinkLink
+def _configs(args: argparse.Namespace) -> tuple[Any, Any, Any, Any]:
+    """Tracker, safety, bridge and frame settings from the ``bridge`` arguments."""
+    from ompl_social.hardware.bridge import BridgeConfig
     from ompl_social.hardware.poses import FrameConvention
-    from ompl_social.hardware.safety import EStop, KeyEStopListener, SafetyConfig, UdpEStopListener
+    from ompl_social.hardware.safety import SafetyConfig
     from ompl_social.hardware.tracker import TrackerConfig
+
+    tracker = TrackerConfig(max_speed=args.max_speed, max_yaw_rate=args.max_yaw_rate,
+                            max_accel=args.max_accel, min_turn_radius=args.min_turn_radius)
+    safety = SafetyConfig(mocap_timeout=args.mocap_timeout,
+                          planner_timeout=args.planner_timeout,
+                          vehicle_timeout=args.vehicle_timeout,
+                          people_timeout=args.people_timeout)
+    config = BridgeConfig(rate_hz=args.rate, autopilot=args.autopilot, dry_run=args.dry_run,
+                          arm=not args.no_arm, forward_pose=args.forward_pose,
+                          connect_timeout=args.connect_timeout, pose_timeout=args.pose_timeout,
+                          vehicle_types=None if args.any_vehicle_type else (10,),
+                          px4_setpoints=args.px4_setpoints, ekf_origin=args.ekf_origin,
+                          estop_disarm=args.estop_disarm, hold_timeout=args.hold_timeout)
+    frame = FrameConvention(axes=args.frame, units=args.units, offset=args.frame_offset,
+                            yaw_offset=args.yaw_offset)
+    return tracker, safety, config, frame
+
+
+def _report(final: Any) -> None:
+    """The closing lines: HOLD's outcome, then how the run ended."""
+    if final.hold is not None:
+        warn = "WARNING: " if hold_unconfirmed(final) else ""
+        tail = ": the vehicle may still be in GUIDED / OFFBOARD and armed" if warn else ""
+        print(f"bridge: {warn}{final.hold}{tail}", file=sys.stderr)
+    print(f"bridge: {final.state}" + (f" ({final.reason})" if final.reason else ""),
+          file=sys.stderr)
+
+
+def run_bridge(args: argparse.Namespace) -> int:
+    """``bridge`` entry point; exit status as :func:`_exit_status` (2: bad input)."""
+    from ompl_social.hardware.bridge import Bridge
+    from ompl_social.hardware.mavlink_link import MavlinkLink
+    from ompl_social.hardware.safety import EStop, KeyEStopListener, UdpEStopListener
 
     if not args.dry_run and not args.connect:
         raise BridgeError("--connect URL is required (or give --dry-run)")
     scenario = _load_scenario(args.scenario)
     planner = _load_planner(args.planner, scenario)
-    tracker = TrackerConfig(max_speed=args.max_speed, max_yaw_rate=args.max_yaw_rate,
-                            max_accel=args.max_accel)
-    safety = SafetyConfig(mocap_timeout=args.mocap_timeout,
-                          planner_timeout=args.planner_timeout,
-                          vehicle_timeout=args.vehicle_timeout)
-    config = BridgeConfig(rate_hz=args.rate, autopilot=args.autopilot, dry_run=args.dry_run,
-                          arm=not args.no_arm, forward_pose=args.forward_pose,
-                          connect_timeout=args.connect_timeout, pose_timeout=args.pose_timeout)
-    frame = FrameConvention(axes=args.frame, units=args.units)
+    tracker, safety, config, frame = _configs(args)
     estop = EStop()
     closers: list[Any] = []
     stop_now = threading.Event()
@@ -216,7 +299,7 @@ def run_bridge(args: argparse.Namespace) -> int:
     def on_term(_signum: int, _frame: Any) -> None:
         stop_now.set()
         if bridge_box:
-            bridge_box[0].request_stop()
+            bridge_box[0].request_stop(TERMINATED)
 
     interrupted_early = threading.Event()
 
@@ -246,7 +329,7 @@ def run_bridge(args: argparse.Namespace) -> int:
             closers.append(link)
             print(f"tlog: {tlog}", file=sys.stderr)
         if args.estop_port is not None:
-            closers.append(UdpEStopListener(estop, "127.0.0.1", args.estop_port))
+            closers.append(UdpEStopListener(estop, args.estop_host, args.estop_port))
         if sys.stdin is not None and sys.stdin.isatty():
             KeyEStopListener(estop)
         tty = sys.stderr.isatty()
@@ -257,12 +340,11 @@ def run_bridge(args: argparse.Namespace) -> int:
         if interrupted_early.is_set():
             bridge.interrupt()
         elif stop_now.is_set():
-            bridge.request_stop()
+            bridge.request_stop(TERMINATED)
         final = bridge.run(duration=args.duration)
         if tty and not args.quiet:
             print(file=sys.stderr)
-        print(f"bridge: {final.state}" + (f" ({final.reason})" if final.reason else ""),
-              file=sys.stderr)
+        _report(final)
         return _exit_status(final, estop.tripped)
     finally:
         for c in reversed(closers):
@@ -289,6 +371,7 @@ def run_sim_vehicle(args: argparse.Namespace) -> int:
     cfg = SimVehicleConfig(listen=args.listen, start=start or (0.0, 0.0, 0.0),
                            guid_timeout=args.guid_timeout, robot_name=args.robot_body,
                            mocap_hz=args.mocap_rate, prearm_ok=not args.prearm_fail,
+                           personality=args.personality, needs_position=args.needs_position,
                            mocap_to=tuple(args.mocap_to or [("127.0.0.1", 5005)]))
     sim = SimVehicle(cfg, people=people)
     done = threading.Event()

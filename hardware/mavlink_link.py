@@ -33,6 +33,8 @@ __all__ = [
     "ROVER_MODES",
     "PX4_OFFBOARD",
     "PX4_HOLD",
+    "px4_custom_mode",
+    "mode_name",
 ]
 
 log = logging.getLogger(__name__)
@@ -46,8 +48,41 @@ PX4_OFFBOARD = (6, 0)
 PX4_HOLD = (4, 3)  # AUTO.LOITER
 
 MAV_FRAME_BODY_NED = 8
+MAV_FRAME_LOCAL_NED = 1
 #: SET_POSITION_TARGET_LOCAL_NED type_mask: velocity + yaw rate.
 TYPE_MASK_VELOCITY_YAW_RATE = 1511
+#: SET_POSITION_TARGET_LOCAL_NED type_mask: velocity only (position, acceleration, yaw and
+#: yaw rate ignored), the form PX4 rovers follow.
+TYPE_MASK_VELOCITY = 3527
+
+
+def px4_custom_mode(main_mode: int, sub_mode: int = 0) -> int:
+    """PX4's HEARTBEAT ``custom_mode`` for a main / sub mode (main in bits 16-23, sub 24-31).
+
+    >>> px4_custom_mode(*PX4_OFFBOARD) == 6 << 16
+    True
+    """
+    return (main_mode & 0xFF) << 16 | (sub_mode & 0xFF) << 24
+
+
+def mode_name(autopilot: str | None, custom_mode: int) -> str:
+    """A readable name of a HEARTBEAT ``custom_mode`` (ArduPilot Rover or PX4).
+
+    >>> mode_name("ardupilot", 0), mode_name("px4", px4_custom_mode(4, 3))
+    ('MANUAL', 'AUTO.LOITER')
+    """
+    if autopilot == "px4":
+        main, sub = (custom_mode >> 16) & 0xFF, (custom_mode >> 24) & 0xFF
+        names = {1: "MANUAL", 2: "ALTCTL", 3: "POSCTL", 4: "AUTO", 5: "ACRO", 6: "OFFBOARD",
+                 7: "STABILIZED"}
+        name = names.get(main, f"main mode {main}")
+        if main == 4:
+            name += "." + {2: "TAKEOFF", 3: "LOITER", 4: "MISSION", 5: "RTL"}.get(
+                sub, str(sub))
+        return name
+    names = {v: k for k, v in ROVER_MODES.items()} | {3: "STEERING", 10: "AUTO", 11: "RTL",
+                                                       1: "ACRO", 12: "SMART_RTL"}
+    return names.get(custom_mode, f"mode {custom_mode}")
 
 _NET = re.compile(r"^(udpin|udpout|udp|udpbcast|tcp|tcpin):([\w.-]*):(\d{1,5})$")
 _SERIAL = re.compile(r"^(/dev/[\w./-]+|COM\d+)(,\d+)?$")
@@ -181,6 +216,8 @@ class MavlinkLink:
         self._state_lock = threading.Condition()
         self.vehicle: VehicleState | None = None
         self._acks: list[tuple[float, Any]] = []
+        #: The vehicle's recent STATUSTEXT lines (PreArm reasons and the like), oldest first.
+        self.statustexts: list[tuple[float, str]] = []
         self.latest: dict[str, Any] = {}
         self.last_rx: float = -math.inf
         self._vehicle_rx: float = -math.inf
@@ -228,6 +265,11 @@ class MavlinkLink:
                 elif mtype == "COMMAND_ACK":
                     self._acks.append((now, msg))
                     del self._acks[:-50]
+                elif mtype == "STATUSTEXT":
+                    text = str(msg.text).rstrip("\x00").strip()
+                    self.statustexts.append((now, text))
+                    del self.statustexts[:-20]
+                    log.warning("vehicle says: %s", text)
                 self._state_lock.notify_all()
 
     def wait_vehicle(self, timeout: float) -> VehicleState:
@@ -356,6 +398,36 @@ class MavlinkLink:
         self.send(self.conn.mav.set_position_target_local_ned_encode(
             self.time_boot_ms(), ts, tc, MAV_FRAME_BODY_NED, TYPE_MASK_VELOCITY_YAW_RATE,
             0.0, 0.0, 0.0, forward, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -yaw_rate_enu))
+
+    def send_velocity_ned(self, north: float, east: float) -> None:
+        """World velocity vector in MAV_FRAME_LOCAL_NED (type_mask 3527: velocity only).
+
+        PX4's differential and Ackermann rovers ignore yaw and yaw rate in offboard mode
+        and steer so that their heading follows the velocity direction.
+        """
+        if not (math.isfinite(north) and math.isfinite(east)):
+            raise ValueError("refusing to send a non-finite setpoint")
+        ts, tc = self._target()
+        self.send(self.conn.mav.set_position_target_local_ned_encode(
+            self.time_boot_ms(), ts, tc, MAV_FRAME_LOCAL_NED, TYPE_MASK_VELOCITY,
+            0.0, 0.0, 0.0, north, east, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+
+    def set_gps_origin(self, lat: float, lon: float, alt: float) -> None:
+        """SET_GPS_GLOBAL_ORIGIN: the EKF origin an ArduPilot vehicle without GPS needs.
+
+        ``lat`` / ``lon`` in degrees, ``alt`` in metres above mean sea level.
+        """
+        ts, _ = self._target()
+        self.send(self.conn.mav.set_gps_global_origin_encode(
+            ts, int(round(lat * 1e7)), int(round(lon * 1e7)), int(round(alt * 1000)),
+            int(time.time() * 1e6)))
+
+    def recent_statustext(self, since: float, prefix: str = "") -> list[str]:
+        """The vehicle's STATUSTEXT lines received after ``since`` (monotonic), filtered by
+        a case-insensitive ``prefix``."""
+        with self._state_lock:
+            return [t for ts, t in self.statustexts
+                    if ts >= since and t.lower().startswith(prefix.lower())]
 
     def send_vision_pose(self, x: float, y: float, heading: float, z: float = 0.0) -> None:
         """Forward a world ENU pose as VISION_POSITION_ESTIMATE in NED.

@@ -40,6 +40,9 @@ class SafetyConfig:
     loop_timeout : float
         Two setpoint-loop ticks further apart than this (the bridge process was
         frozen or starved): the bridge's own watchdog stops the base.
+    people_timeout : float
+        A person not seen for this long is dropped: the planner no longer gets their
+        last pose (the status line counts them as expired).
     """
 
     planner_timeout: float = 2.0
@@ -47,10 +50,11 @@ class SafetyConfig:
     vehicle_timeout: float = 2.5
     hold_after: float = 0.3
     loop_timeout: float = 0.5
+    people_timeout: float = 1.0
 
     def __post_init__(self) -> None:
         for name in ("planner_timeout", "mocap_timeout", "vehicle_timeout", "hold_after",
-                     "loop_timeout"):
+                     "loop_timeout", "people_timeout"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise BridgeError(f"safety {name} must be a positive number of seconds")

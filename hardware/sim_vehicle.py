@@ -8,6 +8,23 @@ acceleration limits, LOCAL_POSITION_NED / ATTITUDE telemetry. Its true pose (and
 scenario's people, if given) go out as a mocap stream in the UDP JSON wire format that
 :class:`~ompl_social.hardware.poses.UdpPoseSource` reads.
 
+Personalities (``SimVehicleConfig.personality``):
+
+* ``rover``: ArduPilot Rover as above;
+* ``copter``: an ArduPilot copter's heartbeat (MAV_TYPE_QUADROTOR) with copter mode numbers
+  (15 is AUTOTUNE, 4 is GUIDED), for checking that the bridge refuses it;
+* ``px4-rover``: a PX4 differential rover: PX4 heartbeat and custom modes, OFFBOARD
+  accepted only after more than 1 s of setpoints, falls back to HOLD when setpoints stop
+  for ``guid_timeout`` (COM_OF_LOSS_T), and in OFFBOARD ignores yaw and yaw rate: the
+  heading follows the velocity direction (turning on the spot while it is more than 45 deg
+  off), so a body-frame forward-only setpoint drives straight.
+
+``needs_position`` makes it refuse GUIDED and arming, as ArduPilot does without a position
+estimate, until it has an EKF origin (SET_GPS_GLOBAL_ORIGIN) and an external-navigation
+stream (VISION_POSITION_ESTIMATE or ODOMETRY within the last second); the reasons go out as
+STATUSTEXT. :meth:`SimVehicle.rc_mode` and :meth:`SimVehicle.rc_disarm` stand for a
+driver's RC switch.
+
 ArduPilot SITL cannot be installed from the package registries (docs/design.md, "MAVLink"); this
 is its stand-in.
 """
@@ -25,7 +42,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from ompl_social.hardware.errors import BridgeError
-from ompl_social.hardware.mavlink_link import ROVER_MODES, check_connection_string, mavlink, mavutil
+from ompl_social.hardware.mavlink_link import (
+    PX4_HOLD,
+    PX4_OFFBOARD,
+    ROVER_MODES,
+    check_connection_string,
+    mavlink,
+    mavutil,
+    px4_custom_mode,
+)
 from ompl_social.hardware.poses import encode_frame
 
 __all__ = ["SimVehicleConfig", "SimVehicle"]
@@ -33,6 +58,12 @@ __all__ = ["SimVehicleConfig", "SimVehicle"]
 log = logging.getLogger(__name__)
 
 _MODE_NAMES = {v: k for k, v in ROVER_MODES.items()}
+#: PX4 (main, sub) modes the px4-rover personality accepts.
+_PX4_MODES = {PX4_OFFBOARD: "OFFBOARD", PX4_HOLD: "AUTO.LOITER", (1, 0): "MANUAL"}
+PERSONALITIES = ("rover", "copter", "px4-rover")
+#: Heading error beyond which the px4-rover turns on the spot (PX4 RD_TRANS_DRV_TRN's
+#: default, 45 deg).
+PX4_SPOT_TURN = math.radians(45.0)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -60,6 +91,10 @@ class SimVehicleConfig:
         Body name of the vehicle in the mocap stream.
     prearm_ok : bool
         Whether the pre-arm check passes (False: arming is refused with FAILED).
+    personality : {"rover", "copter", "px4-rover"}
+        Which vehicle it pretends to be (module docstring).
+    needs_position : bool
+        Refuse GUIDED and arming without an EKF origin and external navigation.
     """
 
     listen: str = "udpin:127.0.0.1:14550"
@@ -77,9 +112,14 @@ class SimVehicleConfig:
     mocap_to: tuple[tuple[str, int], ...] = ()
     robot_name: str = "robot"
     prearm_ok: bool = True
+    personality: str = "rover"
+    needs_position: bool = False
 
     def __post_init__(self) -> None:
         check_connection_string(self.listen)
+        if self.personality not in PERSONALITIES:
+            raise BridgeError(f"sim-vehicle personality {self.personality!r}: expected one of "
+                              f"{', '.join(PERSONALITIES)}")
         for name in ("guid_timeout", "max_speed", "max_yaw_rate", "accel", "yaw_accel",
                      "physics_hz", "telemetry_hz", "mocap_hz"):
             v = getattr(self, name)
@@ -109,9 +149,15 @@ class SimVehicle:
         self.x, self.y, self.heading = cfg.start
         self.speed = 0.0
         self.yaw_rate = 0.0
-        self.mode = ROVER_MODES["HOLD"]
+        self.px4 = cfg.personality == "px4-rover"
+        self.mode = px4_custom_mode(*PX4_HOLD) if self.px4 else ROVER_MODES["HOLD"]
         self.armed = False
         self.target: tuple[float, float] = (0.0, 0.0)
+        self.bearing: float | None = None  # px4-rover: heading the velocity vector points to
+        self.origin: tuple[float, float, float] | None = None
+        self.external_nav_at = -math.inf
+        self._stream_start = -math.inf
+        self._last_setpoint = -math.inf
         self.target_time = -math.inf
         self.setpoints_received = 0
         self.setpoints_ignored = 0
@@ -173,15 +219,55 @@ class SimVehicle:
         except OSError:
             pass  # no peer yet (udpin before the first packet), or peer gone
 
+    @property
+    def driving_mode(self) -> bool:
+        """Whether the mode takes velocity setpoints (GUIDED, or OFFBOARD on the px4-rover)."""
+        if self.px4:
+            return self.mode == px4_custom_mode(*PX4_OFFBOARD)
+        return self.mode == ROVER_MODES["GUIDED"]
+
     def _send_heartbeat(self) -> None:
         base = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
         if self.armed:
             base |= mavlink.MAV_MODE_FLAG_SAFETY_ARMED
-        if self.mode == ROVER_MODES["GUIDED"]:
+        if self.driving_mode:
             base |= mavlink.MAV_MODE_FLAG_GUIDED_ENABLED
+        vtype = mavlink.MAV_TYPE_QUADROTOR if self.cfg.personality == "copter" \
+            else mavlink.MAV_TYPE_GROUND_ROVER
+        autopilot = mavlink.MAV_AUTOPILOT_PX4 if self.px4 else mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
         self._send(self.conn.mav.heartbeat_encode(
-            mavlink.MAV_TYPE_GROUND_ROVER, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, base,
-            self.mode, mavlink.MAV_STATE_ACTIVE if self.armed else mavlink.MAV_STATE_STANDBY))
+            vtype, autopilot, base, self.mode,
+            mavlink.MAV_STATE_ACTIVE if self.armed else mavlink.MAV_STATE_STANDBY))
+
+    # a driver's RC transmitter ---------------------------------------------------------
+    def rc_mode(self, name: str) -> None:
+        """Switch mode as the RC mode switch would (``MANUAL``, ``HOLD``, ``GUIDED``; on the
+        px4-rover ``MANUAL``, ``HOLD``, ``OFFBOARD``), with no command and no ACK."""
+        if self.px4:
+            main_sub = {v: k for k, v in _PX4_MODES.items()} | {"HOLD": PX4_HOLD}
+            self.mode = px4_custom_mode(*main_sub[name])
+        else:
+            self.mode = ROVER_MODES[name]
+        if not self.driving_mode:
+            self._target_active = False
+        log.info("sim-vehicle: RC switched to %s", name)
+
+    def rc_disarm(self) -> None:
+        """Disarm as the RC arming switch (or a GCS) would."""
+        self.armed = False
+        self._target_active = False
+        log.info("sim-vehicle: disarmed by RC")
+
+    def _position_problems(self, now: float) -> list[str]:
+        """What a vehicle without GPS lacks for GUIDED (``needs_position`` only)."""
+        if not self.cfg.needs_position:
+            return []
+        out = []
+        if self.origin is None:
+            out.append("PreArm: EKF origin not set (no GPS: send SET_GPS_GLOBAL_ORIGIN)")
+        if now - self.external_nav_at > 1.0:
+            out.append("PreArm: no external navigation (VISION_POSITION_ESTIMATE)")
+        return out
 
     def _send_telemetry(self, now: float) -> None:
         ms = int((now - self._t0) * 1000)
@@ -208,31 +294,72 @@ class SimVehicle:
             if msg is None:
                 return
             mtype = msg.get_type()
-            if mtype == "COMMAND_LONG" and msg.target_system in (0, self.cfg.system):
-                self._command(msg)
-            elif mtype == "SET_POSITION_TARGET_LOCAL_NED" and msg.target_system in (
-                    0, self.cfg.system):
+            mine = getattr(msg, "target_system", 0) in (0, self.cfg.system)
+            if mtype == "COMMAND_LONG" and mine:
+                self._command(msg, now)
+            elif mtype == "SET_POSITION_TARGET_LOCAL_NED" and mine:
                 self._setpoint(msg, now)
+            elif mtype == "SET_GPS_GLOBAL_ORIGIN" and mine:
+                self.origin = (msg.latitude * 1e-7, msg.longitude * 1e-7, msg.altitude * 1e-3)
+                log.info("sim-vehicle: EKF origin set to %s", self.origin)
+            elif mtype in ("VISION_POSITION_ESTIMATE", "ODOMETRY"):
+                self.external_nav_at = now
 
-    def _command(self, msg: object) -> None:
+    def _set_mode(self, msg: object, cmd: int, now: float) -> None:
+        m = msg
+        flags = int(m.param1)  # type: ignore[attr-defined]
+        main = int(round(m.param2))  # type: ignore[attr-defined]
+        sub = int(round(m.param3))  # type: ignore[attr-defined]
+        if not flags & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+            self._ack(msg, cmd, mavlink.MAV_RESULT_UNSUPPORTED)
+            return
+        if self.px4:
+            if (main, sub) not in _PX4_MODES:
+                self._ack(msg, cmd, mavlink.MAV_RESULT_UNSUPPORTED)
+                return
+            if (main, sub) == PX4_OFFBOARD and not (
+                    now - self._last_setpoint < 0.5 and now - self._stream_start > 1.0):
+                self._statustext("Switching to Offboard is currently not available")
+                self._ack(msg, cmd, mavlink.MAV_RESULT_DENIED)
+                return
+            self.mode = px4_custom_mode(main, sub)
+            name = _PX4_MODES[(main, sub)]
+        elif self.cfg.personality == "copter":
+            if not 0 <= main <= 27:
+                self._ack(msg, cmd, mavlink.MAV_RESULT_UNSUPPORTED)
+                return
+            self.mode, name = main, f"copter mode {main}"
+        else:
+            if main not in _MODE_NAMES:
+                self._ack(msg, cmd, mavlink.MAV_RESULT_UNSUPPORTED)
+                return
+            problems = self._position_problems(now) if main == ROVER_MODES["GUIDED"] else []
+            if problems:
+                self._statustext("Mode change to GUIDED failed: requires position")
+                for text in problems:
+                    self._statustext(text)
+                self._ack(msg, cmd, mavlink.MAV_RESULT_FAILED)
+                return
+            self.mode, name = main, _MODE_NAMES[main]
+        if not self.driving_mode:
+            self._target_active = False
+        log.info("sim-vehicle: mode %s", name)
+        self._ack(msg, cmd, mavlink.MAV_RESULT_ACCEPTED)
+
+    def _command(self, msg: object, now: float) -> None:
         m = msg
         cmd = m.command  # type: ignore[attr-defined]
         if cmd == mavlink.MAV_CMD_DO_SET_MODE:
-            mode = int(round(m.param2))  # type: ignore[attr-defined]
-            if not int(m.param1) & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED \
-                    or mode not in _MODE_NAMES:  # type: ignore[attr-defined]
-                self._ack(msg, cmd, mavlink.MAV_RESULT_UNSUPPORTED)
-                return
-            self.mode = mode
-            if mode != ROVER_MODES["GUIDED"]:
-                self._target_active = False
-            log.info("sim-vehicle: mode %s", _MODE_NAMES[mode])
-            self._ack(msg, cmd, mavlink.MAV_RESULT_ACCEPTED)
+            self._set_mode(msg, cmd, now)
         elif cmd == mavlink.MAV_CMD_COMPONENT_ARM_DISARM:
             arm = m.param1  # type: ignore[attr-defined]
             if arm == 1.0:
+                problems = self._position_problems(now)
                 if not self.cfg.prearm_ok:
-                    self._statustext("PreArm: emulator pre-arm check failed")
+                    problems.append("PreArm: emulator pre-arm check failed")
+                if problems:
+                    for text in problems:
+                        self._statustext(text)
                     self._ack(msg, cmd, mavlink.MAV_RESULT_FAILED)
                     return
                 self.armed = True
@@ -250,25 +377,34 @@ class SimVehicle:
     def _setpoint(self, msg: object, now: float) -> None:
         m = msg
         self.setpoints_received += 1
-        if not (self.armed and self.mode == ROVER_MODES["GUIDED"]):
+        if now - self._last_setpoint > 0.5:
+            self._stream_start = now  # a new stream (PX4's OFFBOARD needs > 1 s of it)
+        self._last_setpoint = now
+        if not (self.armed and self.driving_mode):
             self.setpoints_ignored += 1
             return
         mask, frame = m.type_mask, m.coordinate_frame  # type: ignore[attr-defined]
         vx, vy = m.vx, m.vy  # type: ignore[attr-defined]
         rate = m.yaw_rate  # type: ignore[attr-defined]
-        if mask != 1511 and mask != 3559:
+        if mask not in (1511, 3559, 3527):
             self.setpoints_ignored += 1  # position / acceleration targets: not emulated
             return
-        if mask == 3559:
-            rate = 0.0
+        if mask != 1511 or self.px4:
+            rate = 0.0  # yaw rate ignored (PX4 rovers ignore it whatever the mask)
         if not all(math.isfinite(v) for v in (vx, vy, rate)):
             self.setpoints_ignored += 1
             return
+        self.bearing = None
         if frame in (mavlink.MAV_FRAME_BODY_NED, mavlink.MAV_FRAME_BODY_OFFSET_NED):
             forward = vx
         elif frame == mavlink.MAV_FRAME_LOCAL_NED:
-            # project the NED velocity on the vehicle's forward axis (negative: reverse)
-            forward = vx * math.sin(self.heading) + vy * math.cos(self.heading)
+            if self.px4:  # the heading follows the velocity direction
+                forward = math.hypot(vx, vy)
+                if forward > 0:
+                    self.bearing = math.atan2(vx, vy)  # ENU heading of (north, east)
+            else:
+                # project the NED velocity on the vehicle's forward axis (negative: reverse)
+                forward = vx * math.sin(self.heading) + vy * math.cos(self.heading)
         else:
             self.setpoints_ignored += 1
             return
@@ -280,13 +416,24 @@ class SimVehicle:
     def _step(self, dt: float, now: float) -> None:
         cfg = self.cfg
         v_t, w_t = 0.0, 0.0
-        if self.armed and self.mode == ROVER_MODES["GUIDED"] and self._target_active:
+        if self.px4 and self.driving_mode and now - self._last_setpoint > cfg.guid_timeout:
+            self.mode = px4_custom_mode(*PX4_HOLD)  # offboard loss failsafe (COM_OF_LOSS_T)
+            self._target_active = False
+            self.timeouts += 1
+            log.info("sim-vehicle: offboard setpoints lost, failsafe to HOLD")
+        if self.armed and self.driving_mode and self._target_active:
             if now - self.target_time > cfg.guid_timeout:
                 self._target_active = False
                 self.timeouts += 1
                 log.info("sim-vehicle: velocity target timed out (GUID_TIMEOUT)")
             else:
                 v_t, w_t = self.target
+                if self.bearing is not None:
+                    err = math.atan2(math.sin(self.bearing - self.heading),
+                                     math.cos(self.bearing - self.heading))
+                    w_t = 3.0 * err
+                    if abs(err) > PX4_SPOT_TURN:
+                        v_t = 0.0
         v_t = float(np.clip(v_t, -cfg.max_speed, cfg.max_speed))
         w_t = float(np.clip(w_t, -cfg.max_yaw_rate, cfg.max_yaw_rate))
         self.speed += float(np.clip(v_t - self.speed, -cfg.accel * dt, cfg.accel * dt))

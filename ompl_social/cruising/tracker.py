@@ -50,6 +50,11 @@ class TrackerConfig:
     heading_tolerance : float
         At the goal, a final heading (when the planner gives one) counts as reached within
         this many radians.
+    min_turn_radius : float
+        Smallest turning radius of the base, metres; 0 (the default) for a differential
+        base that turns on the spot. An Ackermann base (> 0) never turns on the spot: its
+        turn rate is kept to |v| / min_turn_radius, a target behind it is approached on
+        the tightest circle, and a final heading at the goal is not turned to.
     """
 
     lookahead: float = 0.6
@@ -61,8 +66,13 @@ class TrackerConfig:
     turn_in_place: float = math.radians(75.0)
     heading_gain: float = 1.5
     heading_tolerance: float = 0.1
+    min_turn_radius: float = 0.0
 
     def __post_init__(self) -> None:
+        r = self.min_turn_radius
+        if not (isinstance(r, (int, float)) and math.isfinite(r) and r >= 0):
+            raise TrackerError(f"tracker min_turn_radius must be a finite number >= 0, got "
+                               f"{r!r}")
         for name in ("lookahead", "max_speed", "max_yaw_rate", "max_accel", "max_yaw_accel",
                      "goal_tolerance", "turn_in_place", "heading_gain", "heading_tolerance"):
             v = getattr(self, name)
@@ -115,7 +125,7 @@ def pure_pursuit(path: NDArray[np.float64], pose: tuple[float, float, float],
     goal = pts[-1]
     dist_goal = float(np.hypot(*(goal - p)))
     if dist_goal <= cfg.goal_tolerance:
-        if final_heading is None or not math.isfinite(final_heading):
+        if final_heading is None or not math.isfinite(final_heading) or cfg.min_turn_radius:
             return STOP
         err = math.atan2(math.sin(final_heading - th), math.cos(final_heading - th))
         if abs(err) <= cfg.heading_tolerance:
@@ -145,12 +155,28 @@ def pure_pursuit(path: NDArray[np.float64], pose: tuple[float, float, float],
     dx, dy = target - p
     alpha = math.atan2(dy, dx) - th
     alpha = math.atan2(math.sin(alpha), math.cos(alpha))
+    if cfg.min_turn_radius > 0:
+        return _ackermann(alpha, math.hypot(dx, dy), dist_goal, cfg)
     if abs(alpha) > cfg.turn_in_place:
         return Setpoint(0.0, float(np.clip(cfg.heading_gain * alpha, -cfg.max_yaw_rate,
                                            cfg.max_yaw_rate)))
     ld = max(math.hypot(dx, dy), 1e-6)
     curvature = 2.0 * math.sin(alpha) / ld
     v = min(cfg.max_speed, dist_goal)  # slow down over the last metre
+    if abs(curvature) * v > cfg.max_yaw_rate:
+        v = cfg.max_yaw_rate / abs(curvature)
+    return Setpoint(v, v * curvature)
+
+
+def _ackermann(alpha: float, ld: float, dist_goal: float, cfg: TrackerConfig) -> Setpoint:
+    """Pure pursuit for a base with a minimum turning radius: curvature clamped to
+    1 / min_turn_radius, never a turn on the spot (a target behind is circled towards)."""
+    k_max = 1.0 / cfg.min_turn_radius
+    curvature = 2.0 * math.sin(alpha) / max(ld, 1e-6)
+    if abs(alpha) > math.pi / 2:  # behind: the tightest turn towards it
+        curvature = math.copysign(k_max, alpha)
+    curvature = max(-k_max, min(k_max, curvature))
+    v = min(cfg.max_speed, max(dist_goal, 0.1))
     if abs(curvature) * v > cfg.max_yaw_rate:
         v = cfg.max_yaw_rate / abs(curvature)
     return Setpoint(v, v * curvature)
@@ -182,6 +208,8 @@ class SetpointShaper:
         # rounding guard: stay inside the clamp after the rate limit
         v = min(max(v, 0.0), c.max_speed)
         w = min(max(w, -c.max_yaw_rate), c.max_yaw_rate)
+        if c.min_turn_radius > 0:  # an Ackermann base cannot turn tighter than its radius
+            w = min(max(w, -v / c.min_turn_radius), v / c.min_turn_radius)
         self.last = Setpoint(float(v), float(w))
         return self.last
 

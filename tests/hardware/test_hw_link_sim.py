@@ -212,8 +212,11 @@ def test_bridge_reports_a_vehicle_that_refuses_to_arm(tmp_path):
     try:
         bridge = Bridge(link, src, lambda _robot, _people: np.array([[3.0, 0.0]]),
                         bounds=(-5, -5, 5, 5))
-        with pytest.raises(BridgeError, match="vehicle refused arming: MAV_RESULT_FAILED"):
-            bridge.run(duration=10.0)
+        final = bridge.run(duration=10.0)  # a fault (exit 1), not bad input
+        assert final.state == "stopped"
+        assert final.reason.startswith("vehicle refused arming: MAV_RESULT_FAILED")
+        assert "vehicle says: PreArm: emulator pre-arm check failed" in final.reason
+        assert final.hold == "confirmed" and sim.mode == 4
         assert bridge.state == "stopped" and sim.speed == 0.0 and not sim.armed
         link.tlog.flush()
         sps = [m for m in read_tlog(tmp_path / "r.tlog")

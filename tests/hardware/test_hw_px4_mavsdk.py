@@ -102,7 +102,8 @@ def px4(tmp_path):
 def test_offboard_after_streaming_arming_and_setpoints_accepted(px4):
     ap, source, link, tlog = px4
     bridge = Bridge(link, source, StraightLinePlanner([(3.0, 1.0)]), bounds=(0, 0, 5, 5),
-                    config=BridgeConfig(autopilot="px4", px4_prestream=1.3))
+                    config=BridgeConfig(autopilot="px4", px4_prestream=1.3,
+                                        vehicle_types=None))  # MAVSDK says MAV_TYPE_GENERIC
     t0 = time.monotonic()
     result = {}
     th = threading.Thread(target=lambda: result.setdefault("s", bridge.run(duration=3.5)))
@@ -120,14 +121,16 @@ def test_offboard_after_streaming_arming_and_setpoints_accepted(px4):
     assert len(before) / (t_off - before[0]) > 2.0
     assert np.max(np.diff(before)) < 0.5
     assert ap.arms and ap.arms[0][1] is True and ap.arms[0][0] > t_off
-    # the setpoints the autopilot received: body-frame velocity + yaw rate, moving forward
+    # the setpoints the autopilot received: the world velocity vector a PX4 rover follows
+    # (LOCAL_NED, velocity only), pointing east along the path (NED vy)
     fields = [f for t, f in ap.setpoints if t > ap.arms[0][0] + 0.3]
-    assert fields and all(f["type_mask"] == 1511 and f["coordinate_frame"] == 8
+    assert fields and all(f["type_mask"] == 3527 and f["coordinate_frame"] == 1
                           for f in fields)
-    assert max(f["vx"] for f in fields) > 0.1
+    assert max(f["vy"] for f in fields) > 0.1
+    assert max(abs(f["vx"]) for f in fields) < 0.05
     # stopped at the end: HOLD (PX4 AUTO.LOITER) requested, last setpoints zero
     assert wait_until(lambda: any(m == FlightMode.HOLD for _, m in ap.modes), 2.0), ap.modes
-    assert ap.setpoints[-1][1]["vx"] == 0.0
+    assert ap.setpoints[-1][1]["vx"] == 0.0 and ap.setpoints[-1][1]["vy"] == 0.0
     link.tlog.flush()
     acks = [(m.command, m.result) for m in read_tlog(tlog) if m.get_type() == "COMMAND_ACK"]
     assert (176, 0) in acks and (400, 0) in acks

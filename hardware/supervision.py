@@ -1,0 +1,250 @@
+"""Watching the vehicle: its type, the mode and arming it reports, and a confirmed HOLD.
+
+The bridge drives only a vehicle whose heartbeat says it is a ground rover in the mode the
+bridge asked for (GUIDED on ArduPilot, OFFBOARD on PX4) and armed. Any later change of
+mode or arming that the bridge did not command (the driver's RC switch, a ground station,
+a failsafe) is a takeover: the bridge stops for good and leaves the vehicle to whoever
+took it. A stop the bridge decides itself ends in HOLD, which counts only once the vehicle
+has acknowledged it *and* its heartbeat reports it.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+from dataclasses import dataclass
+
+from ompl_social.hardware.errors import BridgeError
+from ompl_social.hardware.mavlink_link import (
+    PX4_HOLD,
+    PX4_OFFBOARD,
+    ROVER_MODES,
+    MavlinkLink,
+    VehicleState,
+    mavlink,
+    mode_name,
+    px4_custom_mode,
+)
+
+__all__ = ["check_vehicle_type", "drive_mode", "hold_mode", "VehicleSupervisor",
+           "HoldRequester", "HOLD_CONFIRMED", "ROVER_TYPES"]
+
+log = logging.getLogger(__name__)
+
+#: MAV_TYPEs that run ArduPilot's Rover firmware, whose custom modes the bridge uses.
+ROVER_TYPES = (mavlink.MAV_TYPE_GROUND_ROVER, mavlink.MAV_TYPE_SURFACE_BOAT)
+HOLD_CONFIRMED = "confirmed"
+
+
+def _type_name(t: int) -> str:
+    entry = mavlink.enums["MAV_TYPE"].get(t)
+    return f"{t} ({entry.name})" if entry is not None else str(t)
+
+
+def check_vehicle_type(vehicle: VehicleState, autopilot: str,
+                       allowed: tuple[int, ...] | None) -> None:
+    """Refuse a vehicle the bridge must not drive.
+
+    Parameters
+    ----------
+    vehicle : VehicleState
+        The vehicle's heartbeat.
+    autopilot : {"ardupilot", "px4"}
+        Its mode protocol.
+    allowed : tuple of int or None
+        Accepted MAV_TYPEs (None: any, an explicit override).
+
+    Raises
+    ------
+    BridgeError
+        A type outside ``allowed``, or any non-Rover type on ArduPilot: a copter's custom
+        mode 15 is AUTOTUNE and 4 is GUIDED, not the Rover's GUIDED and HOLD.
+    """
+    t = vehicle.vehicle_type
+    if autopilot == "ardupilot" and t not in ROVER_TYPES:
+        raise BridgeError(
+            f"vehicle type {_type_name(t)} is not an ArduPilot Rover (GROUND_ROVER or "
+            "SURFACE_BOAT): its custom modes differ (15 and 4 are not GUIDED and HOLD); "
+            "the bridge drives ground rovers only")
+    if allowed is not None and t not in allowed:
+        raise BridgeError(
+            f"vehicle type {_type_name(t)} is not a ground rover (MAV_TYPE_GROUND_ROVER): "
+            "refusing to drive it; pass --any-vehicle-type to override")
+
+
+def drive_mode(autopilot: str) -> int:
+    """HEARTBEAT ``custom_mode`` of the mode the bridge drives in (GUIDED / OFFBOARD)."""
+    return px4_custom_mode(*PX4_OFFBOARD) if autopilot == "px4" else ROVER_MODES["GUIDED"]
+
+
+def hold_mode(autopilot: str) -> int:
+    """HEARTBEAT ``custom_mode`` of HOLD (ArduPilot HOLD, PX4 AUTO.LOITER)."""
+    return px4_custom_mode(*PX4_HOLD) if autopilot == "px4" else ROVER_MODES["HOLD"]
+
+
+def _same_mode(autopilot: str, a: int, b: int) -> bool:
+    if autopilot == "px4":  # main and sub mode; the low 16 bits are reserved
+        return (a >> 16) == (b >> 16)
+    return a == b
+
+
+@dataclass
+class VehicleSupervisor:
+    """Confirms the engaged mode from the heartbeat, then reports any takeover.
+
+    Parameters
+    ----------
+    link : MavlinkLink
+        The vehicle link.
+    autopilot : {"ardupilot", "px4"}
+        Mode protocol.
+    expect_armed : bool
+        The bridge armed the vehicle itself (otherwise it waits for the operator to arm).
+    confirm_timeout : float
+        Seconds after the acknowledged mode change within which a heartbeat must report
+        it.
+    """
+
+    link: MavlinkLink
+    autopilot: str
+    expect_armed: bool = True
+    confirm_timeout: float = 3.0
+    engaged_at: float | None = None
+    confirmed: bool = False
+
+    @property
+    def mode_label(self) -> str:
+        return "OFFBOARD" if self.autopilot == "px4" else "GUIDED"
+
+    def current_mode(self) -> str:
+        v = self.link.vehicle
+        return "unknown" if v is None else mode_name(self.autopilot, v.custom_mode)
+
+    def engaged(self, now: float) -> None:
+        """The mode change (and arming) were acknowledged at ``now``."""
+        self.engaged_at = now
+
+    def confirm(self, now: float) -> tuple[bool, str | None]:
+        """(heartbeat reports the drive mode and arming, fault) after :meth:`engaged`."""
+        v = self.link.vehicle
+        assert self.engaged_at is not None
+        in_mode = v is not None and v.received >= self.engaged_at and _same_mode(
+            self.autopilot, v.custom_mode, drive_mode(self.autopilot))
+        if in_mode and v is not None and v.armed:
+            self.confirmed = True
+            return True, None
+        if in_mode and not self.expect_armed:
+            return False, None  # the operator arms by hand (--no-arm)
+        if now - self.engaged_at > self.confirm_timeout:
+            what = (f"mode {self.current_mode()}" if not in_mode else "disarmed")
+            return False, (f"vehicle acknowledged {self.mode_label} but its heartbeat still "
+                           f"reports {what} after {self.confirm_timeout:g} s")
+        return False, None
+
+    def takeover(self) -> str | None:
+        """Why the vehicle is no longer the bridge's to drive (None: it still is)."""
+        v = self.link.vehicle
+        if not self.confirmed or v is None:
+            return None
+        if not _same_mode(self.autopilot, v.custom_mode, drive_mode(self.autopilot)):
+            return (f"vehicle switched to {mode_name(self.autopilot, v.custom_mode)} by RC, "
+                    "ground station or failsafe (not by the bridge): operator takeover")
+        if not v.armed:
+            return "vehicle disarmed by RC or ground station (not by the bridge)"
+        return None
+
+
+class HoldRequester:
+    """Requests HOLD until the vehicle acknowledges it and its heartbeat reports it.
+
+    :meth:`start` runs the attempts in a thread; :meth:`finish` gives them a deadline and
+    waits. :attr:`outcome` is ``"confirmed"``, or says why not.
+
+    Parameters
+    ----------
+    link : MavlinkLink
+        The vehicle link.
+    autopilot : {"ardupilot", "px4"}
+        Mode protocol.
+    ack_timeout, report_timeout : float
+        Seconds to wait for each COMMAND_ACK, then for a heartbeat reporting HOLD.
+    """
+
+    def __init__(self, link: MavlinkLink, autopilot: str, *, ack_timeout: float = 0.5,
+                 report_timeout: float = 1.6) -> None:
+        self.link, self.autopilot = link, autopilot
+        self.ack_timeout, self.report_timeout = ack_timeout, report_timeout
+        self.outcome: str | None = None
+        self.attempts = 0
+        self._deadline = math.inf
+        self._thread: threading.Thread | None = None
+        self._lock = threading.Lock()
+
+    @property
+    def confirmed(self) -> bool:
+        return self.outcome == HOLD_CONFIRMED
+
+    def start(self) -> None:
+        """Start the attempts (idempotent)."""
+        with self._lock:
+            if self._thread is None:
+                self._thread = threading.Thread(target=self._run, name="hold", daemon=True)
+                self._thread.start()
+
+    def finish(self, timeout: float) -> str:
+        """Give the attempts ``timeout`` more seconds, wait for them, return the outcome."""
+        self._deadline = time.monotonic() + timeout
+        self.start()
+        assert self._thread is not None
+        self._thread.join(timeout + self.ack_timeout + self.report_timeout + 1.0)
+        if self.outcome is None:
+            self.outcome = "HOLD not confirmed (vehicle did not answer in time)"
+        return self.outcome
+
+    def _reported(self, since: float) -> bool:
+        v = self.link.vehicle
+        return v is not None and v.received >= since and _same_mode(
+            self.autopilot, v.custom_mode, hold_mode(self.autopilot))
+
+    def _operator_mode(self) -> str | None:
+        """The vehicle is in a mode neither the bridge's drive mode nor HOLD: someone else
+        chose it, and HOLD would fight them."""
+        v = self.link.vehicle
+        if v is None or any(_same_mode(self.autopilot, v.custom_mode, m) for m in (
+                drive_mode(self.autopilot), hold_mode(self.autopilot))):
+            return None
+        return mode_name(self.autopilot, v.custom_mode)
+
+    def _run(self) -> None:
+        main, sub = PX4_HOLD if self.autopilot == "px4" else (ROVER_MODES["HOLD"], 0)
+        last = "no attempt"
+        while time.monotonic() < self._deadline:
+            other = self._operator_mode()
+            if other is not None:
+                self.outcome = f"HOLD not requested: the vehicle is in {other} (operator)"
+                return
+            sent = time.monotonic()
+            self.attempts += 1
+            try:
+                res = self.link.set_mode(main, sub, timeout=self.ack_timeout, retries=0)
+            except BridgeError as exc:
+                last = str(exc)
+                time.sleep(0.2)
+                continue
+            if not res.accepted:
+                last = "no COMMAND_ACK" if res.result is None else \
+                    mavlink.enums["MAV_RESULT"][res.result].name
+                time.sleep(0.1)
+                continue
+            end = time.monotonic() + self.report_timeout
+            while time.monotonic() < end:
+                if self._reported(sent):
+                    self.outcome = HOLD_CONFIRMED
+                    log.info("HOLD confirmed after %d attempt(s)", self.attempts)
+                    return
+                time.sleep(0.05)
+            last = "acknowledged, but the heartbeat did not report HOLD"
+        self.outcome = f"HOLD not confirmed after {self.attempts} attempt(s): {last}"
+        log.warning("%s", self.outcome)
