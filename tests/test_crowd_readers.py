@@ -139,3 +139,49 @@ def test_cli_bad_file_one_line_exit_2_nothing_written(tmp_path):
     r = run_cli("crowd", str(tmp_path / "missing.txt"), "--out", str(out), timeout=120)
     assert r.returncode == 2 and "missing.txt: file not found" in r.stderr
     assert not out.exists()
+
+
+def test_scenario_file_with_a_crowd_key(tmp_path):
+    from ompl_social.scene.scenario import load_scenario
+
+    y = tmp_path / "street.yaml"
+    y.write_text(f"""name: street
+crowd: {{file: {DATA / 'eth_ucy_zara01.csv'}, start: 10, end: 40}}
+obstacles:
+  - circle: {{x: 0, y: 6, radius: 0.5}}
+robot: {{x: -6, y: 12}}
+people:
+  - {{id: guide, x: -5, y: 12, heading: 0}}
+""")
+    sc = load_scenario(y)
+    rec = read_recording(DATA / "eth_ucy_zara01.csv")
+    assert sc.name == "street" and sc.bounds == rec.bounds and len(sc.obstacles) == 1
+    assert sc.ids[0] == "guide"
+    overlap = {tr.id for tr in rec.tracks if tr.end >= 10 and tr.start <= 40}
+    assert set(sc.ids[1:]) == overlap
+    ids, poses, _ = rec.state(25.0)
+    at = sc.poses(15.0)
+    for pid, pose in zip(ids, poses, strict=True):
+        np.testing.assert_allclose(at[sc.ids.index(pid), :2], pose[:2], atol=1e-9)
+
+
+@pytest.mark.parametrize(("crowd", "message"), [
+    ("{file: missing.txt}", "s.yaml:1: crowd.file: "),
+    ("{file: bad.txt}", "crowd.file: "),
+    ("{file: ok.txt, start: 5, end: 2}", "s.yaml:1: crowd: expected 0 <= start < end"),
+    ("{file: ok.txt, format: xls}", "s.yaml:1: crowd.format: unknown format 'xls'"),
+    ("{file: ok.txt, speed: 2}", "s.yaml:1: crowd.speed: unknown key 'speed'"),
+])
+def test_crowd_key_errors(tmp_path, crowd, message):
+    from ompl_social.errors import ScenarioError
+    from ompl_social.scene.scenario import load_scenario
+
+    write(tmp_path, "ok.txt", ["0 1 0 0", "10 1 1 0", "20 1 2 0"])
+    write(tmp_path, "bad.txt", ["0 1 0 0", "10 1 x 0"])
+    y = write(tmp_path, "s.yaml", [f"crowd: {crowd}", "robot: {x: 1, y: 0}"])
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(y)
+    assert message in str(err.value)
+    assert "\n" not in str(err.value)
+    if "bad" in crowd:
+        assert "bad.txt:2: x: expected a number, got 'x'" in str(err.value)
