@@ -37,6 +37,7 @@ from ompl_social.scene.fields import (
     as_number,
     as_pair,
     line_of,
+    quote,
     read_yaml,
 )
 from ompl_social.scene.scenario import Person, Robot, Scenario, Waypoint
@@ -74,6 +75,10 @@ def parse_scenario(data: Any, source: str = "<scenario>", base_dir: Path | None 
         from ompl_social.scene.crowd import parse_crowd_scenario
 
         return parse_crowd_scenario(data, source, base_dir)
+    if isinstance(data, dict) and "crowd" in data:  # people from a recording
+        from ompl_social.scene.crowd import parse_crowd_scenario
+
+        return parse_crowd_scenario(data, source, base_dir)
     ctx = Ctx(source)
     top = as_mapping(ctx, data, "", getattr(data, "line", 1), _TOP)
     name = _parse_header(ctx, top)
@@ -97,13 +102,17 @@ def _parse_header(ctx: Ctx, top: dict[Any, Any]) -> str:
     if "angle_unit" in top:
         unit = top["angle_unit"]
         if unit not in ("rad", "deg"):
-            raise ctx.fail(f"expected 'rad' or 'deg', got {unit!r}", "angle_unit",
+            raise ctx.fail(f"expected 'rad' or 'deg', got {quote(unit)}", "angle_unit",
                            line_of(top, "angle_unit"))
         ctx.angle_unit = unit
     name = top.get("name", Path(ctx.source).stem)
     if not isinstance(name, str):
-        raise ctx.fail(f"expected a string, got {name!r}", "name", line_of(top, "name"))
+        raise ctx.fail(f"expected a string, got {quote(name)}", "name", line_of(top, "name"))
     return name
+
+
+#: Largest map side (m) a scenario may have: 10 km, a campus or a town centre.
+MAX_MAP_SIDE = 10_000.0
 
 
 def _parse_bounds(ctx: Ctx, top: dict[Any, Any]) -> tuple[float, float, float, float]:
@@ -112,6 +121,10 @@ def _parse_bounds(ctx: Ctx, top: dict[Any, Any]) -> tuple[float, float, float, f
     if len(bl) != 4:
         raise ctx.fail("expected [xmin, ymin, xmax, ymax]", "map.bounds", line_of(m, "bounds"))
     xmin, ymin, xmax, ymax = (as_number(ctx, bl, i, f"map.bounds[{i}]") for i in range(4))
+    side = max(xmax - xmin, ymax - ymin)
+    if not side <= MAX_MAP_SIDE:
+        raise ctx.fail(f"the map's sides must be at most {MAX_MAP_SIDE:g} m, got "
+                       f"{quote(side)} m", "map.bounds", line_of(m, "bounds"))
     if not (xmax > xmin and ymax > ymin):
         raise ctx.fail("expected xmax > xmin and ymax > ymin", "map.bounds", line_of(m, "bounds"))
     return (xmin, ymin, xmax, ymax)
@@ -172,7 +185,8 @@ def _parse_people(ctx: Ctx, top: dict[Any, Any]) -> list[Person]:
         path = f"people[{i}]"
         person = _parse_person(ctx, item, path, line_of(plist, i))
         if person.id in seen:
-            raise ctx.fail(f"duplicate person id {person.id!r} (first used by {seen[person.id]})",
+            raise ctx.fail(f"duplicate person id {quote(person.id)} (first used by "
+                           f"{seen[person.id]})",
                            f"{path}.id", line_of(item, "id"))
         seen[person.id] = path
         people.append(person)
@@ -184,7 +198,7 @@ def _parse_person(ctx: Ctx, item: Any, path: str, line: int | None) -> Person:
                                            "velocity": False, "waypoints": False})
     pid = pm["id"]
     if isinstance(pid, bool) or not isinstance(pid, (str, int)):
-        raise ctx.fail(f"expected a string or integer id, got {pid!r}", f"{path}.id",
+        raise ctx.fail(f"expected a string or integer id, got {quote(pid)}", f"{path}.id",
                        line_of(pm, "id"))
     velocity = as_pair(ctx, pm, "velocity", f"{path}.velocity") if "velocity" in pm else None
     waypoints: list[Waypoint] = []
@@ -192,14 +206,17 @@ def _parse_person(ctx: Ctx, item: Any, path: str, line: int | None) -> Person:
         if velocity is not None:
             raise ctx.fail("give either 'velocity' or 'waypoints', not both", path, line)
         waypoints = _parse_waypoints(ctx, pm, f"{path}.waypoints")
-    heading = _person_heading(ctx, pm, path, line, velocity, waypoints)
     x = as_number(ctx, pm, "x", f"{path}.x")
     y = as_number(ctx, pm, "y", f"{path}.y")
+    start_later = bool(waypoints) and waypoints[0].t > 0
+    if start_later:  # the motion runs from (x, y) at t = 0 to the first waypoint
+        waypoints.insert(0, Waypoint(0.0, x, y, None))
+    heading = _person_heading(ctx, pm, path, line, velocity, waypoints)
+    if start_later:
+        waypoints[0] = Waypoint(0.0, x, y, heading)
     if waypoints:
         w0 = waypoints[0]
-        if w0.t > 0:
-            waypoints.insert(0, Waypoint(0.0, x, y, heading))
-        elif math.hypot(w0.x - x, w0.y - y) > 1e-9:
+        if math.hypot(w0.x - x, w0.y - y) > 1e-9:
             raise ctx.fail(f"the waypoint at t=0 ({w0.x:g}, {w0.y:g}) must be the person's "
                            f"position ({x:g}, {y:g}); leave it out or start later",
                            f"{path}.waypoints[0]", line_of(pm["waypoints"], 0))
@@ -249,9 +266,13 @@ def _parse_params(ctx: Ctx, top: dict[Any, Any], base_dir: Path | None) -> Socia
     if "params_file" in top:
         pf = top["params_file"]
         if not isinstance(pf, str):
-            raise ctx.fail(f"expected a file path, got {pf!r}", "params_file",
+            raise ctx.fail(f"expected a file path, got {quote(pf)}", "params_file",
                            line_of(top, "params_file"))
         ppath = (base_dir / pf) if base_dir is not None else Path(pf)
+        if not ppath.is_file():
+            what = "a folder" if ppath.is_dir() else "not found"
+            raise ctx.fail(f"{quote(pf)} is not a file ({what}"
+                           f" at {ppath})", "params_file", line_of(top, "params_file"))
         params = _apply_params(Ctx(str(ppath)), params, read_yaml(ppath), "")
     if top.get("params") is not None:
         params = _apply_params(ctx, params, top["params"], "params")
@@ -274,7 +295,9 @@ def _check_placement(ctx: Ctx, sc: Scenario, top: dict[Any, Any]) -> None:
     plist = top["people"]
     for i, p in enumerate(sc.people):
         item = plist[i]
-        pts = [(p.x, p.y)] + [(w.x, w.y) for w in p.waypoints]
+        # the file's waypoints (a t = 0 point added by the parser is not one of them)
+        shown = p.waypoints[len(p.waypoints) - len(item.get("waypoints") or []):]
+        pts = [(p.x, p.y)] + [(w.x, w.y) for w in shown]
         for k, pt in enumerate(pts):
             where = f"people[{i}]" if k == 0 else f"people[{i}].waypoints[{k - 1}]"
             line = line_of(item, "x") if k == 0 else line_of(item["waypoints"], k - 1)
@@ -286,9 +309,11 @@ def _check_placement(ctx: Ctx, sc: Scenario, top: dict[Any, Any]) -> None:
                                "obstacle's reactive boundary", where, line)
     r = sc.robot
     line = line_of(top["robot"], "x")
-    if not sc.in_bounds(np.array([[r.x, r.y]]))[0]:
-        raise ctx.fail(f"robot at ({r.x:g}, {r.y:g}) is outside the map bounds "
-                       f"{list(sc.bounds)}", "robot", line)
+    xmin, ymin, xmax, ymax = sc.bounds
+    if not (xmin + r.radius <= r.x <= xmax - r.radius
+            and ymin + r.radius <= r.y <= ymax - r.radius):
+        raise ctx.fail(f"the robot's disc (radius {r.radius:g} m at ({r.x:g}, {r.y:g})) is not "
+                       f"inside the map bounds {list(sc.bounds)}", "robot", line)
     if sc.obstacles and obstacle_clearance(np.array([[r.x, r.y]]), sc.obstacles)[0] < r.radius:
         raise ctx.fail(f"robot at ({r.x:g}, {r.y:g}) overlaps an obstacle's reactive boundary",
                        "robot", line)
