@@ -178,6 +178,9 @@ class _Merger:
         self.nbrs: list[set[int]] = [set() for _ in range(len(poses))]
         self.heap: list[tuple[float, int, int, int, int]] = []
         self.size = [1] * len(poses)
+        # neighbour lists for the visibility rule, computed at the first merge
+        self.near_radius = 0.5 * prm.reach + prm.body_radius
+        self.near: list[list[int]] | None = None
         self.k_r = 1.0 / prm.radius_sd**2
         self.k_a = 1.0 / prm.angle_sd**2
 
@@ -221,8 +224,14 @@ class _Merger:
         if r <= 0:
             return True
         cx, cy = g.centre
-        reach = max(math.hypot(cx - self.xy[i][0], cy - self.xy[i][1]) for i in g.members) + r
-        near = self.tree.query_ball_point((cx, cy), reach)
+        far = max(math.hypot(cx - self.xy[i][0], cy - self.xy[i][1]) for i in g.members)
+        if far + r <= self.near_radius:
+            # a blocker lies within far + r of some member: their neighbour lists cover it
+            if self.near is None:
+                self.near = self.tree.query_ball_point(self.p[:, :2], self.near_radius)
+            near = list(set().union(*(self.near[i] for i in g.members)))
+        else:
+            near = self.tree.query_ball_point((cx, cy), far + r)
         return len(near) <= 1 or not _blocked(self.xy, near, g.members, (cx, cy), r)
 
     def run(self, pairs: NDArray[np.int64], costs: NDArray[np.float64]) -> list[_Group | None]:
