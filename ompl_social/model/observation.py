@@ -19,12 +19,12 @@ open (docs/design.md, "Observation positions" and "Gaze spaces"):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import root
 
 from ompl_social.model.geometry import obstacle_clearance
 from ompl_social.model.params import SocialParams
@@ -41,6 +41,7 @@ __all__ = [
     "damping",
     "oop_residual",
     "arrive_rate",
+    "group_roots",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -171,44 +172,108 @@ def _start_points(poses: FloatArray, params: SocialParams) -> FloatArray:
     return ring
 
 
-def _residuals(field: ProxemicsField, xy: FloatArray, params: SocialParams,
-               o: FloatArray) -> FloatArray:
-    """Eq 13's left side at many points ``o`` (m, 2) at once: shape (m, 2)."""
-    n = len(xy)
-    amp = params.beta * np.exp(-n) / n
-    d = o[:, None, :] - xy[None, :, :]  # (m, n, 2)
-    theta = np.arctan2(d[..., 1], d[..., 0])
-    ang = np.arctan2(np.sin(theta).sum(axis=1), np.cos(theta).sum(axis=1)) + np.pi
-    res: FloatArray = field.at(o) + amp * np.stack([np.cos(ang), np.sin(ang)], axis=1)
-    return res
+@dataclass(frozen=True, eq=False)
+class _Batch:
+    """Groups of one size n, for eq 13 at many points: arrays of shape (G, n).
 
-
-def _group_roots(poses: FloatArray, params: SocialParams) -> list[tuple[FloatArray, float]]:
-    """Distinct roots of eq 13 for one group, with their residual norms.
-
-    All starting points are advanced together by a damped Newton iteration (vectorised,
-    central-difference Jacobian); the distinct points it converges to are then polished
-    one by one with MINPACK's hybrid method (scipy.optimize.root).
+    ``amp`` is eq 14's signed amplitude beta e^-n / n.
     """
-    field = ProxemicsField(poses, params)
-    xy = poses[:, :2]
-    n = len(poses)
-    amp = abs(params.beta * np.exp(-n) / n)
 
-    def fun_many(o: FloatArray) -> FloatArray:
-        return _residuals(field, xy, params, o)
+    x: FloatArray
+    y: FloatArray
+    cos: FloatArray
+    sin: FloatArray
+    amp: float
 
-    def fun(o: FloatArray) -> FloatArray:
-        one: FloatArray = fun_many(o[None, :])[0]
-        return one
+    @classmethod
+    def of(cls, groups: list[FloatArray], params: SocialParams) -> _Batch:
+        p = np.stack(groups)  # (G, n, 3)
+        n = p.shape[1]
+        return cls(p[..., 0], p[..., 1], np.cos(p[..., 2]), np.sin(p[..., 2]),
+                   float(params.beta * np.exp(-n) / n))
 
-    o = _start_points(poses, params)
+    def root_disc(self, params: SocialParams) -> tuple[FloatArray, FloatArray]:
+        """Centre (G, 2) and radius (G,) of a disc outside which eq 13 has no root.
+
+        A member's dipole is at most 2 |alpha| / rho^3 at rho model units (eqs 7-8), so at
+        distance d from the centroid the group field is at most 2 n |alpha| L^3 /
+        (d - spread)^3; beyond ``spread + L (4 n |alpha| / |amp|)^(1/3)`` it is below half
+        the damping's constant magnitude |amp| and the residual of eq 13 exceeds |amp| / 2.
+        """
+        centre = np.stack([self.x.mean(axis=1), self.y.mean(axis=1)], axis=1)
+        spread = np.hypot(self.x - centre[:, :1], self.y - centre[:, 1:]).max(axis=1)
+        n = self.x.shape[1]
+        far = params.length_scale * (4 * n * abs(params.alpha) / abs(self.amp)) ** (1 / 3)
+        return centre, spread + far
+
+    def residuals(self, gi: NDArray[np.intp], o: FloatArray,
+                  params: SocialParams) -> FloatArray:
+        """Eq 13's left side V_gk(o) + xi_k(o) at points ``o`` (m, 2) of groups ``gi`` (m,).
+
+        The field is that of each point's own group (eq 12: the rotated dipoles of
+        :class:`ProxemicsField`); the damping's direction is the circular mean of the
+        directions from the members to the point, turned by pi (eqs 15-16).
+        """
+        dx = o[:, 0, None] - self.x[gi]  # (m, n), metres
+        dy = o[:, 1, None] - self.y[gi]
+        c = self.cos[gi]
+        s = self.sin[gi]
+        qx = c * dx + s * dy  # offset in the member's frame
+        qy = c * dy - s * dx
+        r2 = dx * dx + dy * dy
+        r = np.sqrt(r2)
+        rc = np.maximum(r, params.personal_radius)
+        # eqs 7-8 at offset / L: alpha L^3 (2x^2 - y^2, 3xy) / (r^2 rc^3), in metres
+        with np.errstate(divide="ignore", invalid="ignore"):
+            k = (params.alpha * params.length_scale**3) / (r2 * rc * rc * rc)
+            inv = 1.0 / r
+        zero = r == 0
+        if zero.any():  # at a member's own position: no field, direction atan2(0, 0) = 0
+            k[zero] = 0.0
+            inv[zero] = 0.0
+        mx = k * (2 * qx * qx - qy * qy)
+        my = k * 3 * qx * qy
+        vx = (c * mx - s * my).sum(axis=1)
+        vy = (s * mx + c * my).sum(axis=1)
+        # unit vectors member -> point, summed (eq 15's circular mean)
+        ux = dx * inv
+        if zero.any():
+            ux[zero] = 1.0
+        sx = ux.sum(axis=1)
+        sy = (dy * inv).sum(axis=1)
+        norm = np.hypot(sx, sy)
+        ok = norm > 0
+        safe = np.where(ok, norm, 1.0)
+        ax = np.where(ok, -sx / safe, -1.0)
+        ay = np.where(ok, -sy / safe, 0.0)
+        return np.stack([vx + self.amp * ax, vy + self.amp * ay], axis=1)
+
+
+def _newton(batch: _Batch, gi: NDArray[np.intp], o: FloatArray, params: SocialParams,
+            iterations: int, max_step: float) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """Damped Newton passes on eq 13 for all points at once (central-difference Jacobian).
+
+    A point stops once its step is below 1e-10 m (the passes are vectorised over every
+    point still moving), and is given up (flagged in the second array returned) once it
+    leaves its group's root disc (:meth:`_Batch.root_disc`), where eq 13 has no root.
+    """
     h = 1e-5 * max(params.length_scale, 0.05)
-    max_step = 0.5 * max(params.length_scale, 0.05) * 4
-    for _ in range(40):
-        f = fun_many(o)
-        jx = (fun_many(o + [h, 0.0]) - fun_many(o - [h, 0.0])) / (2 * h)
-        jy = (fun_many(o + [0.0, h]) - fun_many(o - [0.0, h])) / (2 * h)
+    o = o.copy()
+    lost = np.zeros(len(o), dtype=bool)
+    centre, reach = batch.root_disc(params)
+    live = np.arange(len(o))
+    shifts = np.array([[0.0, 0.0], [h, 0.0], [-h, 0.0], [0.0, h], [0.0, -h]])
+    for _ in range(iterations):
+        m = len(live)
+        if m == 0:
+            break
+        p, g = o[live], gi[live]
+        # the residual and the four central-difference points in one vectorised call
+        r = batch.residuals(np.tile(g, 5), (p[None, :, :] + shifts[:, None, :]).reshape(-1, 2),
+                            params).reshape(5, m, 2)
+        f = r[0]
+        jx = (r[1] - r[2]) / (2 * h)
+        jy = (r[3] - r[4]) / (2 * h)
         det = jx[:, 0] * jy[:, 1] - jy[:, 0] * jx[:, 1]
         ok = np.abs(det) > 1e-300
         det = np.where(ok, det, 1.0)
@@ -218,31 +283,74 @@ def _group_roots(poses: FloatArray, params: SocialParams) -> list[tuple[FloatArr
         step = np.where(ok[:, None], np.stack([sx, sy], axis=1), 0.0)
         norm = np.hypot(step[:, 0], step[:, 1])
         step *= np.minimum(1.0, max_step / np.maximum(norm, 1e-300))[:, None]
-        o = o + step
-        if np.all(norm < 1e-10):
-            break
-    f = np.hypot(*fun_many(o).T)
-    tol = 1e-6 * amp
-    dedup = 1e-3 * max(params.length_scale, 0.05)
-    roots: list[tuple[FloatArray, float]] = []
-    order = np.argsort(f)
-    for i in order:
-        if not np.all(np.isfinite(o[i])) or f[i] > 1e-2 * amp:
+        p = p + step
+        o[live] = p
+        out = np.hypot(p[:, 0] - centre[g, 0], p[:, 1] - centre[g, 1]) > reach[g]
+        lost[live[out]] = True
+        live = live[(norm >= 1e-10) & ~out]
+    return o, lost
+
+
+def _all_group_roots(groups: list[FloatArray],
+                     params: SocialParams) -> list[list[tuple[FloatArray, float]]]:
+    """Distinct roots of eq 13 of every group (member poses (n_k, 3)), with residual norms.
+
+    Each group's own field and damping enter its equation (eq 13 with V_gk), so a group's
+    start points and Newton passes involve its members only. The starting points of all
+    groups of one size (:func:`_start_points`, 60 per group) advance together by damped
+    Newton passes; those that reach a small residual are polished by further undamped
+    passes, then kept when the residual is below 1e-6 of the damping amplitude, outside
+    every member's personal disc and at least 1e-3 L from a root already kept (smallest
+    residual first).
+    """
+    roots: list[list[tuple[FloatArray, float]]] = [[] for _ in groups]
+    for size in sorted({len(g) for g in groups}):
+        idx = [k for k, g in enumerate(groups) if len(g) == size]
+        for k, found in zip(idx, _same_size_roots([groups[k] for k in idx], params),
+                            strict=True):
+            roots[k] = found
+    return roots
+
+
+def _same_size_roots(groups: list[FloatArray],
+                     params: SocialParams) -> list[list[tuple[FloatArray, float]]]:
+    """:func:`_all_group_roots` for groups that all have the same number of members."""
+    batch = _Batch.of(groups, params)
+    starts = [_start_points(g, params) for g in groups]
+    gi = np.repeat(np.arange(len(groups)), [len(s) for s in starts])
+    scale = max(params.length_scale, 0.05)
+    o, lost = _newton(batch, gi, np.concatenate(starts), params, 40, 2.0 * scale)
+    finite = np.all(np.isfinite(o), axis=1) & ~lost
+    o[~finite] = 0.0
+    f = np.where(finite, np.hypot(*batch.residuals(gi, o, params).T), np.inf)
+    amp = abs(batch.amp)
+    near = np.flatnonzero(f <= 1e-2 * amp)
+    x, _ = _newton(batch, gi[near], o[near], params, 20, 2.0 * scale)
+    res = np.hypot(*batch.residuals(gi[near], x, params).T)
+    dedup = 1e-3 * scale
+    roots: list[list[tuple[FloatArray, float]]] = [[] for _ in groups]
+    for j in np.lexsort((f[near], gi[near])).tolist():
+        k = int(gi[near[j]])
+        sx, sy = o[near[j]].tolist()
+        kept = roots[k]
+        if any(math.hypot(sx - r[0], sy - r[1]) < 10 * dedup for r, _ in kept):
             continue
-        if any(np.linalg.norm(o[i] - r) < 10 * dedup for r, _ in roots):
-            continue
-        sol = root(fun, o[i], method="hybr", options={"xtol": 1e-12})
-        x = sol.x
-        res = float(np.linalg.norm(fun(x)))
-        if not np.all(np.isfinite(x)) or res > tol:
+        xj = x[j]
+        if not (np.all(np.isfinite(xj)) and res[j] <= 1e-6 * amp):
             continue
         # inside the clipped personal disc the field is not the model's; no root there
-        if np.min(np.hypot(*(xy - x).T)) <= params.personal_radius:
+        xy = groups[k][:, :2]
+        if np.min(np.hypot(*(xy - xj).T)) <= params.personal_radius:
             continue
-        if any(np.linalg.norm(x - r) < dedup for r, _ in roots):
+        if any(math.hypot(xj[0] - r[0], xj[1] - r[1]) < dedup for r, _ in kept):
             continue
-        roots.append((x, res))
+        kept.append((xj.copy(), float(res[j])))
     return roots
+
+
+def _group_roots(poses: FloatArray, params: SocialParams) -> list[tuple[FloatArray, float]]:
+    """Distinct roots of eq 13 for one group, with their residual norms."""
+    return _all_group_roots([np.asarray(poses, dtype=float).reshape(-1, 3)], params)[0]
 
 
 def observation_positions(
@@ -251,6 +359,7 @@ def observation_positions(
     params: SocialParams | None = None,
     robot: ArrayLike | None = None,
     scenario: Scenario | None = None,
+    roots: list[list[tuple[FloatArray, float]]] | None = None,
 ) -> list[list[OOP]]:
     """Candidate OOPs of every group, ranked for the robot (eqs 13-19).
 
@@ -268,6 +377,9 @@ def observation_positions(
         scenario's robot. Without either, candidates are ranked by distance to the group.
     scenario : Scenario, optional
         Supplies map bounds, obstacles and the robot radius for the admissibility filters.
+    roots : list of list of (ndarray, float), optional
+        Each group's roots of eq 13 as :func:`group_roots` returns them (e.g. kept from an
+        earlier perception of the same members); computed when None.
 
     Returns
     -------
@@ -299,19 +411,45 @@ def observation_positions(
     robot_r = scenario.robot.radius if scenario is not None else 0.0
     n_groups = int(lab.max()) + 1 if len(lab) else 0
 
-    cands = [_group_candidates(k, np.flatnonzero(lab == k), p, params, scenario, robot_xy,
-                               robot_r) for k in range(n_groups)]
+    members = [np.flatnonzero(lab == k) for k in range(n_groups)]
+    if roots is None:
+        roots = group_roots(p, lab, params)
+    elif len(roots) != n_groups:
+        raise ValueError(f"roots has {len(roots)} entries for {n_groups} groups")
+    cands = [_group_candidates(k, members[k], p, params, scenario, robot_xy, robot_r,
+                               roots[k]) for k in range(n_groups)]
     return _exclude_gaze_conflicts(cands, robot_r)
+
+
+def group_roots(poses: ArrayLike, labels: ArrayLike,
+                params: SocialParams | None = None) -> list[list[tuple[FloatArray, float]]]:
+    """Distinct roots of eq 13 of each group (label k at entry k), with residual norms.
+
+    Each group's roots depend on its own members only, so a group whose members did not
+    move keeps its roots: :func:`observation_positions` accepts them back (``roots=``).
+
+    Examples
+    --------
+    >>> r = group_roots([[0.0, 0.0, 0.0]], [0])   # a lone person: one root 1.18 m ahead
+    >>> len(r[0]), [round(float(v), 2) for v in r[0][0][0]]
+    (1, [1.18, 0.0])
+    """
+    params = params or SocialParams()
+    p = np.asarray(poses, dtype=float).reshape(-1, 3)
+    lab = np.asarray(labels).astype(int).reshape(-1)
+    n_groups = int(lab.max()) + 1 if len(lab) else 0
+    return _all_group_roots([p[lab == k] for k in range(n_groups)], params)
 
 
 def _group_candidates(k: int, members: NDArray[np.intp], poses: FloatArray,
                       params: SocialParams, scenario: Scenario | None,
-                      robot_xy: FloatArray | None, robot_r: float) -> list[OOP]:
+                      robot_xy: FloatArray | None, robot_r: float,
+                      roots: list[tuple[FloatArray, float]]) -> list[OOP]:
     """Statically admissible OOPs of group ``k``, nearest to the robot (or group) first."""
     gp = poses[members]
     centre = gaze_centre(gp, params)
     found = []
-    for o, res in _group_roots(gp, params):
+    for o, res in roots:
         if not _static_admissible(o, poses, params, scenario, robot_r):
             continue
         xi = damping(o, gp[:, :2], params)
@@ -332,9 +470,7 @@ def _exclude_gaze_conflicts(cands: list[list[OOP]], robot_r: float) -> list[list
     """
     kept = cands
     while True:
-        best = [c[0] if c else None for c in kept]
-        bad = [[_inside_other_gaze(c, k, best, robot_r) for c in group]
-               for k, group in enumerate(kept)]
+        bad = _inside_other_gaze(kept, robot_r)
         spare = [any(b) and len(g) > 1 for g, b in zip(kept, bad, strict=True)]
         if not any(any(b) for b in bad):
             break
@@ -344,11 +480,26 @@ def _exclude_gaze_conflicts(cands: list[list[OOP]], robot_r: float) -> list[list
     return kept
 
 
-def _inside_other_gaze(c: OOP, k: int, best: list[OOP | None], robot_r: float) -> bool:
-    """Whether candidate ``c`` of group ``k`` puts the robot's disc in another gaze space."""
-    return any(b is not None and j != k
-               and float(np.linalg.norm(c.position - b.gaze_centre)) < b.gaze_radius + robot_r
-               for j, b in enumerate(best))
+def _inside_other_gaze(kept: list[list[OOP]], robot_r: float) -> list[list[bool]]:
+    """For each candidate, whether the robot's disc there enters another group's gaze space
+    (the disc of that group's best candidate), as nested lists like ``kept``."""
+    owners = [k for k, g in enumerate(kept) if g]
+    flat = [c for g in kept for c in g]
+    if not flat or not owners:
+        return [[False] * len(g) for g in kept]
+    centre = np.array([kept[k][0].gaze_centre for k in owners])
+    radius = np.array([kept[k][0].gaze_radius for k in owners]) + robot_r
+    pos = np.array([c.position for c in flat])
+    group = np.array([c.group for c in flat])
+    d = np.hypot(pos[:, None, 0] - centre[None, :, 0], pos[:, None, 1] - centre[None, :, 1])
+    inside = (d < radius[None, :]) & (group[:, None] != np.array(owners)[None, :])
+    hit = inside.any(axis=1).tolist()
+    out: list[list[bool]] = []
+    i = 0
+    for g in kept:
+        out.append(hit[i:i + len(g)])
+        i += len(g)
+    return out
 
 
 def _static_admissible(o: FloatArray, poses: FloatArray, params: SocialParams,
