@@ -275,7 +275,8 @@ def _report(final: Any) -> None:
     if final.hold is not None:
         warn = "WARNING: " if hold_unconfirmed(final) else ""
         tail = ": the vehicle may still be in GUIDED / OFFBOARD and armed" if warn else ""
-        print(f"bridge: {warn}{final.hold}{tail}", file=sys.stderr)
+        hold = "HOLD confirmed" if final.hold == "confirmed" else final.hold
+        print(f"bridge: {warn}{hold}{tail}", file=sys.stderr)
     print(f"bridge: {final.state}" + (f" ({final.reason})" if final.reason else ""),
           file=sys.stderr)
 

@@ -208,3 +208,51 @@ def wait_until(pred, timeout: float, step: float = 0.02) -> bool:
             return True
         time.sleep(step)
     return bool(pred())
+
+
+class UdpLinkRelay:
+    """A two-way UDP forwarder between a MAVLink client (udpout to :attr:`port`) and a
+    vehicle on ``udpin:127.0.0.1:vehicle_port``; ``down`` drops both directions, like a
+    router that went away."""
+
+    def __init__(self, vehicle_port: int) -> None:
+        self.vehicle = ("127.0.0.1", vehicle_port)
+        self.front = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.front.bind(("127.0.0.1", 0))
+        self.front.settimeout(0.05)
+        self.port = self.front.getsockname()[1]
+        self.back = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.back.bind(("127.0.0.1", 0))
+        self.back.settimeout(0.05)
+        self.client: tuple[str, int] | None = None
+        self.down = threading.Event()
+        self._stop = threading.Event()
+        self._threads = [threading.Thread(target=self._pump, args=(True,), daemon=True),
+                         threading.Thread(target=self._pump, args=(False,), daemon=True)]
+        for t in self._threads:
+            t.start()
+
+    def _pump(self, outbound: bool) -> None:
+        src = self.front if outbound else self.back
+        while not self._stop.is_set():
+            try:
+                data, addr = src.recvfrom(65536)
+            except (TimeoutError, OSError):
+                continue
+            if self.down.is_set():
+                continue
+            try:
+                if outbound:
+                    self.client = addr
+                    self.back.sendto(data, self.vehicle)
+                elif self.client is not None:
+                    self.front.sendto(data, self.client)
+            except OSError:
+                pass
+
+    def close(self) -> None:
+        self._stop.set()
+        for t in self._threads:
+            t.join(timeout=1)
+        self.front.close()
+        self.back.close()

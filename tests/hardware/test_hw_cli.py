@@ -122,14 +122,43 @@ def test_bridge_frozen_then_resumed(rehearsal):
     r.bridge.send_signal(signal.SIGINT)
     out, err = r.bridge.communicate(timeout=10)
     assert r.bridge.returncode == 1, err  # ended stopped by a fault
-    # whichever watchdog looks first after the wake-up: all of them have expired
+    # every input has expired too, but the loop's own watchdog is the one that fires
     final = err.strip().splitlines()[-1]
-    assert final.startswith("bridge: stopped (")
-    assert any(w in final for w in ("loop stalled", "mocap stale", "vehicle silent",
-                                    "planner silent")), final
+    assert final.startswith("bridge: stopped (setpoint loop stalled for "), final
+    assert "bridge: HOLD confirmed" in err
     msgs = read_tlog(r.tlog)
     assert hold_in_tlog(msgs)
     print(f"bridge frozen: rover stopped {lat:.2f} s later (GUID_TIMEOUT {GUID_TIMEOUT} s)")
+
+
+def test_sigterm_stops_in_hold_and_exits_143_not_0(rehearsal):
+    r = rehearsal()
+    r.wait_driving()
+    t_fault = time.monotonic()
+    r.bridge.send_signal(signal.SIGTERM)
+    lat = r.stop_latency(t_fault, 1.0)
+    out, err = r.bridge.communicate(timeout=15)
+    assert lat < 1.0
+    assert r.bridge.returncode == 143, err
+    assert "bridge: stopped (terminated (SIGTERM))" in err and "bridge: HOLD confirmed" in err
+    assert hold_in_tlog(read_tlog(r.tlog))
+
+
+def test_vehicle_refusing_to_arm_is_a_fault_not_bad_input(tmp_path):
+    port = free_udp_port()
+    sim = hw("sim-vehicle", "--listen", f"udpin:127.0.0.1:{port}", "--prearm-fail",
+             "--mocap-to", f"127.0.0.1:{(mport := free_udp_port())}")
+    try:
+        res = hw_run("bridge", "--connect", f"udpout:127.0.0.1:{port}", "--mocap",
+                     f"udp:127.0.0.1:{mport}", "--scenario", "default", "--planner", PLUGIN,
+                     "--tlog", str(tmp_path / "x.tlog"), "--quiet")
+    finally:
+        sim.terminate()
+        sim.communicate(timeout=10)
+    assert res.returncode == 1, res.stderr
+    assert "vehicle refused arming: MAV_RESULT_FAILED" in res.stderr
+    assert "PreArm: emulator pre-arm check failed" in res.stderr
+    assert "Traceback" not in res.stderr
 
 
 def test_bridge_killed_rover_stops_after_guid_timeout_and_tlog_survives(rehearsal):
@@ -196,6 +225,20 @@ def test_dry_run_on_replayed_poses_sends_nothing(tmp_path):
     assert not (tmp_path / "runs").exists()  # no link, no tlog
 
 
+def test_frame_offset_and_yaw_offset_from_the_cli(tmp_path):
+    f = tmp_path / "poses.csv"
+    rows = ["t,name,x,y,yaw"] + [f"{0.05 * i:.2f},robot,1.0,1.0,0.0" for i in range(60)]
+    f.write_text("\n".join(rows) + "\n")
+    res = subprocess.run([sys.executable, "-m", "ompl_social.hardware", "bridge", "--dry-run",
+                          "--mocap", f"replay:{f}", "--scenario", "default", "--planner",
+                          PLUGIN, "--duration", "1.5", "--frame-offset", "0.5,0.25",
+                          "--yaw-offset", "0.1"], capture_output=True, text=True,
+                         timeout=30, cwd=tmp_path, stdin=subprocess.DEVNULL,
+                         env={**os.environ, "HW_TEST_WAYPOINTS": "3,1"})
+    assert res.returncode == 0, res.stderr
+    assert "pose (  1.50,  1.25,+0.10)" in res.stderr
+
+
 @pytest.mark.parametrize(("args", "needle"), [
     (["--connect", "udp//1.2.3.4", "--mocap", "udp:127.0.0.1:0", "--scenario", "default",
       "--planner", PLUGIN], "connection 'udp//1.2.3.4'"),
@@ -207,6 +250,9 @@ def test_dry_run_on_replayed_poses_sends_nothing(tmp_path):
      "--connect URL is required"),
     (["--connect", "udpout:127.0.0.1:9", "--mocap", "udp:127.0.0.1:0", "--scenario",
       "default", "--planner", "missing.py:f"], "--planner"),
+    (["--connect", "udpout:127.0.0.1:9", "--mocap", "udp:127.0.0.1:0", "--scenario",
+      "default", "--planner", PLUGIN, "--estop-port", "0", "--estop-host", "10.255.255.1"],
+     "cannot listen for e-stop on udp 10.255.255.1:0"),
 ])
 def test_bad_input_is_one_line(args, needle):
     assert_one_line_error(hw_run("bridge", *args), needle)
@@ -261,6 +307,10 @@ def test_subparsers_plug_into_any_cli():
     assert callable(a.func) and a.dry_run and a.mocap == "vicon:10.0.0.5"
     b = parser.parse_args(["sim-vehicle", "--listen", "udpin:127.0.0.1:14551"])
     assert callable(b.func) and b.func is not a.func
+    c = parser.parse_args(["bridge", "--mocap", "udp:0.0.0.0:5005", "--scenario", "default",
+                           "--estop-port", "5006", "--estop-host", "0.0.0.0", "--estop-disarm",
+                           "--ekf-origin", "47.4,8.5,488", "--any-vehicle-type"])
+    assert c.estop_host == "0.0.0.0" and c.estop_disarm and c.ekf_origin == (47.4, 8.5, 488.0)
 
 
 def test_key_estop_listener_trips_on_e():

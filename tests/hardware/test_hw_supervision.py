@@ -1,0 +1,331 @@
+"""The bridge supervises the vehicle: RC takeover and disarm, confirmed HOLD, vehicle type,
+PX4 rovers that steer along the velocity vector, people that expire, the indoor
+pre-flight (EKF origin, external navigation), and the smaller exit-status rules.
+
+Topology (loopback, free ports)::
+
+    sim-vehicle (udpin:V) <- relay (can go down) <- bridge link (udpout:R)
+    sim-vehicle mocap --> bridge's UDP pose source, and --> observer (true pose)
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+
+import numpy as np
+import pytest
+from hw_helpers import (
+    PoseObserver,
+    StraightLinePlanner,
+    UdpLinkRelay,
+    free_udp_port,
+    read_tlog,
+    wait_until,
+)
+
+from ompl_social.hardware.bridge import Bridge, BridgeConfig, format_status
+from ompl_social.hardware.cli import _exit_status
+from ompl_social.hardware.errors import BridgeError
+from ompl_social.hardware.mavlink_link import MavlinkLink, mavlink, px4_custom_mode
+from ompl_social.hardware.poses import UdpPoseSource
+from ompl_social.hardware.safety import EStop, SafetyConfig
+from ompl_social.hardware.sim_vehicle import SimVehicle, SimVehicleConfig
+from ompl_social.hardware.tracker import TrackerConfig
+
+BOUNDS = (0.0, 0.0, 6.0, 6.0)
+TRACKER = TrackerConfig(max_speed=0.6, max_yaw_rate=1.5, max_accel=1.5, lookahead=0.5)
+SAFETY = SafetyConfig(mocap_timeout=0.5, planner_timeout=1.0, vehicle_timeout=1.5,
+                      hold_after=0.2, people_timeout=0.8)
+STOP_EPS = 0.03
+
+
+class Rig:
+    def __init__(self, tmp_path, people=None, **sim_kw) -> None:
+        vport = free_udp_port()
+        self.source = UdpPoseSource("127.0.0.1", 0).start()
+        self.obs = PoseObserver()
+        sim_kw.setdefault("start", (1.0, 1.0, 0.0))
+        sim_kw.setdefault("guid_timeout", 0.5)
+        self.sim = SimVehicle(SimVehicleConfig(
+            listen=f"udpin:127.0.0.1:{vport}",
+            mocap_to=(("127.0.0.1", self.source.port), ("127.0.0.1", self.obs.port)),
+            **sim_kw), people=people).start()
+        self.relay = UdpLinkRelay(vport)
+        self.tlog = tmp_path / "bridge.tlog"
+        self.link = MavlinkLink(f"udpout:127.0.0.1:{self.relay.port}", tlog=self.tlog)
+        self.estop = EStop()
+        self.bridge: Bridge | None = None
+        self.result = None
+        self.error: BaseException | None = None
+        self._thread: threading.Thread | None = None
+
+    def start(self, planner, duration: float = 30.0, safety=SAFETY, **config_kw) -> Bridge:
+        config_kw.setdefault("connect_timeout", 10.0)
+        self.bridge = Bridge(self.link, self.source, planner, bounds=BOUNDS, tracker=TRACKER,
+                             safety=safety, estop=self.estop, config=BridgeConfig(**config_kw))
+
+        def run() -> None:
+            try:
+                self.result = self.bridge.run(duration=duration)
+            except BaseException as exc:
+                self.error = exc
+
+        self._thread = threading.Thread(target=run, daemon=True)
+        self._thread.start()
+        return self.bridge
+
+    def wait_driving(self, timeout: float = 20.0) -> None:
+        assert wait_until(lambda: self.obs.samples and self.obs.speed() > 0.3, timeout), \
+            (self.bridge.status, self.error)
+
+    def join(self, timeout: float = 30.0):
+        self._thread.join(timeout)
+        assert not self._thread.is_alive(), "bridge did not end"
+        if self.error is not None:
+            raise self.error
+        return self.result
+
+    def messages(self):
+        self.link.tlog.flush()
+        return read_tlog(self.tlog)
+
+    def close(self) -> None:
+        if self.bridge is not None:
+            self.bridge.request_stop()
+            if self._thread is not None:
+                self._thread.join(15)
+        self.link.close()
+        self.relay.close()
+        self.sim.stop()
+        self.obs.close()
+        self.source.close()
+
+
+@pytest.fixture
+def make_rig(tmp_path):
+    made: list[Rig] = []
+
+    def make(**kw) -> Rig:
+        made.append(Rig(tmp_path / str(len(made)), **kw))
+        return made[-1]
+
+    yield make
+    for r in made:
+        r.close()
+
+
+def sent(msgs, mtype: str, after: float = 0.0):
+    return [m for m in msgs if m.get_type() == mtype and m._timestamp >= after
+            and m.get_srcComponent() == 191]
+
+
+def hold_commands(msgs, after: float = 0.0):
+    return [m for m in sent(msgs, "COMMAND_LONG", after)
+            if m.command == mavlink.MAV_CMD_DO_SET_MODE and m.param2 == 4]
+
+
+# 1. RC takeover, disarm --------------------------------------------------------------
+def test_rc_takeover_latches_a_stop_that_a_return_to_guided_does_not_clear(make_rig):
+    rig = make_rig()
+    rig.start(StraightLinePlanner([(5.0, 1.0)]))
+    rig.wait_driving()
+    t_wall = time.time()
+    rig.sim.rc_mode("MANUAL")  # the driver flips the RC mode switch
+    assert wait_until(lambda: rig.bridge.state == "stopped", 3.0), rig.bridge.status
+    assert "switched to MANUAL" in rig.bridge.reason and "takeover" in rig.bridge.reason
+    rig.sim.rc_mode("GUIDED")  # ...and back: the bridge must not drive on by itself
+    t_back = time.monotonic()
+    time.sleep(2.0)
+    assert rig.obs.since(t_back)[:, 0].size > 20
+    x = rig.obs.since(t_back)[:, 1]
+    assert x.max() - x.min() < 0.02, "drove again after the return to GUIDED"
+    assert rig.bridge.state == "stopped"
+    rig.bridge.request_stop()
+    final = rig.join()
+    assert final.hold == "HOLD not requested: the vehicle was taken over"
+    msgs = rig.messages()
+    late = sent(msgs, "SET_POSITION_TARGET_LOCAL_NED", t_wall + 1.5)
+    assert late and all(m.vx == 0.0 and m.yaw_rate == 0.0 for m in late)
+    assert not hold_commands(msgs, t_wall)  # the vehicle is the driver's: no HOLD forced
+    assert rig.sim.mode == 15 and _exit_status(final, False) == 1
+
+
+def test_disarm_by_someone_else_stops_the_setpoints(make_rig):
+    rig = make_rig()
+    rig.start(StraightLinePlanner([(5.0, 1.0)]))
+    rig.wait_driving()
+    t_wall = time.time()
+    rig.sim.rc_disarm()
+    assert wait_until(lambda: rig.bridge.state == "stopped", 3.0), rig.bridge.status
+    assert "disarmed" in rig.bridge.reason
+    time.sleep(0.5)
+    late = sent(rig.messages(), "SET_POSITION_TARGET_LOCAL_NED", time.time() - 0.4)
+    assert late and all(m.vx == 0.0 for m in late)
+    rig.sim.armed = True  # re-armed in GUIDED: still nothing moves
+    time.sleep(1.0)
+    assert rig.obs.speed(0.8) < STOP_EPS and rig.bridge.state == "stopped"
+    assert sent(rig.messages(), "SET_POSITION_TARGET_LOCAL_NED", t_wall)
+
+
+# 2. HOLD retried until confirmed ---------------------------------------------------------
+def test_hold_is_retried_until_the_heartbeat_reports_it(make_rig):
+    """The link is down while the stop begins: the HOLD attempts keep going, and once the
+    link is back the vehicle ends in HOLD (the old single request was lost)."""
+    rig = make_rig()
+    rig.start(StraightLinePlanner([(5.0, 1.0)]))
+    rig.wait_driving()
+    rig.relay.down.set()
+    rig.estop.trip("test")
+    time.sleep(3.0)  # > the old three attempts of 0.5 s
+    assert rig.sim.mode == 15  # nothing got through
+    rig.relay.down.clear()
+    assert wait_until(lambda: rig.sim.mode == 4, 6.0), "HOLD never reached the vehicle"
+    rig.bridge.request_stop()
+    final = rig.join()
+    assert final.hold == "confirmed"
+    assert rig.bridge.holder.attempts >= 3
+
+
+def test_hold_not_confirmed_is_reported_and_exits_3(make_rig):
+    rig = make_rig()
+    rig.start(StraightLinePlanner([(5.0, 1.0)]), hold_timeout=1.5)
+    rig.wait_driving()
+    rig.relay.down.set()  # the router dies; the run is then ended
+    rig.bridge.request_stop()
+    final = rig.join()
+    assert final.hold.startswith("HOLD not confirmed after")
+    assert rig.sim.mode == 15  # honestly reported: the vehicle was left in GUIDED
+    assert _exit_status(final, False) == 3
+
+
+# 3. vehicle type -------------------------------------------------------------------------
+def test_a_copter_is_refused_before_any_command(make_rig):
+    rig = make_rig(personality="copter")
+    rig.start(StraightLinePlanner([(5.0, 1.0)]))
+    with pytest.raises(BridgeError, match=r"vehicle type 2 \(MAV_TYPE_QUADROTOR\) is not an "
+                                          "ArduPilot Rover"):
+        rig.join()
+    assert not rig.sim.armed and rig.sim.mode == 4
+    assert not sent(rig.messages(), "COMMAND_LONG")
+
+
+def test_override_does_not_make_a_copter_drivable_on_ardupilot(make_rig):
+    rig = make_rig(personality="copter")
+    rig.start(StraightLinePlanner([(5.0, 1.0)]), vehicle_types=None)
+    with pytest.raises(BridgeError, match="custom modes differ"):
+        rig.join()
+    assert not rig.sim.armed
+
+
+# 4. PX4 rover ----------------------------------------------------------------------------
+def test_px4_rover_steers_along_the_velocity_vector(make_rig):
+    """A PX4 rover ignores yaw rate: only the world velocity vector turns it."""
+    rig = make_rig(personality="px4-rover")
+    wps = [(2.5, 1.0), (2.5, 2.8)]
+    rig.start(StraightLinePlanner(wps, tol=0.25), duration=40.0)
+    final = rig.join(45.0)
+    assert final.state == "done", final
+    traj = rig.obs.since(0.0)
+    for wp in wps:
+        assert np.min(np.hypot(traj[:, 1] - wp[0], traj[:, 2] - wp[1])) < 0.3
+    assert rig.sim.mode == px4_custom_mode(4, 3) and final.hold == "confirmed"
+    sps = sent(rig.messages(), "SET_POSITION_TARGET_LOCAL_NED")
+    assert sps and all(m.type_mask == 3527 and m.coordinate_frame == 1 for m in sps)
+
+
+def test_px4_rover_does_not_turn_on_body_rate_setpoints(make_rig):
+    """The emulator's PX4 rover behaves as the docs say: BODY_NED forward speed with a yaw
+    rate drives straight (which is why the bridge sends the velocity vector)."""
+    rig = make_rig(personality="px4-rover")
+    rig.start(StraightLinePlanner([(2.5, 1.0), (2.5, 2.8)]), duration=8.0,
+              px4_setpoints="body")
+    rig.join(15.0)
+    traj = rig.obs.since(0.0)
+    assert np.ptp(traj[:, 3]) < 0.05  # heading never changed
+    assert np.min(np.hypot(traj[:, 1] - 2.5, traj[:, 2] - 2.8)) > 1.0
+
+
+# 5. people expire ------------------------------------------------------------------------
+class PeopleRecorder(StraightLinePlanner):
+    def __init__(self, *a, **kw) -> None:
+        super().__init__(*a, **kw)
+        self.seen: list[tuple[float, frozenset]] = []
+
+    def __call__(self, robot, people):
+        self.seen.append((time.monotonic(), frozenset(people)))
+        return super().__call__(robot, people)
+
+
+def test_people_not_seen_for_people_timeout_are_dropped(make_rig):
+    t_gone = [math.inf]
+
+    def people(t: float):
+        out = [("p1", 3.0, 4.0, 0.0)]
+        if t < t_gone[0]:
+            out.append(("p2", 4.0, 4.0, math.pi))
+        return out
+
+    rig = make_rig(people=people)
+    planner = PeopleRecorder([(5.0, 1.0)])
+    rig.start(planner)
+    rig.wait_driving()
+    assert any(ids == {"p1", "p2"} for _, ids in planner.seen)
+    t_fault = time.monotonic()
+    t_gone[0] = t_fault - rig.sim._t0  # p2 leaves the mocap volume
+    assert wait_until(lambda: rig.bridge.status.people_expired == 1, 3.0)
+    st = rig.bridge.status
+    assert st.people == 1 and "people 1 (1 expired)" in format_status(st)
+    time.sleep(0.3)
+    late = [ids for t, ids in planner.seen if t > t_fault + SAFETY.people_timeout + 0.3]
+    assert late and all(ids == {"p1"} for ids in late)
+
+
+# 6. indoor pre-flight --------------------------------------------------------------------
+def test_no_position_estimate_is_refused_with_the_vehicle_reasons(make_rig):
+    rig = make_rig(needs_position=True)
+    rig.start(StraightLinePlanner([(5.0, 1.0)]))
+    final = rig.join()
+    assert final.state == "stopped" and _exit_status(final, False) == 1
+    r = final.reason
+    assert r.startswith("vehicle refused GUIDED mode: MAV_RESULT_FAILED")
+    assert "requires position" in r and "EKF origin not set" in r
+    assert "--ekf-origin" in r and "--forward-pose" in r
+    assert rig.sim.speed == 0.0 and not rig.sim.armed
+
+
+def test_ekf_origin_and_external_navigation_let_it_drive(make_rig):
+    rig = make_rig(needs_position=True)
+    rig.start(StraightLinePlanner([(5.0, 1.0)]), ekf_origin=(47.397742, 8.545594, 488.0),
+              forward_pose="vision")
+    rig.wait_driving()
+    assert rig.sim.origin == pytest.approx((47.397742, 8.545594, 488.0), abs=1e-6)
+    origin = sent(rig.messages(), "SET_GPS_GLOBAL_ORIGIN")
+    assert origin and origin[0].latitude == 473977420
+
+
+# 7. smaller --------------------------------------------------------------------------------
+def test_an_exception_in_the_loop_is_named_not_run_ended(make_rig):
+    rig = make_rig()
+    calls = [0]
+
+    def on_status(_st) -> None:
+        calls[0] += 1
+        if calls[0] == 15:
+            raise RuntimeError("status sink broke")
+
+    rig.start(StraightLinePlanner([(5.0, 1.0)]))
+    rig.bridge.on_status = on_status
+    final = rig.join()
+    assert final.reason == "bridge error: RuntimeError: status sink broke"
+    assert _exit_status(final, False) == 1 and final.hold == "confirmed"
+
+
+def test_estop_disarm(make_rig):
+    rig = make_rig()
+    rig.start(StraightLinePlanner([(5.0, 1.0)]), estop_disarm=True)
+    rig.wait_driving()
+    rig.estop.trip("test")
+    assert wait_until(lambda: not rig.sim.armed, 3.0)
+    assert wait_until(lambda: rig.obs.speed(0.3) < STOP_EPS, 2.0)
