@@ -3,9 +3,10 @@
 Modules: :mod:`.poses` (pose sources, frame conventions, sample validation),
 :mod:`.mavlink_link` (connection, heartbeat, commands with ACKs, tlog), :mod:`.tracker`
 (pure pursuit, clamps, geofence), :mod:`.safety` (watchdog settings, latched e-stop),
-:mod:`.bridge` (the fixed-rate loop), :mod:`.sim_vehicle` (ArduPilot-Rover-like
-emulator) and :mod:`.cli` (the ``bridge`` and ``sim-vehicle`` subcommands). See
-``hardware/README.md``.
+:mod:`.bridge` (the fixed-rate loop), :mod:`.settings` (its configuration and status),
+:mod:`.supervision` (vehicle type, takeover, confirmed HOLD), :mod:`.sim_vehicle`
+(ArduPilot-Rover-like emulator, with copter and PX4-rover personalities) and :mod:`.cli`
+(the ``bridge`` and ``sim-vehicle`` subcommands). See ``hardware/README.md``.
 """
 
 from ompl_social.hardware.bridge import (

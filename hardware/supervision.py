@@ -21,6 +21,7 @@ from ompl_social.hardware.mavlink_link import (
     PX4_HOLD,
     PX4_OFFBOARD,
     ROVER_MODES,
+    CommandResult,
     MavlinkLink,
     VehicleState,
     mavlink,
@@ -29,7 +30,7 @@ from ompl_social.hardware.mavlink_link import (
 )
 
 __all__ = ["check_vehicle_type", "drive_mode", "hold_mode", "VehicleSupervisor",
-           "HoldRequester", "HOLD_CONFIRMED", "ROVER_TYPES"]
+           "HoldRequester", "HOLD_CONFIRMED", "ROVER_TYPES", "refusal_message"]
 
 log = logging.getLogger(__name__)
 
@@ -72,6 +73,24 @@ def check_vehicle_type(vehicle: VehicleState, autopilot: str,
         raise BridgeError(
             f"vehicle type {_type_name(t)} is not a ground rover (MAV_TYPE_GROUND_ROVER): "
             "refusing to drive it; pass --any-vehicle-type to override")
+
+
+def refusal_message(link: MavlinkLink, autopilot: str | None, what: str, res: CommandResult,
+                    since: float) -> str:
+    """One line: what the vehicle refused, its MAV_RESULT, and what it said since ``since``
+    (its STATUSTEXT lines: PreArm reasons, "requires position"), with the indoor hint when
+    an ArduPilot vehicle lacks a position estimate."""
+    outcome = ("no COMMAND_ACK" if res.result is None else
+               f"{mavlink.enums['MAV_RESULT'][res.result].name}")
+    msg = f"vehicle refused {what}: {outcome} after {res.attempts} attempt(s)"
+    said = link.recent_statustext(since)
+    if said:
+        msg += "; vehicle says: " + "; ".join(dict.fromkeys(said))
+    if autopilot == "ardupilot" and any("position" in t.lower() or "origin" in t.lower()
+                                        for t in said):
+        msg += (" (indoors without GPS: give --ekf-origin LAT,LON,ALT and --forward-pose, and "
+                "set the EKF to use external navigation)")
+    return msg
 
 
 def drive_mode(autopilot: str) -> int:

@@ -112,3 +112,43 @@ def test_at_the_goal_a_final_heading_turns_in_place_then_stops():
     # away from the goal the final heading changes nothing
     start = (0.0, 0.0, 0.0)
     assert pure_pursuit(path, start, CFG, final_heading=2.0) == pure_pursuit(path, start, CFG)
+
+
+ACKERMANN = TrackerConfig(max_speed=0.5, max_yaw_rate=1.0, max_accel=0.5, min_turn_radius=0.8)
+
+
+def test_default_base_still_turns_on_the_spot_for_a_target_behind():
+    sp = pure_pursuit(np.array([[-3.0, 0.1]]), (0.0, 0.0, 0.0), CFG)
+    assert sp.forward == 0.0 and sp.yaw_rate > 0
+
+
+@given(st.floats(-math.pi, math.pi), st.floats(0.3, 5.0))
+@settings(max_examples=60, deadline=None)
+def test_ackermann_never_turns_tighter_than_its_radius(bearing, dist):
+    goal = np.array([[dist * math.cos(bearing), dist * math.sin(bearing)]])
+    sp = pure_pursuit(goal, (0.0, 0.0, 0.0), ACKERMANN, final_heading=1.0)
+    assert sp.forward > 0.0  # never a turn on the spot
+    assert abs(sp.yaw_rate) <= sp.forward / ACKERMANN.min_turn_radius + 1e-9
+    shaper = SetpointShaper(ACKERMANN)
+    for _ in range(20):
+        out = shaper.shape(sp, 0.1)
+        assert abs(out.yaw_rate) <= out.forward / ACKERMANN.min_turn_radius + 1e-9
+
+
+def test_ackermann_reaches_a_goal_behind_it_on_a_circle():
+    from ompl_social.hardware.tracker import unicycle_step
+
+    pose, goal = (0.0, 0.0, 0.0), np.array([[-2.0, 0.5]])
+    shaper = SetpointShaper(ACKERMANN)
+    for _ in range(600):
+        sp = shaper.shape(pure_pursuit(goal, pose, ACKERMANN), 0.1)
+        if sp.is_stop:
+            break
+        pose = unicycle_step(pose, sp, 0.1)
+    assert math.hypot(pose[0] + 2.0, pose[1] - 0.5) <= ACKERMANN.goal_tolerance + 1e-6
+
+
+def test_ackermann_radius_must_be_finite_and_non_negative():
+    for bad in (-0.1, math.nan, math.inf):
+        with pytest.raises(TrackerError, match="min_turn_radius"):
+            TrackerConfig(min_turn_radius=bad)

@@ -1,0 +1,155 @@
+"""The bridge's settings and status: :class:`BridgeConfig`, :class:`BridgeStatus` (one
+tick, for the status line and for tests), and the setpoint form a PX4 rover follows.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from ompl_social.hardware.errors import BridgeError
+from ompl_social.hardware.mavlink_link import mavlink
+from ompl_social.hardware.tracker import Setpoint
+
+__all__ = ["BridgeConfig", "BridgeStatus", "format_status", "px4_velocity"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class BridgeConfig:
+    """How the bridge runs.
+
+    Parameters
+    ----------
+    rate_hz : float
+        Setpoint rate (ArduPilot and PX4 want >= 2 Hz; 10 by default).
+    autopilot : {"auto", "ardupilot", "px4"}
+        Mode protocol; ``auto`` decides from the heartbeat (ArduPilot 3, PX4 12).
+    dry_run : bool
+        Compute everything, send nothing (no MAVLink link is needed).
+    arm : bool
+        Arm the vehicle after the mode change.
+    forward_pose : {None, "vision", "odometry"}
+        Send the robot's mocap pose to the vehicle every tick as
+        VISION_POSITION_ESTIMATE or ODOMETRY (None: do not).
+    connect_timeout, pose_timeout : float
+        Seconds to wait for the vehicle's heartbeat / the first robot pose.
+    px4_prestream : float
+        Seconds of setpoints streamed before the PX4 OFFBOARD switch (PX4 needs > 1).
+    exit_when_done : bool
+        End the run (HOLD) when the planner answers None.
+    command_timeout : float
+        Seconds to wait for each COMMAND_ACK (three retries).
+    vehicle_types : tuple of int or None
+        MAV_TYPEs the bridge drives (default: MAV_TYPE_GROUND_ROVER only); None accepts
+        any (an explicit override; ArduPilot vehicles must still run the Rover firmware).
+    hold_timeout : float
+        Seconds the shutdown keeps requesting HOLD until the heartbeat reports it.
+    px4_setpoints : {"velocity", "body"}
+        PX4 only: ``velocity`` sends the world velocity vector (LOCAL_NED, type_mask 3527),
+        which PX4's differential and Ackermann rovers follow (their heading follows the
+        velocity direction; yaw and yaw rate are ignored); ``body`` sends BODY_NED forward
+        speed and yaw rate (type_mask 1511), which only a vehicle that honours yaw rate
+        follows.
+    ekf_origin : tuple of float or None
+        (lat, lon, alt) sent as SET_GPS_GLOBAL_ORIGIN before GUIDED (ArduPilot without GPS).
+    estop_disarm : bool
+        On an e-stop, disarm once the base is stopped (after ``hold_after``).
+    """
+
+    rate_hz: float = 10.0
+    autopilot: str = "auto"
+    dry_run: bool = False
+    arm: bool = True
+    forward_pose: str | None = None
+    connect_timeout: float = 10.0
+    pose_timeout: float = 5.0
+    px4_prestream: float = 1.5
+    exit_when_done: bool = True
+    command_timeout: float = 1.0
+    vehicle_types: tuple[int, ...] | None = (mavlink.MAV_TYPE_GROUND_ROVER,)
+    hold_timeout: float = 5.0
+    px4_setpoints: str = "velocity"
+    ekf_origin: tuple[float, float, float] | None = None
+    estop_disarm: bool = False
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.rate_hz) and 2.0 < self.rate_hz <= 100.0):
+            raise BridgeError(f"bridge rate {self.rate_hz!r} Hz: expected 2 < rate <= 100")
+        if self.autopilot not in ("auto", "ardupilot", "px4"):
+            raise BridgeError(f"autopilot {self.autopilot!r}: expected auto, ardupilot or px4")
+        for name in ("connect_timeout", "pose_timeout", "command_timeout", "hold_timeout"):
+            if not getattr(self, name) > 0:
+                raise BridgeError(f"{name} must be positive")
+        if self.forward_pose not in (None, "vision", "odometry"):
+            raise BridgeError(f"forward_pose {self.forward_pose!r}: expected vision or odometry")
+        if not self.px4_prestream > 1.0:
+            raise BridgeError("px4_prestream must exceed 1 s (PX4 rejects OFFBOARD otherwise)")
+        if self.px4_setpoints not in ("velocity", "body"):
+            raise BridgeError(f"px4_setpoints {self.px4_setpoints!r}: expected velocity or "
+                              "body")
+        o = self.ekf_origin
+        if o is not None and not (len(o) == 3 and all(math.isfinite(v) for v in o)
+                                  and -90 <= o[0] <= 90 and -180 <= o[1] <= 180):
+            raise BridgeError(f"ekf_origin {o!r}: expected LAT,LON,ALT (degrees, degrees, m)")
+
+
+@dataclass(frozen=True)
+class BridgeStatus:
+    """One tick's state, for the status line and for tests."""
+
+    t: float
+    state: str  # starting | driving | stopped | done
+    reason: str | None
+    pose: tuple[float, float, float] | None
+    setpoint: Setpoint
+    vehicle_age: float
+    mocap_age: float
+    planner_age: float
+    accepted: int
+    rejected: dict[str, int] = field(default_factory=dict)
+    fence_stops: int = 0
+    armed: bool | None = None
+    people: int = 0
+    people_expired: int = 0
+    hold: str | None = None
+
+
+def format_status(s: BridgeStatus) -> str:
+    """One status line: state, pose, setpoint, ages and rejection counts."""
+    pose = "-" if s.pose is None else f"({s.pose[0]:6.2f},{s.pose[1]:6.2f},{s.pose[2]:+5.2f})"
+    rej = sum(s.rejected.values())
+
+    def age(a: float) -> str:
+        return "  -  " if not math.isfinite(a) else f"{a:4.1f}s"
+
+    reason = f" [{s.reason}]" if s.reason else ""
+    expired = f" ({s.people_expired} expired)" if s.people_expired else ""
+    return (f"{s.state:8s}{reason} pose {pose} v {s.setpoint.forward:4.2f} "
+            f"w {s.setpoint.yaw_rate:+5.2f} | vehicle {age(s.vehicle_age)} mocap "
+            f"{age(s.mocap_age)} planner {age(s.planner_age)} | people {s.people}{expired} "
+            f"| poses {s.accepted} rejected {rej} fence {s.fence_stops}")
+
+
+def px4_velocity(sp: Setpoint, heading: float | None, heading_gain: float,
+                 creep: float = 0.02) -> tuple[float, float]:
+    """The world velocity vector (east, north) a PX4 rover follows for ``sp``.
+
+    PX4's differential and Ackermann rovers ignore yaw and yaw rate in offboard mode and
+    steer their heading towards the velocity direction. The direction sent is the heading
+    the turn leads to, ``heading + yaw_rate / heading_gain`` (for a turn on the spot that is
+    the direction the tracker turns to); its length is the forward speed, or ``creep`` m/s
+    while turning on the spot, since a zero vector has no direction.
+
+    Examples
+    --------
+    >>> px4_velocity(Setpoint(0.5, 0.0), 0.0, 1.5)
+    (0.5, 0.0)
+    >>> e, n = px4_velocity(Setpoint(0.0, 1.5), 0.0, 1.5)
+    >>> round(math.degrees(math.atan2(n, e)), 1), round(math.hypot(e, n), 3)
+    (57.3, 0.02)
+    """
+    if heading is None or not math.isfinite(heading) or sp.is_stop:
+        return 0.0, 0.0
+    bearing = heading + max(-math.pi, min(math.pi, sp.yaw_rate / heading_gain))
+    speed = sp.forward if sp.forward > 0 else creep
+    return speed * math.cos(bearing), speed * math.sin(bearing)
