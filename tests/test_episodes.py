@@ -148,4 +148,6 @@ def test_crowd_command_writes_both_files(tmp_path):
         steps = list(csv.DictReader(fh))
     assert tuple(steps[0]) == STEP_COLUMNS
     assert len(steps) == sum(int(r["steps"]) for r in rows)
-    assert "RRTstar (1 episodes)" in r.stdout
+    assert "RRTstar (1 episode;" in r.stdout
+    table = (out / "summary.md").read_text()
+    assert "| success rate | " in table and "ProxemicsGaussRRTstar (n = 1)" in table

@@ -91,8 +91,8 @@ def run(args: argparse.Namespace) -> int:
     steps = [s for _, ss in results for s in ss]
     _write(args.out, rows, steps)
     print(format_summary(rows))
-    print(f"wrote {os.path.join(args.out, 'episodes.csv')} and "
-          f"{os.path.join(args.out, 'steps.csv')}")
+    print(f"wrote {os.path.join(args.out, 'episodes.csv')}, "
+          f"{os.path.join(args.out, 'steps.csv')} and {os.path.join(args.out, 'summary.md')}")
     if args.png:
         _figure(args.png, rec, tasks[0], planners, args.seed, cfg)
         print(f"wrote {args.png}")
@@ -108,7 +108,7 @@ def _progress(total: int) -> Any:
 
 
 def _write(out: str, rows: Sequence[dict[str, Any]], steps: Sequence[dict[str, Any]]) -> None:
-    from ompl_social.experiments.episodes import EPISODE_COLUMNS, STEP_COLUMNS
+    from ompl_social.experiments.episodes import EPISODE_COLUMNS, STEP_COLUMNS, summary_markdown
 
     try:
         os.makedirs(out, exist_ok=True)
@@ -119,6 +119,8 @@ def _write(out: str, rows: Sequence[dict[str, Any]], steps: Sequence[dict[str, A
                 w.writeheader()
                 w.writerows({k: round(v, 6) if isinstance(v, float) else v
                              for k, v in r.items()} for r in data)
+        with open(os.path.join(out, "summary.md"), "w", encoding="utf-8") as f:
+            f.write(summary_markdown(rows) + "\n")
     except OSError as exc:
         raise OmplSocialError(f"cannot write to {out}: {exc.strerror}") from None
 
@@ -135,7 +137,8 @@ def format_summary(rows: Sequence[dict[str, Any]], metrics: Sequence[str] = SUMM
 
     lines = []
     for s in summarise(rows, metrics):
-        lines.append(f"{s['planner']} ({s['n']} episodes)")
+        lines.append(f"{s['planner']} ({s['n']} episode{'s' if s['n'] != 1 else ''}; "
+                     "mean [95 % interval] n)")
         for m in metrics:
             lines.append(f"  {m:<26} {s[m]:8.3f}  [{s[m + '_lo']:.3f}, {s[m + '_hi']:.3f}]"
                          f"  n={s[m + '_n']}")
@@ -151,7 +154,9 @@ def _figure(path: str, rec: Any, task: Any, planners: Sequence[str], seed: int,
     from ompl_social.viz import scene as plotting
 
     plt = plotting._mpl()
-    fig, ax = plt.subplots(figsize=(7.5, 7.5))
+    xmin, ymin, xmax, ymax = rec.bounds
+    w = 6.5
+    fig, ax = plt.subplots(figsize=(w, min(12.0, w * (ymax - ymin) / (xmax - xmin)) + 1.8))
     episodes = [run_episode(rec, task, p, seed, cfg) for p in planners]
     tr = episodes[0].trace
     for j in range(tr.people.shape[1]):
@@ -179,7 +184,6 @@ def _figure(path: str, rec: Any, task: Any, planners: Sequence[str], seed: int,
                       f"min dist {ep.row['min_distance']:.2f} m")
     ax.plot(*task.start, "ks", ms=7, label="start")
     ax.plot(*task.goal, "k*", ms=11, label="goal")
-    xmin, ymin, xmax, ymax = rec.bounds
     ax.set_xlim(xmin, xmax)
     ax.set_ylim(ymin, ymax)
     ax.set_aspect("equal")
@@ -187,7 +191,8 @@ def _figure(path: str, rec: Any, task: Any, planners: Sequence[str], seed: int,
     ax.set_ylabel("y (m)")
     ax.set_title(f"{rec.name}: task {task.index} from t = {task.t0:.1f} s "
                  "(grey: recorded people, who do not react)", fontsize=9)
-    ax.legend(loc="upper left", fontsize=7)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=2, fontsize=7)
+    fig.tight_layout()
     try:
         plotting.save(fig, path)
     except OSError as exc:

@@ -47,7 +47,7 @@ from ompl_social.scene.crowd import Recording
 from ompl_social.scene.scenario import Robot
 
 __all__ = ["Task", "EpisodeConfig", "Episode", "sample_tasks", "run_episode", "Job",
-           "run_jobs", "EPISODE_COLUMNS", "STEP_COLUMNS", "summarise"]
+           "run_jobs", "EPISODE_COLUMNS", "STEP_COLUMNS", "summarise", "summary_markdown"]
 
 FloatArray = NDArray[np.float64]
 
@@ -518,3 +518,41 @@ def summarise(rows: Sequence[dict[str, Any]], metrics: Sequence[str] = METRIC_NA
             s.update({m: mean, f"{m}_lo": lo, f"{m}_hi": hi, f"{m}_n": n})
         out.append(s)
     return out
+
+
+#: Rows of :func:`summary_markdown`: (metric, label, decimals).
+TABLE_ROWS = (("success", "success rate", 2), ("collision", "collision rate", 2),
+              ("timeout", "timeout rate", 2), ("time_to_goal", "time to goal (s)", 1),
+              ("path_length", "path length (m)", 1), ("spl", "SPL", 2),
+              ("min_distance", "min. distance to a person (m)", 2),
+              ("avg_distance", "avg. distance to the nearest person (m)", 2),
+              ("personal_space_compliance", "personal-space compliance (1.2 m)", 3),
+              ("time_intimate", "time in intimate zone (s)", 2),
+              ("time_personal", "time in personal zone (s)", 2),
+              ("time_social", "time in social zone (s)", 1),
+              ("time_in_o_space", "time in o-spaces (s)", 2),
+              ("time_in_gaze_space", "time in gaze spaces (s)", 2),
+              ("group_intrusions", "group-space entries", 2),
+              ("passes_between_members", "passes between group members", 2),
+              ("min_time_to_collision", "min. time to collision (s)", 2),
+              ("path_irregularity", "path irregularity (rad)", 2),
+              ("jerk", "jerk (m/s^3)", 2))
+
+
+def summary_markdown(rows: Sequence[dict[str, Any]]) -> str:
+    """A Markdown table: one row per metric, one column per planner, "mean [lo, hi]"."""
+    summ = summarise(rows, [m for m, _, _ in TABLE_ROWS])
+    head = "| metric | " + " | ".join(f"{s['planner']} (n = {s['n']})" for s in summ) + " |"
+    lines = [head, "|---" * (len(summ) + 1) + "|"]
+    for m, label, dec in TABLE_ROWS:
+        cells = []
+        for s in summ:
+            if s[f"{m}_n"] == 0:
+                cells.append("-")
+                continue
+            cell = f"{s[m]:.{dec}f} [{s[m + '_lo']:.{dec}f}, {s[m + '_hi']:.{dec}f}]"
+            if s[f"{m}_n"] != s["n"]:
+                cell += f" (n = {s[m + '_n']})"
+            cells.append(cell)
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
