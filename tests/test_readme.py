@@ -9,7 +9,13 @@ import sys
 
 from conftest import DATA, REPO
 
-from ompl_social.experiments.evaluation import estimate_velocities, read_frames, score_frames
+from ompl_social.experiments.calibration import DETECTORS, predict_frames
+from ompl_social.experiments.evaluation import (
+    estimate_velocities,
+    frame_times,
+    read_frames,
+    score_frames,
+)
 from ompl_social.model.grouping import cluster_groups
 from ompl_social.model.params import SocialParams
 
@@ -84,9 +90,12 @@ def test_groups_table_is_measured():
             frames = estimate_velocities(frames, FRAME_TIME[name])
         thr = re.search(r"a_thres \(([\d.]+)\)", how)
         p = SocialParams(a_thres=float(thr.group(1))) if thr else SocialParams()
-        method = "motion" if how.startswith("motion") else "paper"
-        pred = [cluster_groups(f.poses, p, velocities=f.velocities, method=method)
-                for f in frames]
+        method = how.split()[0].rstrip(",")
+        assert method in DETECTORS, how
+        # as `groups` does: frame times inferred from the file's vx, vy when it has them
+        inferred = frames[0].velocities is not None and "from frames" not in how
+        times = frame_times(frames, None if inferred else FRAME_TIME[name])
+        pred = predict_frames(frames, p, method, times)
         truth = [f.groups for f in frames]
         s, exact = score_frames(truth, pred, 2 / 3), score_frames(truth, pred, 1.0)
         measured = [f"{s.f1:.3f}", f"{s.micro_f1:.3f}", f"{exact.f1:.3f}"]
