@@ -40,7 +40,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ompl_social.errors import DataError, OmplSocialError, PlanningError
-from ompl_social.experiments.metrics import METRIC_NAMES, EpisodeTrace, GroupView, episode_metrics
+from ompl_social.experiments.metrics import (
+    METRIC_NAMES,
+    EpisodeTrace,
+    GroupView,
+    episode_metrics,
+    summarise,
+    summary_markdown,
+)
 from ompl_social.model.geometry import Obstacle
 from ompl_social.model.params import SocialParams
 from ompl_social.scene.crowd import Recording
@@ -472,87 +479,3 @@ def _run_shared(job: Job, shared: tuple[Recording, EpisodeConfig, tuple[Obstacle
                 ) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     rec, cfg, obs = shared
     return _run_job(job, rec, cfg, obs)
-
-
-# ---- summaries -------------------------------------------------------------------------
-
-
-def _wilson(k: float, n: int, z: float = 1.96) -> tuple[float, float]:
-    """Wilson score interval of a proportion k / n."""
-    if n == 0:
-        return (math.nan, math.nan)
-    p = k / n
-    den = 1 + z * z / n
-    c = (p + z * z / (2 * n)) / den
-    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
-    return (max(0.0, c - h), min(1.0, c + h))
-
-
-#: Metrics that are proportions (Wilson intervals); the others get mean +- 1.96 s / sqrt(n).
-RATES = ("success", "collision", "timeout")
-
-
-def summarise(rows: Sequence[dict[str, Any]], metrics: Sequence[str] = METRIC_NAMES
-              ) -> list[dict[str, Any]]:
-    """Per planner: n, and for each metric the mean with a 95 % confidence interval.
-
-    Finite values only (``time_to_goal`` over successful episodes, ``min_time_to_collision``
-    over episodes with a finite value); ``<metric>_n`` says how many.
-    """
-    out = []
-    for planner in dict.fromkeys(r["planner"] for r in rows):
-        mine = [r for r in rows if r["planner"] == planner]
-        s: dict[str, Any] = {"planner": planner, "n": len(mine)}
-        for m in metrics:
-            vals = np.array([float(r[m]) for r in mine], dtype=float)
-            vals = vals[np.isfinite(vals)]
-            n = len(vals)
-            mean = float(vals.mean()) if n else math.nan
-            if m in RATES:
-                lo, hi = _wilson(float(vals.sum()), n)
-            elif n > 1:
-                h = 1.96 * float(vals.std(ddof=1)) / math.sqrt(n)
-                lo, hi = mean - h, mean + h
-            else:
-                lo = hi = mean
-            s.update({m: mean, f"{m}_lo": lo, f"{m}_hi": hi, f"{m}_n": n})
-        out.append(s)
-    return out
-
-
-#: Rows of :func:`summary_markdown`: (metric, label, decimals).
-TABLE_ROWS = (("success", "success rate", 2), ("collision", "collision rate", 2),
-              ("timeout", "timeout rate", 2), ("time_to_goal", "time to goal (s)", 1),
-              ("path_length", "path length (m)", 1), ("spl", "SPL", 2),
-              ("min_distance", "min. distance to a person (m)", 2),
-              ("avg_distance", "avg. distance to the nearest person (m)", 2),
-              ("personal_space_compliance", "personal-space compliance (1.2 m)", 3),
-              ("time_intimate", "time in intimate zone (s)", 2),
-              ("time_personal", "time in personal zone (s)", 2),
-              ("time_social", "time in social zone (s)", 1),
-              ("time_in_o_space", "time in o-spaces (s)", 2),
-              ("time_in_gaze_space", "time in gaze spaces (s)", 2),
-              ("group_intrusions", "group-space entries", 2),
-              ("passes_between_members", "passes between group members", 2),
-              ("min_time_to_collision", "min. time to collision (s)", 2),
-              ("path_irregularity", "path irregularity (rad)", 2),
-              ("jerk", "jerk (m/s^3)", 2))
-
-
-def summary_markdown(rows: Sequence[dict[str, Any]]) -> str:
-    """A Markdown table: one row per metric, one column per planner, "mean [lo, hi]"."""
-    summ = summarise(rows, [m for m, _, _ in TABLE_ROWS])
-    head = "| metric | " + " | ".join(f"{s['planner']} (n = {s['n']})" for s in summ) + " |"
-    lines = [head, "|---" * (len(summ) + 1) + "|"]
-    for m, label, dec in TABLE_ROWS:
-        cells = []
-        for s in summ:
-            if s[f"{m}_n"] == 0:
-                cells.append("-")
-                continue
-            cell = f"{s[m]:.{dec}f} [{s[m + '_lo']:.{dec}f}, {s[m + '_hi']:.{dec}f}]"
-            if s[f"{m}_n"] != s["n"]:
-                cell += f" (n = {s[m + '_n']})"
-            cells.append(cell)
-        lines.append(f"| {label} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)

@@ -4,7 +4,8 @@ An episode is an :class:`EpisodeTrace`: the robot's poses at times ``t`` (a fixe
 the people's positions and velocities at the same times (NaN while someone is absent),
 the groups perceived at each step (members, o-space and gaze space) and the task.
 :func:`episode_metrics` returns every metric as one flat mapping (the columns of
-``episodes.csv``); each metric is also a function of its own.
+``episodes.csv``); each metric is also a function of its own. :func:`summarise` and
+:func:`summary_markdown` aggregate many episodes per planner with 95 % intervals.
 
 Definitions (distances are centre to centre, metres; times in seconds):
 
@@ -61,7 +62,9 @@ Examples
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -69,7 +72,7 @@ from numpy.typing import NDArray
 __all__ = ["ZONES", "GroupView", "EpisodeTrace", "episode_metrics", "METRIC_NAMES",
            "nearest_distances", "collision_steps", "time_in_zones", "min_time_to_collision",
            "path_length", "spl", "path_irregularity", "mean_jerk", "group_space_intrusion",
-           "passes_between_members", "straight_trace"]
+           "passes_between_members", "straight_trace", "summarise", "summary_markdown"]
 
 FloatArray = NDArray[np.float64]
 
@@ -367,3 +370,87 @@ def straight_trace(n: int = 11, dt: float = 1.0, speed: float = 1.0,
     return EpisodeTrace(t=t, robot=robot, people=pp, people_v=np.zeros_like(pp),
                         start=(0.0, 0.0), goal=(float(x[-1]), 0.0),
                         groups=tuple(groups for _ in range(n)))
+
+
+# ---- over many episodes ------------------------------------------------------------------
+
+
+def _wilson(k: float, n: int, z: float = 1.96) -> tuple[float, float]:
+    """Wilson score interval of a proportion k / n."""
+    if n == 0:
+        return (math.nan, math.nan)
+    p = k / n
+    den = 1 + z * z / n
+    c = (p + z * z / (2 * n)) / den
+    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+    return (max(0.0, c - h), min(1.0, c + h))
+
+
+#: Metrics that are proportions (Wilson intervals); the others get mean +- 1.96 s / sqrt(n).
+RATES = ("success", "collision", "timeout")
+
+
+def summarise(rows: Sequence[dict[str, Any]], metrics: Sequence[str] = METRIC_NAMES
+              ) -> list[dict[str, Any]]:
+    """Per planner: n, and for each metric the mean with a 95 % confidence interval.
+
+    Finite values only (``time_to_goal`` over successful episodes, ``min_time_to_collision``
+    over episodes with a finite value); ``<metric>_n`` says how many.
+    """
+    out = []
+    for planner in dict.fromkeys(r["planner"] for r in rows):
+        mine = [r for r in rows if r["planner"] == planner]
+        s: dict[str, Any] = {"planner": planner, "n": len(mine)}
+        for m in metrics:
+            vals = np.array([float(r[m]) for r in mine], dtype=float)
+            vals = vals[np.isfinite(vals)]
+            n = len(vals)
+            mean = float(vals.mean()) if n else math.nan
+            if m in RATES:
+                lo, hi = _wilson(float(vals.sum()), n)
+            elif n > 1:
+                h = 1.96 * float(vals.std(ddof=1)) / math.sqrt(n)
+                lo, hi = mean - h, mean + h
+            else:
+                lo = hi = mean
+            s.update({m: mean, f"{m}_lo": lo, f"{m}_hi": hi, f"{m}_n": n})
+        out.append(s)
+    return out
+
+
+#: Rows of :func:`summary_markdown`: (metric, label, decimals).
+TABLE_ROWS = (("success", "success rate", 2), ("collision", "collision rate", 2),
+              ("timeout", "timeout rate", 2), ("time_to_goal", "time to goal (s)", 1),
+              ("path_length", "path length (m)", 1), ("spl", "SPL", 2),
+              ("min_distance", "min. distance to a person (m)", 2),
+              ("avg_distance", "avg. distance to the nearest person (m)", 2),
+              ("personal_space_compliance", "personal-space compliance (1.2 m)", 3),
+              ("time_intimate", "time in intimate zone (s)", 2),
+              ("time_personal", "time in personal zone (s)", 2),
+              ("time_social", "time in social zone (s)", 1),
+              ("time_in_o_space", "time in o-spaces (s)", 2),
+              ("time_in_gaze_space", "time in gaze spaces (s)", 2),
+              ("group_intrusions", "group-space entries", 2),
+              ("passes_between_members", "passes between group members", 2),
+              ("min_time_to_collision", "min. time to collision (s)", 2),
+              ("path_irregularity", "path irregularity (rad)", 2),
+              ("jerk", "jerk (m/s^3)", 2))
+
+
+def summary_markdown(rows: Sequence[dict[str, Any]]) -> str:
+    """A Markdown table: one row per metric, one column per planner, "mean [lo, hi]"."""
+    summ = summarise(rows, [m for m, _, _ in TABLE_ROWS])
+    head = "| metric | " + " | ".join(f"{s['planner']} (n = {s['n']})" for s in summ) + " |"
+    lines = [head, "|---" * (len(summ) + 1) + "|"]
+    for m, label, dec in TABLE_ROWS:
+        cells = []
+        for s in summ:
+            if s[f"{m}_n"] == 0:
+                cells.append("-")
+                continue
+            cell = f"{s[m]:.{dec}f} [{s[m + '_lo']:.{dec}f}, {s[m + '_hi']:.{dec}f}]"
+            if s[f"{m}_n"] != s["n"]:
+                cell += f" (n = {s[m + '_n']})"
+            cells.append(cell)
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
