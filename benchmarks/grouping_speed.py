@@ -2,10 +2,10 @@
 
 Run: ``python benchmarks/grouping_speed.py [--sizes 100,1000,10000] [--repeats 5]``.
 
-The synthetic crowd has the density of a busy indoor event: conversational circles of
-2-5 people facing their centre (radius 0.6-1.0 m, head orientations with 20 degrees of
-noise) on a jittered grid 4 m apart, one person in five alone with a random heading, and
-one in three walking at 1.0-1.5 m/s (pairs and singles), about 0.3 people per m^2. The
+The synthetic crowd: conversational circles of 2-5 people facing their centre (radius
+0.6-1.0 m, head orientations with 20 degrees of noise) on a jittered grid 4 m apart, one
+cell in five holding someone alone with a random heading and one in three one or two
+people walking at 1.0-1.5 m/s (a fifth of the people walk); 0.12 people per m^2. The
 figure is the median wall time of ``cluster_groups`` over the repeats (one frame each), and
 for "tracks" of one ``GroupTracker.update`` after a warm-up frame.
 """

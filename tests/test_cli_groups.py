@@ -161,3 +161,17 @@ def test_bad_option_values_are_one_line_errors(party, tmp_path, args, match):
     extra = ("--out", str(tmp_path / "p.yaml")) if cmd == "calibrate" else ()
     p = run(cmd, str(party), *opts, *extra, cwd=tmp_path)
     assert match in assert_one_line_error(p)
+
+
+def test_calibrate_methods(party, tmp_path):
+    line = assert_one_line_error(run("calibrate", party, "--method", "fformation",
+                                     "--out", tmp_path / "p.yaml", cwd=tmp_path))
+    assert "nothing to fit" in line and not (tmp_path / "p.yaml").exists()
+    line = assert_one_line_error(run("calibrate", party, "--method", "tracks",
+                                     "--out", tmp_path / "p.yaml", cwd=tmp_path))
+    assert "--frame-time" in line
+    street = head(DATA / "eth_ucy_zara01.csv", tmp_path / "street.csv", 40)
+    p = run("calibrate", street, "--method", "tracks", "--maxiter", "1", "--blocks", "4",
+            "--out", tmp_path / "t.yaml", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert "method tracks" in p.stdout and "a_thres" in (tmp_path / "t.yaml").read_text()

@@ -6,6 +6,7 @@ import csv
 
 import numpy as np
 import pytest
+from conftest import DATA
 
 from ompl_social.errors import DataError
 from ompl_social.experiments.evaluation import (
@@ -150,3 +151,36 @@ def test_estimate_velocities_needs_numeric_frames(tmp_path):
         estimate_velocities(frames, 1.0)
     with pytest.raises(ValueError):
         estimate_velocities(frames, 0.0)
+
+
+def test_frame_times_inferred_from_velocities_and_given():
+    from ompl_social.experiments.evaluation import frame_times
+
+    frames, _, _ = read_frames(DATA / "eth_ucy_zara01.csv")
+    t = frame_times(frames[:50])
+    # frame numbers at 25 Hz: 0.04 s per unit, inferred from distance / speed
+    assert (t[1] - t[0]) / (float(frames[1].frame) - float(frames[0].frame)) == \
+        pytest.approx(0.04, rel=0.02)
+    assert frame_times(frames[:3], 0.5).tolist() == [0.5 * float(f.frame) for f in frames[:3]]
+    party, _, _ = read_frames(DATA / "cocktail_party.csv")
+    with pytest.raises(DataError, match="--frame-time"):
+        frame_times(party[:5])
+    with pytest.raises(DataError, match="> 0"):
+        frame_times(party[:5], -1.0)
+
+
+def test_flicker_counts_changes_of_fellow_members():
+    from ompl_social.experiments.evaluation import Frame, flicker_per_minute
+
+    fr = [Frame(str(k), ("a", "b", "c"), np.zeros((3, 3)), None, None, (0, 1, 2))
+          for k in range(4)]
+    same = [np.array([0, 0, 1])] * 4
+    renumbered = [np.array([0, 0, 1]), np.array([5, 5, 2]), np.array([1, 1, 0]),
+                  np.array([0, 0, 1])]
+    times = np.array([0.0, 20.0, 40.0, 60.0])
+    assert flicker_per_minute(fr, same, times) == 0.0
+    assert flicker_per_minute(fr, renumbered, times) == 0.0  # numbering does not count
+    moved = [np.array([0, 0, 1]), np.array([0, 1, 1]), np.array([0, 1, 1]),
+             np.array([0, 1, 1])]
+    # b leaves a for c at 20 s: a, b and c each change once, over 3 people x 1 minute
+    assert flicker_per_minute(fr, moved, times) == pytest.approx(1.0)
