@@ -59,6 +59,24 @@ def _floats(n: int, what: str) -> Any:
     return parse
 
 
+def _rc_events(text: str) -> tuple[tuple[float, str], ...]:
+    out = []
+    for item in filter(None, (t.strip() for t in text.split(";"))):
+        t, _, action = item.partition(":")
+        try:
+            when = float(t)
+        except ValueError:
+            when = math.nan
+        action = action.strip().upper()
+        if not (math.isfinite(when) and when >= 0) or action not in (
+                "MANUAL", "HOLD", "GUIDED", "OFFBOARD", "DISARM"):
+            raise argparse.ArgumentTypeError(
+                f"{item!r}: expected T:ACTION with T >= 0 s and ACTION one of MANUAL, HOLD, "
+                "GUIDED, OFFBOARD, DISARM")
+        out.append((when, action))
+    return tuple(out)
+
+
 def add_bridge_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Add ``bridge``: run the online cruise on live poses and stream setpoints."""
     p = subparsers.add_parser(
@@ -159,6 +177,10 @@ def add_sim_vehicle_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--personality", choices=("rover", "copter", "px4-rover"), default="rover",
                    help="ArduPilot Rover (default), an ArduPilot copter, or a PX4 rover that "
                    "steers along the velocity vector")
+    p.add_argument("--rc-events", type=_rc_events, default=(), metavar="T:ACTION;...",
+                   help="act as the driver's RC at T seconds after start: ACTION is a mode "
+                   "(MANUAL, HOLD, GUIDED; OFFBOARD on px4-rover) or DISARM, e.g. "
+                   "'8:MANUAL;12:GUIDED'")
     p.add_argument("--needs-position", action="store_true",
                    help="refuse GUIDED and arming without an EKF origin and external "
                    "navigation, as ArduPilot does indoors without GPS")
@@ -375,6 +397,14 @@ def run_sim_vehicle(args: argparse.Namespace) -> int:
                            personality=args.personality, needs_position=args.needs_position,
                            mocap_to=tuple(args.mocap_to or [("127.0.0.1", 5005)]))
     sim = SimVehicle(cfg, people=people)
+    for when, action in args.rc_events:
+        if (action == "OFFBOARD") != (args.personality == "px4-rover") and action in (
+                "GUIDED", "OFFBOARD"):
+            raise BridgeError(f"--rc-events {action}: not a mode of the {args.personality}")
+        rc = sim.rc_disarm if action == "DISARM" else (lambda a=action: sim.rc_mode(a))
+        timer = threading.Timer(when, rc)
+        timer.daemon = True
+        timer.start()
     done = threading.Event()
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, lambda *_: done.set())

@@ -50,14 +50,15 @@ def assert_one_line_error(res: subprocess.CompletedProcess, needle: str) -> None
 class Rehearsal:
     """sim-vehicle process + bridge process, driving along the scenario's x axis."""
 
-    def __init__(self, tmp_path: Path, waypoints: str = "5,1", extra: tuple = ()) -> None:
+    def __init__(self, tmp_path: Path, waypoints: str = "5,1", extra: tuple = (),
+                 sim_extra: tuple = ()) -> None:
         vport, mport = free_udp_port(), free_udp_port()
         self.obs = PoseObserver()
         self.tlog = tmp_path / "bridge.tlog"
         self.sim = hw("sim-vehicle", "--listen", f"udpin:127.0.0.1:{vport}", "--scenario",
                       "default", "--guid-timeout", str(GUID_TIMEOUT),
                       "--mocap-to", f"127.0.0.1:{mport}",
-                      "--mocap-to", f"127.0.0.1:{self.obs.port}")
+                      "--mocap-to", f"127.0.0.1:{self.obs.port}", *sim_extra)
         env = {**os.environ, "HW_TEST_WAYPOINTS": waypoints}
         self.bridge = hw("bridge", "--connect", f"udpout:127.0.0.1:{vport}", "--mocap",
                          f"udp:127.0.0.1:{mport}", "--scenario", "default", "--planner",
@@ -159,6 +160,19 @@ def test_vehicle_refusing_to_arm_is_a_fault_not_bad_input(tmp_path):
     assert "vehicle refused arming: MAV_RESULT_FAILED" in res.stderr
     assert "PreArm: emulator pre-arm check failed" in res.stderr
     assert "Traceback" not in res.stderr
+
+
+def test_rc_takeover_in_a_rehearsal_ends_as_a_fault_without_forcing_hold(rehearsal):
+    """sim-vehicle --rc-events flips the RC mode switch to MANUAL mid-run: the bridge stops
+    for good, leaves the mode alone, and the run ends as a fault (exit 1)."""
+    r = rehearsal(waypoints="5,1;5,5;1,5;1,1", extra=("--duration", "18"),
+                  sim_extra=("--rc-events", "11:MANUAL"))
+    r.wait_driving()
+    out, err = r.bridge.communicate(timeout=60)
+    assert r.bridge.returncode == 1, err
+    assert "switched to MANUAL" in err.strip().splitlines()[-1]
+    assert "bridge: HOLD not requested: the vehicle was taken over" in err
+    assert r.obs.speed(0.5) < STOP_EPS
 
 
 def test_bridge_killed_rover_stops_after_guid_timeout_and_tlog_survives(rehearsal):
@@ -282,6 +296,12 @@ def test_no_robot_pose_is_one_line(tmp_path):
 
 def test_sim_vehicle_bad_listen_url():
     assert_one_line_error(hw_run("sim-vehicle", "--listen", "serial"), "connection 'serial'")
+
+
+def test_sim_vehicle_bad_rc_events():
+    res = hw_run("sim-vehicle", "--rc-events", "3:FLY")
+    assert res.returncode == 2 and "expected T:ACTION" in res.stderr
+    assert "Traceback" not in res.stderr
 
 
 def test_ompl_social_cli_has_both_commands_with_one_line_errors():
