@@ -110,8 +110,8 @@ def run(args: argparse.Namespace) -> int:
     if times is not None:
         print(f"label flicker: {flicker_per_minute(frames, predicted, times):.2f} changes of a "
               "person's group per minute")
-    truth = [f.groups for f in frames]
-    if truth[0] is not None:
+    truth = [f.groups for f in frames if f.groups is not None]
+    if len(truth) == len(frames):
         print(format_scores([score_frames(truth, predicted, t) for t in (2 / 3, 1.0)]))
         print(format_baselines(truth))
         print(format_sizes(truth, predicted))
