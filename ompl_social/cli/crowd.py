@@ -165,17 +165,15 @@ def _figure(path: str, rec: Any, task: Any, planners: Sequence[str], seed: int,
         if ok.any():
             ax.plot(xy[ok, 0], xy[ok, 1], color="0.6", lw=0.8)
             ax.plot(xy[ok, 0][-1], xy[ok, 1][-1], "o", color="0.4", ms=3)
-    seen: set[tuple[int, ...]] = set()
+    labels = {"o": "o-space (every 2 s)", "g": "gaze space (every 2 s)"}
     for views in tr.groups[:: max(1, int(round(2.0 / cfg.dt)))]:
         for g in views:
             ax.add_patch(plt.Circle(g.o_space[:2], g.o_space[2], fill=False, color="#2ca02c",
-                                    lw=0.8, alpha=0.7,
-                                    label=None if seen else "o-space (every 2 s)"))
+                                    lw=0.8, alpha=0.7, label=labels.pop("o", None)))
             if g.gaze is not None:
                 ax.add_patch(plt.Circle(g.gaze[:2], g.gaze[2], fill=False, ls="--",
                                         color="#9467bd", lw=0.8, alpha=0.7,
-                                        label=None if seen else "gaze space (every 2 s)"))
-            seen.add(g.members)
+                                        label=labels.pop("g", None)))
     colours = ["#d62728", "#1f77b4", "#ff7f0e", "#17becf", "#8c564b"]
     for ep, colour in zip(episodes, colours, strict=False):
         r = ep.trace.robot
