@@ -105,7 +105,7 @@ class PlanningScene:
         gaze = tuple((float(g.centre[0]), float(g.centre[1]), float(g.radius), int(g.group))
                      for g in analysis.gaze_spaces)
         if cost_grid is None:
-            cost_grid = CostGrid.build(analysis.field, sc.bounds)
+            cost_grid = CostGrid.build(analysis.field, sc.bounds, lazy=True)
         bounds = (float(sc.bounds[0]), float(sc.bounds[1]), float(sc.bounds[2]),
                   float(sc.bounds[3]))
         people = np.asarray(analysis.poses[:, :2], dtype=float)

@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from ompl import base as ob
+from scipy.spatial import cKDTree
 
 from ompl_social.model.geometry import Polygon
 
@@ -132,6 +133,40 @@ def clearance_points(bounds: Box, robot_radius: float, discs: tuple[Disc, ...],
     return np.asarray(c, dtype=float)
 
 
+#: Clearances above this (m) are stored as this in the clearance grid: a lower bound, which
+#: keeps the grid's fast paths sound, and lets each cell look only at the discs nearby.
+GRID_CAP = 2.0
+
+
+def _disc_clearance_grid(discs: tuple[Disc, ...], gx: FloatArray, gy: FloatArray,
+                         cap: float, block: int = 32) -> FloatArray:
+    """``min(cap, min_j |c - d_j| - R_j)`` at the grid points (gx, gy), flattened row-major.
+
+    Blocks of ``block`` x ``block`` points consider only the discs (k-d tree over their
+    centres) that could come within ``cap`` of the block, so the cost follows the discs
+    near each block rather than all of them; the values below ``cap`` are exact.
+    """
+    d = np.asarray(discs, dtype=float)
+    tree = cKDTree(d[:, :2])
+    rmax = float(d[:, 2].max())
+    out = np.full(gx.shape, cap)
+    ny, nx = gx.shape
+    for iy in range(0, ny, block):
+        for ix in range(0, nx, block):
+            bx = gx[iy:iy + block, ix:ix + block]
+            by = gy[iy:iy + block, ix:ix + block]
+            mid = (0.5 * (bx[0, 0] + bx[0, -1]), 0.5 * (by[0, 0] + by[-1, 0]))
+            half = 0.5 * math.hypot(bx[0, -1] - bx[0, 0], by[-1, 0] - by[0, 0])
+            near = tree.query_ball_point(mid, cap + rmax + half)
+            if not near:
+                continue
+            nd = d[np.sort(np.asarray(near, dtype=np.intp))]
+            dist = np.hypot(bx[..., None] - nd[:, 0], by[..., None] - nd[:, 1]) - nd[:, 2]
+            out[iy:iy + block, ix:ix + block] = np.minimum(cap, dist.min(axis=-1))
+    flat: FloatArray = out.ravel()
+    return flat
+
+
 # ----------------------------------------------------------------------------------------
 # Free space
 # ----------------------------------------------------------------------------------------
@@ -189,8 +224,10 @@ class FreeSpace:
         ny = max(1, int(math.ceil((ymax - ymin) / h)))
         gx, gy = np.meshgrid(xmin + h * (np.arange(nx) + 0.5), ymin + h * (np.arange(ny) + 0.5))
         centres = np.stack([gx.ravel(), gy.ravel()], axis=1)
-        clear = clearance_points(bounds, robot_radius, discs, polygons, centres, exact=False,
+        clear = clearance_points(bounds, robot_radius, (), polygons, centres, exact=False,
                                  pad=2 * h)
+        if discs:
+            clear = np.minimum(clear, _disc_clearance_grid(discs, gx, gy, GRID_CAP))
         return cls(bounds=bounds, robot_radius=robot_radius, discs=discs,
                    disc_labels=disc_labels, polygons=polygons, polygon_labels=polygon_labels,
                    clear_res=clear_res, edges=tuple(poly_edges(v) for v, _ in polygons),
