@@ -227,12 +227,15 @@ class HoldRequester:
         return v is not None and v.received >= since and _same_mode(
             self.autopilot, v.custom_mode, hold_mode(self.autopilot))
 
-    def _operator_mode(self) -> str | None:
-        """The vehicle is in a mode neither the bridge's drive mode nor HOLD: someone else
-        chose it, and HOLD would fight them."""
+    def _operator_mode(self, since: float) -> str | None:
+        """A heartbeat received after ``since`` (an accepted HOLD) reports a mode neither
+        the bridge's drive mode nor HOLD: someone chose it since, and HOLD would fight
+        them. (An older heartbeat may predate the bridge's own commands, so it does not
+        count.)"""
         v = self.link.vehicle
-        if v is None or any(_same_mode(self.autopilot, v.custom_mode, m) for m in (
-                drive_mode(self.autopilot), hold_mode(self.autopilot))):
+        if v is None or v.received < since or any(
+                _same_mode(self.autopilot, v.custom_mode, m) for m in (
+                    drive_mode(self.autopilot), hold_mode(self.autopilot))):
             return None
         return mode_name(self.autopilot, v.custom_mode)
 
@@ -240,10 +243,6 @@ class HoldRequester:
         main, sub = PX4_HOLD if self.autopilot == "px4" else (ROVER_MODES["HOLD"], 0)
         last = "no attempt"
         while time.monotonic() < self._deadline:
-            other = self._operator_mode()
-            if other is not None:
-                self.outcome = f"HOLD not requested: the vehicle is in {other} (operator)"
-                return
             sent = time.monotonic()
             self.attempts += 1
             try:
@@ -257,11 +256,17 @@ class HoldRequester:
                     mavlink.enums["MAV_RESULT"][res.result].name
                 time.sleep(0.1)
                 continue
-            end = time.monotonic() + self.report_timeout
+            acked = time.monotonic()
+            end = acked + self.report_timeout
             while time.monotonic() < end:
                 if self._reported(sent):
                     self.outcome = HOLD_CONFIRMED
                     log.info("HOLD confirmed after %d attempt(s)", self.attempts)
+                    return
+                other = self._operator_mode(acked)
+                if other is not None:
+                    self.outcome = (f"HOLD not requested again: the vehicle was switched to "
+                                    f"{other} after it (operator)")
                     return
                 time.sleep(0.05)
             last = "acknowledged, but the heartbeat did not report HOLD"

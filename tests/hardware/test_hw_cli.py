@@ -165,7 +165,7 @@ def test_vehicle_refusing_to_arm_is_a_fault_not_bad_input(tmp_path):
 def test_rc_takeover_in_a_rehearsal_ends_as_a_fault_without_forcing_hold(rehearsal):
     """sim-vehicle --rc-events flips the RC mode switch to MANUAL mid-run: the bridge stops
     for good, leaves the mode alone, and the run ends as a fault (exit 1)."""
-    r = rehearsal(waypoints="5,1;5,5;1,5;1,1", extra=("--duration", "18"),
+    r = rehearsal(waypoints="5,1;5,5;1,5;1,2", extra=("--duration", "18"),
                   sim_extra=("--rc-events", "11:MANUAL"))
     r.wait_driving()
     out, err = r.bridge.communicate(timeout=60)
