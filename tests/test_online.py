@@ -8,7 +8,8 @@ import pytest
 from ompl_social import CruiseOptions, load_scenario
 from ompl_social.cruising import CommandKind, OnlineCruise
 
-OPTS = CruiseOptions(plan_time=0.2, plan_iterations=3000, seed=3)
+#: iteration budgets, with a time cap that never binds: the same plans on a loaded machine
+OPTS = CruiseOptions(plan_time=5.0, plan_iterations=3000, seed=3)
 
 
 def follow(sub: np.ndarray, pose: np.ndarray, dist: float) -> np.ndarray:

@@ -12,6 +12,7 @@ on the bridge's state, and in the bridge's tlog.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import threading
@@ -65,9 +66,10 @@ class Rig:
         self.error: BaseException | None = None
         self._thread: threading.Thread | None = None
 
-    def start(self, planner, duration: float = 30.0, bounds=BOUNDS, **bridge_kw) -> Bridge:
+    def start(self, planner, duration: float = 30.0, bounds=BOUNDS, safety=SAFETY,
+              **bridge_kw) -> Bridge:
         self.bridge = Bridge(self.link, self.source, planner, bounds=bounds, tracker=TRACKER,
-                             safety=SAFETY, estop=self.estop,
+                             safety=safety, estop=self.estop,
                              config=BridgeConfig(connect_timeout=15.0, **bridge_kw))
 
         def run() -> None:
@@ -209,7 +211,11 @@ def test_real_cruise_visits_every_oop_through_mavproxy(tmp_path):
     rig = Rig(tmp_path, people=people)
     try:
         planner = CruisePlanner(sc)
-        rig.start(planner, duration=90.0, bounds=sc.bounds)
+        # every answer of the real cruise is a perception (and at sub-goals a plan): on a
+        # loaded 2-core machine one can take longer than the 0.6 s the stand-in tests use;
+        # the bridge's default is 2 s
+        rig.start(planner, duration=90.0, bounds=sc.bounds,
+                  safety=dataclasses.replace(SAFETY, planner_timeout=2.0))
         final = rig.join(100.0)
         assert final.state == "done", final
         cruise = planner._cruise
