@@ -12,6 +12,12 @@ Sochman & Hogg, "Who knows who - inverting the social force model for finding gr
 ICCV Workshops 2011; Solera, Calderara & Cucchiara, "Socially constrained structural
 learning for groups detection in crowd", IEEE TPAMI 38(5), 2016 (proximity and motion
 cues).
+
+The default, ``method="auto"``, groups standing people by F-formation
+(:mod:`ompl_social.model.fformation`) and walkers by the motion-aware score; the pair
+rules find their candidate pairs with a k-d tree (``scipy.spatial.cKDTree``), O(n k).
+Over a stream of frames, :class:`ompl_social.model.group_tracking.GroupTracker` keeps
+groups stable (docs/grouping.md).
 """
 
 from __future__ import annotations
