@@ -33,7 +33,11 @@ from ompl_social.planning.validity import Box, Disc, FreeSpace, Vertices
 if TYPE_CHECKING:
     from ompl_social.scene.analysis import SceneAnalysis
 
-__all__ = ["PlanningScene"]
+__all__ = ["PlanningScene", "LAZY_AREA"]
+
+#: Maps larger than this (m^2) get a cost grid built lazily, tile by tile, as the planner
+#: reaches it; smaller ones (every built-in scene) are sampled whole up front (~35 ms).
+LAZY_AREA = 400.0
 
 FloatArray = NDArray[np.float64]
 #: A raw gaze disc: centre x, centre y, radius and the group's label (0-based).
@@ -105,7 +109,8 @@ class PlanningScene:
         gaze = tuple((float(g.centre[0]), float(g.centre[1]), float(g.radius), int(g.group))
                      for g in analysis.gaze_spaces)
         if cost_grid is None:
-            cost_grid = CostGrid.build(analysis.field, sc.bounds, lazy=True)
+            w, h = sc.size
+            cost_grid = CostGrid.build(analysis.field, sc.bounds, lazy=w * h > LAZY_AREA)
         bounds = (float(sc.bounds[0]), float(sc.bounds[1]), float(sc.bounds[2]),
                   float(sc.bounds[3]))
         people = np.asarray(analysis.poses[:, :2], dtype=float)
