@@ -114,25 +114,34 @@ def visit_order(robot_xy: ArrayLike, targets: ArrayLike, costs: ArrayLike | None
     if time_limit <= 0:
         raise ValueError(f"time_limit must be > 0 s, got {time_limit}")
 
-    from ortools.constraint_solver import pywrapcp, routing_enums_pb2
+    return _solve_open_tour(c, n, time_limit)
 
-    # node 0 = dummy depot, node 1 = robot, nodes 2.. = targets
-    m = n + 2
+
+def _depot_arcs(c: NDArray[np.float64]) -> NDArray[np.int64]:
+    """Integer arc costs over [dummy depot, robot, targets...]: the closed tour from the depot
+    is then an open path that starts at the robot (module docstring)."""
+    m = len(c) + 1
     arc = np.zeros((m, m), dtype=np.int64)
     arc[1:, 1:] = np.rint(c * COST_SCALE).astype(np.int64)
     big = int(arc.max()) * m + 1
     arc[0, 2:] = big  # the tour must leave the depot for the robot ...
     arc[2:, 1] = big  # ... and never come back to the robot
     arc[1, 0] = big   # the robot is not the last node (unless n == 0)
-    manager = pywrapcp.RoutingIndexManager(m, 1, 0)
+    return arc
+
+
+def _solve_open_tour(c: NDArray[np.float64], n: int, time_limit: float) -> list[int]:
+    """OR-Tools routing over :func:`_depot_arcs`; the visit order of the n targets."""
+    from ortools.constraint_solver import pywrapcp, routing_enums_pb2
+
+    table = _depot_arcs(c).tolist()
+    manager = pywrapcp.RoutingIndexManager(n + 2, 1, 0)
     routing = pywrapcp.RoutingModel(manager)
-    table = arc.tolist()
 
     def cost(i: int, j: int) -> int:
         return int(table[manager.IndexToNode(i)][manager.IndexToNode(j)])
 
-    cb = routing.RegisterTransitCallback(cost)
-    routing.SetArcCostEvaluatorOfAllVehicles(cb)
+    routing.SetArcCostEvaluatorOfAllVehicles(routing.RegisterTransitCallback(cost))
     params = pywrapcp.DefaultRoutingSearchParameters()
     params.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PATH_CHEAPEST_ARC
     if n > 8:
