@@ -14,7 +14,7 @@ import sys
 from ompl_social.errors import OmplSocialError
 
 
-def register(sub: argparse._SubParsersAction) -> None:
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "ros2", help="run the ROS 2 node (needs the ros2 extra)",
         description="Subscribe to people (geometry_msgs/PoseArray), odom (nav_msgs/Odometry) "

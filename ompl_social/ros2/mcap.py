@@ -37,7 +37,7 @@ from ompl_social.ros2 import messages as m
 from ompl_social.ros2.definitions import schema
 
 __all__ = ["McapRecorder", "McapError", "TOPIC_TYPES", "record_cruise", "read_topics",
-           "read_messages"]
+           "read_messages", "read_metadata"]
 
 #: ROS 2 type of each recorded topic.
 TOPIC_TYPES = {
@@ -109,6 +109,12 @@ class McapRecorder:
                                        sequence=seq)
             self.counts[topic] = seq + 1
 
+    def metadata(self, name: str, data: dict[str, str]) -> None:
+        """Write a metadata record (string keys and values)."""
+        with self._lock:
+            if not self.closed:
+                self._writer.add_metadata(name, {str(k): str(v) for k, v in data.items()})
+
     def close(self) -> None:
         """Write the summary and close the file (idempotent)."""
         with self._lock:
@@ -147,6 +153,21 @@ def read_messages(path: str, topics: list[str] | None = None
     except Exception as exc:  # the mcap reader raises many kinds
         raise McapError(f"{path}: not a readable MCAP file ({type(exc).__name__}: {exc})"
                         ) from None
+
+
+def read_metadata(path: str) -> dict[str, dict[str, str]]:
+    """The metadata records of an MCAP file, by name."""
+    try:
+        from mcap.reader import make_reader
+    except ModuleNotFoundError as exc:
+        raise McapError(f"reading MCAP needs the {exc.name} package") from None
+    try:
+        with open(path, "rb") as f:
+            return {md.name: dict(md.metadata) for md in make_reader(f).iter_metadata()}
+    except OSError as exc:
+        raise McapError(f"cannot read {path}: {exc.strerror}") from None
+    except Exception as exc:
+        raise McapError(f"{path}: not a readable MCAP file ({exc})") from None
 
 
 def read_topics(path: str) -> dict[str, tuple[str, int]]:
@@ -189,6 +210,8 @@ def record_cruise(result: Any, path: str, *, frame: str = "map",
     idx = np.clip(np.searchsorted(times, sample, side="right") - 1, 0, len(times) - 1)
     events = _cruise_events(result, frame)
     with McapRecorder(path) as rec:
+        rec.metadata("ompl_social", {"scenario": result.scenario, "name": result.scenario,
+                                     "start": repr(float(times[0])), "map_frame": frame})
         prev = robot[idx[0]]
         for t, i in zip(sample, idx, strict=True):
             cur = robot[i]
@@ -218,12 +241,16 @@ def _cruise_events(result: Any, frame: str) -> list[tuple[float, str, dict[str, 
         x, y = sg.position
         events.append((float(sg.time), "/social_goal",
                        m.pose_stamped(x, y, 0.0, frame, float(sg.time))))
-    visited: list[str] = []
+    arrivals: list[dict[str, Any]] = []
     for a in result.arrivals:
-        if a.visited:
-            visited.append("+".join(a.group))
-        status = {"state": "driving", "target": "+".join(a.group), "visited": list(visited),
-                  "arrive_rate": round(float(a.arrive_rate), 4)}
+        arrivals.append({"t": float(a.time), "group": "+".join(a.group), "oop": list(a.oop),
+                         "heading": float(a.heading),
+                         "arrive_rate": round(float(a.arrive_rate), 4),
+                         "visited": bool(a.visited)})
+        done = [e for e in arrivals if e["visited"]]
+        status = {"state": "driving", "target": "+".join(a.group),
+                  "visited": [e["group"] for e in done],
+                  "oops_visited": [e["oop"] for e in done], "arrivals": list(arrivals)}
         events.append((float(a.time), "/social_status", {"data": json.dumps(status)}))
     events.sort(key=lambda e: e[0])
     return events

@@ -27,6 +27,7 @@ import importlib
 import json
 import logging
 import math
+import signal
 import threading
 import time
 from typing import Any
@@ -137,7 +138,7 @@ def grid_obstacles(msg: OccupancyGrid, threshold: int, max_cells: int = 4000
 
 
 def _runs(rows: np.ndarray) -> list[tuple[int, int, int]]:
-    out = []
+    out: list[tuple[int, int, int]] = []
     for r, row in enumerate(rows):
         padded = np.concatenate([[False], row, [False]]).astype(np.int8)
         d = np.diff(padded)
@@ -186,6 +187,10 @@ class SocialNavNode(Node):
 
             self.recorder = McapRecorder(cfg.mcap)
         self._t0 = self._now()
+        if self.recorder is not None:
+            self.recorder.metadata("ompl_social", {
+                "scenario": self.scenario.source, "name": self.scenario.name,
+                "start": repr(self._t0), "map_frame": cfg.map_frame})
         self._robot: tuple[float, np.ndarray] | None = None
         self._people: tuple[float, dict[str, np.ndarray]] | None = None
         self._map_obstacles: tuple[Polygon, ...] | None = None
@@ -193,7 +198,8 @@ class SocialNavNode(Node):
         self.answered_at: float | None = None
         self.planner_errors = 0
         self.rejected: dict[str, int] = {}
-        self.state, self.reason = "starting", "waiting for people and odometry"
+        self.state: str = "starting"
+        self.reason: str | None = "waiting for people and odometry"
         self._last_tick: float | None = None
         self._last_publish = -math.inf
         self._goal_key: tuple[float, float] | None = None
@@ -356,7 +362,8 @@ class SocialNavNode(Node):
             self.recorder.write(topic, value, t)
 
     def status(self) -> dict[str, Any]:
-        """State, reason, current command, target, visited groups and counters."""
+        """State, reason, current command, target, groups, visits (arrivals: time on the node
+        clock, group, OOP, required heading, A_r of eq 25) and counters."""
         c = self.cruise
         cmd = self.command
         return {"state": self.state, "reason": self.reason,
@@ -367,6 +374,10 @@ class SocialNavNode(Node):
                     for k in range(c.scene.n_groups)],
                 "visited": ["+".join(k) for k in c.visited],
                 "oops_visited": [list(p) for p in c.oops_visited],
+                "arrivals": [{"t": a.time + self._t0, "group": "+".join(a.group),
+                              "oop": list(a.oop), "heading": a.heading,
+                              "arrive_rate": round(a.arrive_rate, 4), "visited": a.visited}
+                             for a in c.arrivals],
                 "plans": len(c.plans), "planner_errors": self.planner_errors,
                 "rejected": dict(self.rejected)}
 
@@ -450,10 +461,14 @@ def run_node(parameters: dict[str, Any] | None = None, ros_args: list[str] | Non
     from rclpy.signals import SignalHandlerOptions
 
     overrides = [Parameter(k, value=v) for k, v in (parameters or {}).items()]
-    # Ctrl-C raises KeyboardInterrupt here, so the node stops its worker, sends a zero Twist
-    # and closes the recording before the context goes away
+    # SIGINT (Ctrl-C) and SIGTERM raise KeyboardInterrupt here, so the node stops its worker,
+    # sends a zero Twist and closes the recording before the context goes away (SIGINT is
+    # set explicitly: a process started in the background inherits it ignored)
     rclpy.init(args=["ompl-social", "--ros-args", *(ros_args or [])],
                signal_handler_options=SignalHandlerOptions.NO)
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        signal.signal(signal.SIGTERM, signal.default_int_handler)
     node: SocialNavNode | None = None
     try:
         node = SocialNavNode(parameter_overrides=overrides)

@@ -154,12 +154,13 @@ class World:
         dt = min(t - self._last_step, 0.2)
         self._last_step = t
         with self.lock:
-            if not self.publish_odom:
-                return
+            # the base keeps executing the last command whether odometry is published or not
             self.robot = np.array(unicycle_step(tuple(self.robot), Setpoint(*self.cmd), dt))
             self.trajectory.append((self.now, *map(float, self.robot)))
             pose = self.robot.copy()
             cmd = self.cmd
+            if not self.publish_odom:
+                return
         msg = self._m.odometry(pose, "map", "base_link", self.now, cmd)
         self.pub_odom.publish(self._to_ros(self._Odometry, msg))
 

@@ -1,0 +1,81 @@
+"""MCAP recording of a simulated cruise, read back; the ros2 command's bad input."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+import ompl_social as osoc
+from ompl_social.ros2.mcap import (
+    TOPIC_TYPES,
+    McapError,
+    McapRecorder,
+    read_messages,
+    read_topics,
+    record_cruise,
+)
+
+
+@pytest.fixture(scope="module")
+def cruise_run():
+    sc = osoc.load_scenario("sta6_dyn0")
+    res = osoc.cruise(sc, options=osoc.CruiseOptions(seed=1, plan_iterations=300))
+    return sc, res
+
+
+def test_a_recorded_cruise_reads_back(cruise_run, tmp_path):
+    sc, res = cruise_run
+    path = str(tmp_path / "cruise.mcap")
+    counts = record_cruise(res, path, rate=5.0)
+    topics = read_topics(path)
+    assert {t: n for t, (_, n) in topics.items()} == counts
+    for topic, (type_name, _) in topics.items():
+        assert TOPIC_TYPES[topic] == type_name
+    n = int(np.floor((res.times[-1] - res.times[0]) * 5.0 + 1e-9)) + 1
+    assert counts["/odom"] == counts["/people"] == counts["/cmd_vel"] == n
+    assert counts["/social_goal"] == len(res.subgoals)
+    assert counts["/social_status"] == len(res.arrivals)
+    poses = [(t, msg) for _, t, msg in read_messages(path, ["/odom"])]
+    last_t, last = poses[-1]
+    assert last.header.frame_id == "map" and last.child_frame_id == "base_link"
+    i = int(np.searchsorted(res.times, last_t, side="right") - 1)
+    assert last.pose.pose.position.x == pytest.approx(res.robot[i, 0])
+    people = next(msg for _, _, msg in read_messages(path, ["/people"]))
+    assert len(people.poses) == len(sc.people)
+    visited = [json.loads(msg.data)["visited"] for _, _, msg in
+               read_messages(path, ["/social_status"])]
+    assert visited[-1] == ["+".join(k) for k in res.visited]
+    times = [t for _, t, _ in read_messages(path)]
+    assert times == sorted(times)
+
+
+def test_recorder_errors_are_one_line(tmp_path):
+    with pytest.raises(McapError, match="is not a directory"):
+        McapRecorder(str(tmp_path / "missing" / "x.mcap"))
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(b"not an mcap file")
+    with pytest.raises(McapError, match="not a readable MCAP file"):
+        read_topics(str(bad))
+    with pytest.raises(McapError, match="not a readable MCAP file"):
+        list(read_messages(str(bad)))
+    with McapRecorder(str(tmp_path / "ok.mcap")) as rec:
+        rec.write("/cmd_vel", {"linear": {"x": 1.0}, "angular": {}}, 0.5)
+    assert read_topics(str(tmp_path / "ok.mcap")) == {"/cmd_vel": ("geometry_msgs/msg/Twist", 1)}
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["nosuchscenario"], "nosuchscenario"),
+    (["default", "--duration", "0"], "--duration"),
+    (["default", "--duration", "5", "--ros-args", "-p", "max_speed:=-1.0"], "max_speed"),
+    (["default", "--duration", "5", "--ros-args", "-p", "odom_in_map:=[1.0]"], "odom_in_map"),
+    (["default", "--duration", "5", "--mcap", "/nonexistent/dir/run.mcap"], "run.mcap"),
+])
+def test_bad_input_one_line_exit_2(cli, tmp_path, args, needle):
+    r = cli("ros2", *args, cwd=tmp_path, timeout=60)
+    assert r.returncode == 2, r.stderr
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and needle in lines[0] and "Traceback" not in r.stderr, r.stderr
+    assert os.listdir(tmp_path) == []

@@ -1,0 +1,150 @@
+"""Messages of a scene (costmap, markers, path), the node's settings, rclpy conversion."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import ompl_social as osoc
+from ompl_social.ros2 import messages as m
+from ompl_social.ros2.config import PARAMETERS, NodeConfig, Ros2Error
+from ompl_social.ros2.definitions import DEFINITIONS, schema
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return osoc.analyse_scene(osoc.load_scenario("default"))
+
+
+def _cell_centres(grid):
+    info = grid["info"]
+    r = info["resolution"]
+    ox, oy = info["origin"]["position"]["x"], info["origin"]["position"]["y"]
+    j, i = np.meshgrid(np.arange(info["width"]), np.arange(info["height"]))
+    return np.column_stack([ox + (j.ravel() + 0.5) * r, oy + (i.ravel() + 0.5) * r])
+
+
+def test_costmap_gaze_spaces_lethal_rest_scaled_field(scene):
+    grid = m.costmap(scene, "map", 1.0, resolution=0.2)
+    assert grid["header"]["frame_id"] == "map"
+    assert (grid["info"]["width"], grid["info"]["height"]) == (70, 70)
+    data = np.array(grid["data"])
+    pts = _cell_centres(grid)
+    inside = np.zeros(len(pts), bool)
+    assert scene.gaze_spaces
+    for g in scene.gaze_spaces:
+        inside |= np.hypot(*(pts - g.centre).T) < g.radius
+    assert inside.any() and np.all(data[inside] == m.LETHAL)
+    out = data[~inside]
+    assert out.max() <= 99 and out.min() == 0
+    np.testing.assert_array_equal(out, m.cost_values(scene.field, pts[~inside], scene.params))
+    # the cost is a non-decreasing function of the field magnitude, saturating at 99
+    mag = scene.field.magnitude(pts[~inside])
+    order = np.argsort(mag, kind="stable")
+    assert np.all(np.diff(out[order]) >= 0)
+    assert out[order][0] == 0 and out[order][-1] > 0
+
+
+def test_costmap_rejects_a_bad_resolution(scene):
+    with pytest.raises(ValueError, match="resolution"):
+        m.costmap(scene, "map", 0.0, resolution=float("nan"))
+
+
+def test_markers_cover_people_groups_oops_and_gaze(scene):
+    arr = m.markers(scene, "map", 2.0)["markers"]
+    assert arr[0]["action"] == 3  # DELETEALL first
+    by_ns: dict[str, list] = {}
+    for mk in arr[1:]:
+        by_ns.setdefault(mk["ns"], []).append(mk)
+    assert len(by_ns["people"]) == len(by_ns["headings"]) == len(scene.poses)
+    assert len(by_ns["groups"]) == scene.n_groups
+    assert len(by_ns["oops"]) == sum(1 for c in scene.oops if c)
+    assert len(by_ns["gaze"]) == len(scene.gaze_spaces)
+    for g, mk in zip(scene.gaze_spaces, by_ns["gaze"], strict=True):
+        assert mk["scale"]["x"] == pytest.approx(2 * g.radius)
+    for k, mk in enumerate(by_ns["oops"]):
+        q = mk["pose"]["orientation"]
+        assert m.yaw_of(q["x"], q["y"], q["z"], q["w"]) == pytest.approx(
+            scene.oops[k][0].heading)
+    ids = {(mk["ns"], mk["id"]) for mk in arr[1:]}
+    assert len(ids) == len(arr) - 1  # unique per namespace
+
+
+def test_path_faces_along_and_ends_at_the_heading():
+    msg = m.path([[0, 0], [1, 0], [1, 1]], "map", 0.0, final_heading=math.pi)
+    yaws = [m.yaw_of(**p["pose"]["orientation"]) for p in msg["poses"]]
+    assert yaws == pytest.approx([0.0, math.pi / 2, math.pi])
+
+
+def test_config_checks_each_parameter():
+    cfg = NodeConfig.from_values({"people_ids": "a, b", "odom_in_map": [1, 2, 0]})
+    assert cfg.people_ids == ("a", "b") and cfg.odom_in_map == (1.0, 2.0, 0.0)
+    assert set(PARAMETERS) == {f for f in NodeConfig.__dataclass_fields__}
+    for bad, what in (({"control_rate": 0.0}, "control_rate"),
+                      ({"planner_timeout": float("inf")}, "planner_timeout"),
+                      ({"plan_iterations": -3}, "plan_iterations"),
+                      ({"drive": "yes"}, "drive"),
+                      ({"odom_in_map": [0.0, 1.0]}, "odom_in_map"),
+                      ({"people_ids": "a,a"}, "people_ids"),
+                      ({"scenario": " "}, "scenario"),
+                      ({"max_sped": 1.0}, "max_sped")):
+        with pytest.raises(Ros2Error, match=what):
+            NodeConfig.from_values(bad)
+
+
+def test_definitions_decode_what_they_encode():
+    from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic
+
+    for name in ("nav_msgs/msg/OccupancyGrid", "visualization_msgs/msg/MarkerArray",
+                 "nav_msgs/msg/Odometry", "geometry_msgs/msg/PoseArray"):
+        text = schema(name)
+        assert text.count("MSG: ") >= 1
+        enc = serialize_dynamic(name, text)[name]
+        dec = generate_dynamic(name, text)[name]
+        value = {"nav_msgs/msg/OccupancyGrid": {"header": m.header("map", 1.5),
+                                                "data": [0, 50, 100]},
+                 "nav_msgs/msg/Odometry": m.odometry((1.0, 2.0, 0.5), "map", "base_link", 3.0),
+                 "geometry_msgs/msg/PoseArray": m.pose_array([[1, 2, 0.3]], "map", 0.1),
+                 }.get(name, {"markers": []})
+        back = dec(enc(value))
+        assert back is not None
+    assert "std_msgs/Header" in DEFINITIONS
+    with pytest.raises(KeyError, match="no definition"):
+        schema("foo_msgs/msg/Bar")
+
+
+def test_to_ros_fills_nested_messages(scene):
+    from nav_msgs.msg import OccupancyGrid, Path
+    from visualization_msgs.msg import MarkerArray
+
+    from ompl_social.ros2.node import to_ros
+
+    grid = to_ros(OccupancyGrid, m.costmap(scene, "map", 4.25, resolution=0.5))
+    assert grid.header.stamp.sec == 4 and grid.header.stamp.nanosec == 250_000_000
+    assert grid.info.width == 28 and len(grid.data) == 28 * 28 and max(grid.data) == 100
+    path = to_ros(Path, m.path([[0, 0], [1, 1], [2, 1]], "map", 0.0))
+    assert [p.pose.position.x for p in path.poses] == [0.0, 1.0, 2.0]
+    arr = to_ros(MarkerArray, m.markers(scene, "map", 0.0))
+    assert len(arr.markers) == len(m.markers(scene, "map", 0.0)["markers"])
+    assert {mk.ns for mk in arr.markers[1:]} <= set(m.MARKER_NAMESPACES)
+
+
+def test_grid_obstacles_merge_runs_and_keep_the_origin():
+    from nav_msgs.msg import OccupancyGrid
+
+    from ompl_social.ros2.node import grid_obstacles
+
+    g = OccupancyGrid()
+    g.info.width, g.info.height, g.info.resolution = 4, 3, 0.5
+    g.info.origin.position.x, g.info.origin.position.y = 10.0, -1.0
+    g.data = [0, 100, 100, 0,
+              0, 0, 0, 0,
+              100, -1, 70, 100]
+    obs = grid_obstacles(g, 65)
+    boxes = sorted(tuple(np.round(o.array.min(axis=0), 6)) + tuple(np.round(o.array.max(
+        axis=0), 6)) for o in obs)
+    assert boxes == [(10.0, 0.0, 10.5, 0.5), (10.5, -1.0, 11.5, -0.5), (11.0, 0.0, 12.0, 0.5)]
+    few = grid_obstacles(g, 65, max_cells=1)
+    assert 1 <= len(few) <= 2  # rows merged by twos, fours...

@@ -1,0 +1,251 @@
+"""The ROS 2 node end to end over loopback DDS: ``ompl-social ros2 default --drive`` in its
+own process, a world node playing the scenario's people and integrating cmd_vel into
+odometry, with odometry and people cut for a while, and the run recorded as MCAP.
+
+One episode (module fixture) is run; each test checks one of its outcomes.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import signal
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pytest
+from ros2_helpers import World, nearest_approach, start_node, wait_for
+
+import ompl_social as osoc
+from ompl_social.model.proxemics import ProxemicsField
+from ompl_social.ros2 import messages as m
+from ompl_social.ros2.mcap import TOPIC_TYPES, read_messages, read_topics
+
+#: Limits of the test robot: faster than the default 0.5 m/s so that the tour of the
+#: six groups of ``default`` fits in the episode.
+LIMITS = {"max_speed": 1.2, "max_yaw_rate": 2.5, "max_accel": 1.5, "max_yaw_accel": 6.0,
+          "odom_timeout": 0.5, "people_timeout": 1.0, "planner_timeout": 2.0}
+#: Bound of the whole episode (s): the tour of all six groups took 90-95 s here (2 cores)
+#: when it ended; the first two visits come within 40 s.
+EPISODE = 110.0
+#: Bound (s) for the first two visits.
+TWO_VISITS = 60.0
+STATIC_GROUPS = {"p1+p2", "p3+p4+p5", "p6+p7", "p8"}
+
+
+@dataclass
+class Cut:
+    """An input withheld from ``start`` to ``end`` (world time, s)."""
+
+    what: str
+    start: float
+    end: float
+    driving_before: bool
+
+
+@dataclass
+class Episode:
+    world: World
+    cuts: list[Cut] = field(default_factory=list)
+    status: dict[str, Any] | None = None
+    returncode: int | None = None
+    stderr: str = ""
+    mcap: str = ""
+    duration: float = 0.0
+    two_visits_at: float | None = None
+
+
+def _moving(world: World, within: float = 0.3) -> bool:
+    now = world.now
+    with world.lock:
+        recent = [tw for tw in world.twists if tw[0] >= now - within]
+    return bool(recent) and any(abs(v) > 0.05 for _, v, _ in recent)
+
+
+def _visited(world: World) -> list[str]:
+    last = world.last(world.statuses)
+    return [] if last is None else last[1]["visited"]
+
+
+def _cut(world: World, what: str, hold: float = 1.6) -> Cut:
+    wait_for(lambda: _moving(world), 20.0)
+    before = _moving(world)
+    start = world.now
+    setattr(world, f"publish_{what}", False)
+    time.sleep(hold)
+    end = world.now
+    setattr(world, f"publish_{what}", True)
+    return Cut(what, start, end, before)
+
+
+@pytest.fixture(scope="module")
+def episode(tmp_path_factory):
+    sc = osoc.load_scenario("default")
+    mcap = str(tmp_path_factory.mktemp("ros2") / "run.mcap")
+    world = World(sc)
+    proc = start_node(["default", "--drive", "--mcap", mcap], LIMITS)
+    ep = Episode(world, mcap=mcap)
+    try:
+        assert wait_for(lambda: world.statuses, 60.0), "no status from the node"
+        assert wait_for(lambda: len(_visited(world)) >= 1, 60.0), "no group visited"
+        ep.cuts.append(_cut(world, "odom"))
+        ep.cuts.append(_cut(world, "people"))
+        if wait_for(lambda: len(_visited(world)) >= 2, max(0.0, TWO_VISITS - world.now)):
+            ep.two_visits_at = world.now
+        wait_for(lambda: len(_visited(world)) >= 6 or proc.poll() is not None,
+                 max(1.0, EPISODE - world.now))
+        ep.duration = world.now
+        time.sleep(0.5)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        try:
+            out, ep.stderr = proc.communicate(timeout=20)
+        except Exception:
+            proc.kill()
+            out, ep.stderr = proc.communicate()
+        ep.returncode = proc.returncode
+        lines = [ln for ln in out.splitlines() if ln.startswith("{")]
+        ep.status = json.loads(lines[-1]) if lines else None
+        world.close()
+    return ep
+
+
+def test_node_exits_cleanly_with_its_status(episode):
+    assert episode.returncode == 0, episode.stderr[-2000:]
+    assert episode.status is not None and "Traceback" not in episode.stderr
+    assert episode.status["planner_errors"] == 0
+    assert episode.status["rejected"] == {}
+
+
+def test_groups_are_the_scenarios(episode):
+    w = episode.world
+    groups = [set(s["groups"]) for _, s in w.statuses]
+    assert all(STATIC_GROUPS <= g for g in groups)
+    # at the start the walkers are apart from everyone: six groups, as analyse_scene finds
+    first = w.statuses[0][1]["groups"]
+    sc = osoc.load_scenario("default")
+    scene = osoc.analyse_scene(sc, w.statuses[0][0])
+    expected = {"+".join(sorted(sc.ids[i] for i in scene.members(k)))
+                for k in range(scene.n_groups)}
+    assert set(first) == expected
+    texts = [mk for mk in w.markers[0][1].markers if mk.ns == "groups"]
+    assert len(texts) == len(w.statuses[0][1]["groups"])
+
+
+def _stamp(h: Any) -> float:
+    return h.stamp.sec + h.stamp.nanosec * 1e-9
+
+
+def test_costmap_gaze_cells_lethal_and_field_elsewhere(episode):
+    w = episode.world
+    markers = {round(_stamp(ma.markers[1].header), 6): ma for _, ma in w.markers
+               if len(ma.markers) > 1}
+    pairs = [(g, markers[round(_stamp(g.header), 6)]) for _, g in w.costmaps
+             if round(_stamp(g.header), 6) in markers]
+    assert pairs, "no costmap with the markers of the same perception"
+    params = osoc.load_scenario("default").params
+    for grid, ma in pairs[:3] + pairs[-2:]:
+        assert grid.header.frame_id == "map"
+        info = grid.info
+        data = np.array(grid.data, dtype=int)
+        assert len(data) == info.width * info.height
+        j, i = np.meshgrid(np.arange(info.width), np.arange(info.height))
+        pts = np.column_stack([info.origin.position.x + (j.ravel() + 0.5) * info.resolution,
+                               info.origin.position.y + (i.ravel() + 0.5) * info.resolution])
+        inside = np.zeros(len(pts), bool)  # within a disc, or on its rim (rounding)
+        discs = [mk for mk in ma.markers if mk.ns == "gaze"]
+        assert discs
+        for mk in discs:
+            d = np.hypot(pts[:, 0] - mk.pose.position.x, pts[:, 1] - mk.pose.position.y)
+            inside |= d < mk.scale.x / 2 + 1e-3
+            assert np.all(data[d < mk.scale.x / 2 - 1e-3] == 100)
+        # elsewhere: the field of the people drawn in the same perception, 0..99
+        people = {mk.id: mk for mk in ma.markers if mk.ns == "people"}
+        heads = {mk.id: mk for mk in ma.markers if mk.ns == "headings"}
+        poses = np.array([[people[k].pose.position.x, people[k].pose.position.y,
+                           m.yaw_of(heads[k].pose.orientation.x, heads[k].pose.orientation.y,
+                                    heads[k].pose.orientation.z, heads[k].pose.orientation.w)]
+                          for k in sorted(people)])
+        want = m.cost_values(ProxemicsField(poses, params), pts[~inside], params)
+        np.testing.assert_array_equal(data[~inside], want)
+        assert data[~inside].min() == 0 and data[~inside].max() < 100
+
+
+def test_plans_are_valid_paths(episode):
+    w = episode.world
+    sc = osoc.load_scenario("default")
+    assert len(w.plans) >= 10
+    x0, y0, x1, y1 = sc.bounds
+    traj = np.array(w.trajectory)
+    for t_recv, path, _ in w.plans:
+        assert path.header.frame_id == "map"
+        pts = np.array([[p.pose.position.x, p.pose.position.y] for p in path.poses])
+        assert len(pts) >= 2 and np.all(np.isfinite(pts))
+        assert np.all((pts[:, 0] >= x0) & (pts[:, 0] <= x1) & (pts[:, 1] >= y0)
+                      & (pts[:, 1] <= y1))
+        for ob in sc.obstacles:
+            assert np.all(ob.signed_distance(pts) > 0), "a path point inside an obstacle"
+        # it starts where the robot was shortly before (the remaining part of the sub-path
+        # from the pose the node planned with)
+        recent = traj[(traj[:, 0] >= t_recv - 1.0) & (traj[:, 0] <= t_recv)]
+        assert np.hypot(*(recent[:, 1:3] - pts[0]).T).min() < 0.3
+        # a sub-path never leaves the motion-space circle r_rob by much
+        assert np.hypot(*(pts - pts[0]).T).max() <= sc.params.r_rob + 0.6
+
+
+def test_robot_reaches_the_oops(episode):
+    w = episode.world
+    st = episode.status
+    assert st is not None
+    assert episode.two_visits_at is not None and episode.two_visits_at <= TWO_VISITS
+    # most of the tour of the six groups of ``default`` within the episode (all six in
+    # most runs; which groups, and in which order, depends on the timing of the plans)
+    assert len(st["visited"]) >= 4, (episode.duration, st["visited"])
+    assert set(st["visited"]) <= {"p1+p2", "p3+p4+p5", "p6+p7", "p8", "m1", "m2"}
+    # each visit is real: the simulated robot was at the OOP (reach tolerance 0.25 m)
+    assert len(st["oops_visited"]) == len(st["visited"])
+    for oop in st["oops_visited"]:
+        assert nearest_approach(w.trajectory, tuple(oop)) <= 0.3
+    goals = {(round(g.pose.position.x, 2), round(g.pose.position.y, 2)) for _, g in w.goals}
+    assert len(goals) >= len(st["visited"])
+
+
+@pytest.mark.parametrize("what, within", [("odom", 1.0), ("people", 1.0 + 0.5)])
+def test_stale_input_stops_the_base(episode, what, within):
+    w = episode.world
+    cut = next(c for c in episode.cuts if c.what == what)
+    assert cut.driving_before, "the robot was not moving when the input was cut"
+    during = [(t, v, wz) for t, v, wz in w.twists if cut.start <= t <= cut.end]
+    moving = [t for t, v, wz in during if v != 0.0 or wz != 0.0]
+    # zero from at most ``within`` after the cut until the input came back
+    zero_from = max(moving, default=cut.start)
+    assert zero_from - cut.start <= within
+    held = [t for t, _, _ in during if t > zero_from]
+    assert held and cut.end - held[0] >= 0.3
+    # and drives again once the input is back
+    after = [v for t, v, _ in w.twists if cut.end + 0.5 <= t <= cut.end + 8.0]
+    assert any(v > 0.05 for v in after)
+
+
+def test_the_run_is_recorded_as_mcap(episode):
+    topics = read_topics(episode.mcap)
+    for topic, type_name in TOPIC_TYPES.items():
+        assert topics[topic][0] == type_name, topic
+        assert topics[topic][1] > 0, topic
+    w = episode.world
+    # cmd_vel at the control rate (10 Hz), odometry at the world's 20 Hz while it was sent
+    assert topics["/cmd_vel"][1] >= 0.8 * 10 * episode.duration * 0.9
+    assert topics["/odom"][1] >= 0.5 * len(w.trajectory)
+    last = None
+    for _topic, _t, msg in read_messages(episode.mcap, ["/social_status"]):
+        last = json.loads(msg.data)
+    assert last is not None and episode.status is not None
+    assert last["visited"] == episode.status["visited"]
+    n = 0
+    for _topic, _t, msg in read_messages(episode.mcap, ["/social_costmap"]):
+        n += 1
+        assert max(msg.data) == 100 and msg.info.width == 140
+    assert n == topics["/social_costmap"][1]
+    assert math.isfinite(episode.duration)
