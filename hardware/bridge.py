@@ -184,6 +184,9 @@ class Bridge:
         assert self.link is not None
         kw = {"timeout": self.config.command_timeout}
         try:
+            if self.config.ekf_origin is not None:  # no GPS: the EKF needs an origin
+                for _ in range(3):
+                    self.link.set_gps_origin(*self.config.ekf_origin)
             if self.autopilot == "px4":
                 # PX4 accepts OFFBOARD only after > 1 s of setpoints at > 2 Hz.
                 if not self._wait_streaming(self.config.px4_prestream):
@@ -192,9 +195,6 @@ class Bridge:
                 res = self.link.set_mode(*PX4_OFFBOARD, **kw)
                 what = "OFFBOARD mode"
             else:
-                if self.config.ekf_origin is not None:
-                    for _ in range(3):
-                        self.link.set_gps_origin(*self.config.ekf_origin)
                 if self.config.forward_pose and not self._wait_streaming(0.5):
                     return  # the EKF needs external navigation before GUIDED
                 since = time.monotonic()

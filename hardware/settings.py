@@ -51,7 +51,8 @@ class BridgeConfig:
         speed and yaw rate (type_mask 1511), which only a vehicle that honours yaw rate
         follows.
     ekf_origin : tuple of float or None
-        (lat, lon, alt) sent as SET_GPS_GLOBAL_ORIGIN before GUIDED (ArduPilot without GPS).
+        (lat, lon, alt) sent as SET_GPS_GLOBAL_ORIGIN before the mode change (a vehicle
+        without GPS needs an EKF origin).
     estop_disarm : bool
         On an e-stop, disarm once the base is stopped (after ``hold_after``).
     """

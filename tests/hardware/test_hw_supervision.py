@@ -329,3 +329,40 @@ def test_estop_disarm(make_rig):
     rig.estop.trip("test")
     assert wait_until(lambda: not rig.sim.armed, 3.0)
     assert wait_until(lambda: rig.obs.speed(0.3) < STOP_EPS, 2.0)
+
+
+def test_px4_offboard_loss_failsafe_is_seen_as_a_takeover(make_rig):
+    """Setpoints stop reaching a PX4 rover for longer than COM_OF_LOSS_T (the emulator's
+    guid_timeout): it fails over to HOLD by itself, and the bridge, seeing a mode it did
+    not command, stops for good instead of waiting for OFFBOARD again."""
+    rig = make_rig(personality="px4-rover")
+    safety = SafetyConfig(mocap_timeout=0.5, planner_timeout=1.0, vehicle_timeout=4.0,
+                          hold_after=0.2)
+    rig.start(StraightLinePlanner([(5.0, 1.0)]), safety=safety)
+    rig.wait_driving()
+    rig.relay.down.set()
+    assert wait_until(lambda: rig.sim.mode == px4_custom_mode(4, 3), 3.0)
+    rig.relay.down.clear()
+    assert wait_until(lambda: rig.bridge.state == "stopped", 4.0), rig.bridge.status
+    assert "switched to AUTO.LOITER" in rig.bridge.reason
+
+
+def test_px4_rover_refuses_offboard_without_a_setpoint_stream():
+    port = free_udp_port()
+    sim = SimVehicle(SimVehicleConfig(listen=f"udpin:127.0.0.1:{port}",
+                                      personality="px4-rover")).start()
+    link = MavlinkLink(f"udpout:127.0.0.1:{port}")
+    try:
+        v = link.wait_vehicle(5.0)
+        assert (v.autopilot, v.vehicle_type) == (mavlink.MAV_AUTOPILOT_PX4,
+                                                 mavlink.MAV_TYPE_GROUND_ROVER)
+        assert link.set_mode(6, 0).result == mavlink.MAV_RESULT_DENIED
+        t_end = time.monotonic() + 1.3
+        while time.monotonic() < t_end:
+            link.send_velocity_ned(0.0, 0.0)
+            time.sleep(0.1)
+        assert link.set_mode(6, 0).accepted
+        assert wait_until(lambda: link.vehicle.custom_mode == px4_custom_mode(6, 0), 2.5)
+    finally:
+        link.close()
+        sim.stop()
