@@ -62,8 +62,9 @@ def quote(value: Any) -> str:
 
     Examples
     --------
-    >>> quote(10 ** 400)[:12], len(quote(10 ** 400)) <= 60
-    ('1000000000000', True)
+    >>> q = quote(10 ** 400)
+    >>> q[:6], "..." in q, len(q) <= 60
+    ('100000', True, True)
     """
     return _QUOTE.repr(value)
 
