@@ -21,7 +21,9 @@ from ompl_social.cruising import (
 )
 from ompl_social.cruising.tour import visit_order
 from ompl_social.errors import DataError, OmplSocialError, PlanningError, ScenarioError
+from ompl_social.model.fformation import FFormationParams
 from ompl_social.model.geometry import Circle, Polygon
+from ompl_social.model.group_tracking import GroupTracker, TrackingParams
 from ompl_social.model.grouping import (
     ClusterKind,
     cluster_groups,
@@ -85,6 +87,9 @@ __all__ = [
     "PLANNERS",
     "Command",
     "CommandKind",
+    "FFormationParams",
+    "GroupTracker",
+    "TrackingParams",
     "CruisePolicy",
     "EndReason",
     "FailureKind",
