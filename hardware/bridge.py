@@ -50,6 +50,7 @@ from ompl_social.hardware.supervision import (
     HoldRequester,
     VehicleSupervisor,
     check_vehicle_type,
+    preflight_report,
     refusal_message,
 )
 from ompl_social.hardware.tracker import (
@@ -135,6 +136,8 @@ class Bridge:
         self.takeover: str | None = None
         self._disarm_sent = False
         self._stop_reason: str | None = None
+        #: What the vehicle's pre-arm checks reported before GUIDED (ArduPilot).
+        self.preflight: list[str] = []
         self._people_expired = 0
         self._n_people = 0
         self._stream_started: float | None = None
@@ -197,6 +200,7 @@ class Bridge:
             else:
                 if self.config.forward_pose and not self._wait_streaming(0.5):
                     return  # the EKF needs external navigation before GUIDED
+                self.preflight = preflight_report(self.link)
                 since = time.monotonic()
                 res = self.link.set_mode(ROVER_MODES["GUIDED"], **kw)
                 what = "GUIDED mode"

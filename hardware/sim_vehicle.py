@@ -351,6 +351,16 @@ class SimVehicle:
         cmd = m.command  # type: ignore[attr-defined]
         if cmd == mavlink.MAV_CMD_DO_SET_MODE:
             self._set_mode(msg, cmd, now)
+        elif cmd == mavlink.MAV_CMD_RUN_PREARM_CHECKS and not self.px4:
+            if self.armed:
+                self._ack(msg, cmd, mavlink.MAV_RESULT_TEMPORARILY_REJECTED)
+                return
+            problems = self._position_problems(now)
+            if not self.cfg.prearm_ok:
+                problems.append("PreArm: emulator pre-arm check failed")
+            self._ack(msg, cmd, mavlink.MAV_RESULT_ACCEPTED)
+            for text in problems:
+                self._statustext(text)
         elif cmd == mavlink.MAV_CMD_COMPONENT_ARM_DISARM:
             arm = m.param1  # type: ignore[attr-defined]
             if arm == 1.0:

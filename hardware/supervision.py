@@ -30,7 +30,7 @@ from ompl_social.hardware.mavlink_link import (
 )
 
 __all__ = ["check_vehicle_type", "drive_mode", "hold_mode", "VehicleSupervisor",
-           "HoldRequester", "HOLD_CONFIRMED", "ROVER_TYPES", "refusal_message"]
+           "HoldRequester", "HOLD_CONFIRMED", "ROVER_TYPES", "refusal_message", "preflight_report"]
 
 log = logging.getLogger(__name__)
 
@@ -91,6 +91,26 @@ def refusal_message(link: MavlinkLink, autopilot: str | None, what: str, res: Co
         msg += (" (indoors without GPS: give --ekf-origin LAT,LON,ALT and --forward-pose, and "
                 "set the EKF to use external navigation)")
     return msg
+
+
+def preflight_report(link: MavlinkLink, timeout: float = 0.5, settle: float = 0.3
+                     ) -> list[str]:
+    """Ask an ArduPilot vehicle to run its pre-arm checks (MAV_CMD_RUN_PREARM_CHECKS) and
+    return the "PreArm: ..." lines it answers with (empty: nothing reported).
+
+    ArduPilot reports each failing check as a STATUSTEXT starting with "PreArm:"; a vehicle
+    that does not know the command answers UNSUPPORTED and reports nothing.
+    """
+    since = time.monotonic()
+    try:
+        link.command_long(mavlink.MAV_CMD_RUN_PREARM_CHECKS, (), timeout=timeout, retries=0)
+    except BridgeError:
+        return []
+    time.sleep(settle)  # the STATUSTEXT lines may trail the ACK
+    lines = list(dict.fromkeys(link.recent_statustext(since, "PreArm")))
+    for line in lines:
+        log.warning("pre-flight: vehicle reports %s", line)
+    return lines
 
 
 def drive_mode(autopilot: str) -> int:

@@ -293,6 +293,11 @@ def test_no_position_estimate_is_refused_with_the_vehicle_reasons(make_rig):
     assert "requires position" in r and "EKF origin not set" in r
     assert "--ekf-origin" in r and "--forward-pose" in r
     assert rig.sim.speed == 0.0 and not rig.sim.armed
+    # the pre-flight asked the vehicle first, and kept what it lacks for the user
+    assert any("EKF origin not set" in t for t in rig.bridge.preflight)
+    cmds = [m.command for m in sent(rig.messages(), "COMMAND_LONG")]
+    assert cmds.index(mavlink.MAV_CMD_RUN_PREARM_CHECKS) < cmds.index(
+        mavlink.MAV_CMD_DO_SET_MODE)
 
 
 def test_ekf_origin_and_external_navigation_let_it_drive(make_rig):
@@ -303,6 +308,7 @@ def test_ekf_origin_and_external_navigation_let_it_drive(make_rig):
     assert rig.sim.origin == pytest.approx((47.397742, 8.545594, 488.0), abs=1e-6)
     origin = sent(rig.messages(), "SET_GPS_GLOBAL_ORIGIN")
     assert origin and origin[0].latitude == 473977420
+    assert rig.bridge.preflight == []  # nothing lacking
 
 
 # 7. smaller --------------------------------------------------------------------------------
