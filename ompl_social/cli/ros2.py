@@ -36,6 +36,29 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--ros-args", dest="ros_args", nargs=argparse.REMAINDER, default=[],
                    help="the rest of the line goes to ROS 2")
     p.set_defaults(func=run)
+    f = sub.add_parser(
+        "ros2-figures", help="Figs. 11-13 of a run recorded as MCAP",
+        description="Draw the paper's physical-experiment figures from a run recorded by "
+        "'ompl-social ros2 --mcap' (or record_cruise): Fig. 11 x, y and heading against "
+        "time per segment N1..Nk between OOPs, Fig. 12 trajectory with the OOP sequence and "
+        "distance to the nearest person, Fig. 13 path length, running time and A_r per "
+        "segment. Writes fig11.png, fig12.png and fig13.png.")
+    f.add_argument("mcap", metavar="RUN.mcap", help="the recorded run")
+    f.add_argument("--out", default=".", metavar="DIR", help="output folder (default: .)")
+    f.set_defaults(func=run_figures)
+
+
+def run_figures(args: argparse.Namespace) -> int:
+    from ompl_social.ros2.figures import load_run, physical_figures, segments
+
+    segs = segments(load_run(args.mcap))
+    files = physical_figures(args.mcap, args.out)
+    for s in segs:
+        print(f"N{s.index} {s.group}: {s.length:.2f} m, {s.t1 - s.t0:.1f} s, "
+              f"A_r {s.arrive_rate:.3f}")
+    for name in sorted(files):
+        print(f"wrote {files[name]}")
+    return 0
 
 
 def run(args: argparse.Namespace) -> int:

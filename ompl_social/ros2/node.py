@@ -446,6 +446,10 @@ class SocialNavNode(Node):
         if self.pub_cmd is not None and rclpy.ok():
             self.pub_cmd.publish(Twist())
         if self.recorder is not None:
+            now = self._now()
+            if self.pub_cmd is not None:
+                self.recorder.write("/cmd_vel", m.twist(0.0, 0.0), now)
+            self.recorder.write("/social_status", {"data": json.dumps(self.status())}, now)
             self.recorder.close()
 
 

@@ -79,3 +79,28 @@ def test_bad_input_one_line_exit_2(cli, tmp_path, args, needle):
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and needle in lines[0] and "Traceback" not in r.stderr, r.stderr
     assert os.listdir(tmp_path) == []
+
+
+def test_figures_of_a_recorded_run(cruise_run, tmp_path, cli):
+    from ompl_social.ros2.figures import load_run, segments
+
+    _, res = cruise_run
+    path = str(tmp_path / "run.mcap")
+    record_cruise(res, path)
+    segs = segments(load_run(path))
+    visits = [a for a in res.arrivals if a.visited]
+    assert [s.group for s in segs] == ["+".join(a.group) for a in visits]
+    assert all(s.arrive_rate >= 0.9 and s.t1 > s.t0 for s in segs)
+    assert segs[-1].t1 - segs[0].t0 == pytest.approx(visits[-1].time - res.times[0])
+    upto = res.times <= visits[-1].time
+    driven = float(np.hypot(*np.diff(res.robot[upto, :2], axis=0).T).sum())
+    assert sum(s.length for s in segs) == pytest.approx(driven, rel=0.05)
+    r = cli("ros2-figures", path, "--out", str(tmp_path / "figs"), timeout=120)
+    assert r.returncode == 0, r.stderr
+    for name in ("fig11", "fig12", "fig13"):
+        png = tmp_path / "figs" / f"{name}.png"
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert r.stdout.count("\nN") + r.stdout.startswith("N") == len(segs)
+    bad = cli("ros2-figures", str(tmp_path / "missing.mcap"), "--out", str(tmp_path / "x"))
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "x").exists()

@@ -249,3 +249,19 @@ def test_the_run_is_recorded_as_mcap(episode):
         assert max(msg.data) == 100 and msg.info.width == 140
     assert n == topics["/social_costmap"][1]
     assert math.isfinite(episode.duration)
+
+
+def test_figures_of_the_recorded_run(episode, tmp_path):
+    from ompl_social.ros2.figures import load_run, physical_figures, segments
+
+    run = load_run(episode.mcap)
+    segs = segments(run)
+    assert episode.status is not None
+    assert [s.group for s in segs] == episode.status["visited"]
+    for s in segs:
+        assert s.arrive_rate >= 0.9 and s.length > 0
+        i = int(np.searchsorted(run.robot_t, s.t1))
+        near = run.robot[max(0, i - 5):i + 5, :2]
+        assert np.hypot(*(near - s.oop).T).min() <= 0.3
+    files = physical_figures(episode.mcap, str(tmp_path))
+    assert sorted(files) == ["fig11", "fig12", "fig13"]
