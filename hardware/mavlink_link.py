@@ -80,8 +80,9 @@ def mode_name(autopilot: str | None, custom_mode: int) -> str:
             name += "." + {2: "TAKEOFF", 3: "LOITER", 4: "MISSION", 5: "RTL"}.get(
                 sub, str(sub))
         return name
-    names = {v: k for k, v in ROVER_MODES.items()} | {3: "STEERING", 10: "AUTO", 11: "RTL",
-                                                       1: "ACRO", 12: "SMART_RTL"}
+    names = {v: k for k, v in ROVER_MODES.items()} | {
+        1: "ACRO", 3: "STEERING", 5: "LOITER", 6: "FOLLOW", 7: "SIMPLE", 10: "AUTO", 11: "RTL",
+        12: "SMART_RTL", 16: "INITIALISING"}
     return names.get(custom_mode, f"mode {custom_mode}")
 
 _NET = re.compile(r"^(udpin|udpout|udp|udpbcast|tcp|tcpin):([\w.-]*):(\d{1,5})$")
