@@ -13,7 +13,8 @@ corner) and times
 then, in a second untimed pass, the peak memory traced by ``tracemalloc`` during
 ``analyse_scene`` + ``plan``. The same row is printed for the busiest frame of the street
 recording ``data/eth_ucy_zara01.csv`` (``--no-street`` leaves it out). Times are medians over
-``--repeats`` runs (1 for N > 100); ``--plan-max N`` skips the plan above N people.
+``--repeats`` runs (1 for N > 100); ``--plan-max N`` skips the plan above N people;
+``--tail`` sets the field's truncation (default that of ``analyse_scene``; 0: the full sum).
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from ompl_social.model.grouping import cluster_groups
+from ompl_social.model.proxemics import DEFAULT_TAIL
 from ompl_social.planning import PlanFailure, plan
 from ompl_social.scene.analysis import SceneAnalysis, analyse_scene
 from ompl_social.scene.crowd import read_recording
@@ -84,8 +86,12 @@ def street_scene() -> Scenario:
 
 
 def measure(sc: Scenario, *, plan_time: float, repeats: int, do_plan: bool,
-            points: int = 100_000) -> dict[str, Any]:
-    """One row of the table for scenario ``sc`` (times in s, memory in MB)."""
+            points: int = 100_000, tail: float | None = DEFAULT_TAIL) -> dict[str, Any]:
+    """One row of the table for scenario ``sc`` (times in s, memory in MB).
+
+    ``tail`` is the field's truncation (``analyse_scene(tail=)``); the plan's wall clock
+    covers ``analyse_scene`` and ``plan`` on its analysis, as ``plan(scenario, ...)`` does.
+    """
     poses, vel = sc.poses(), sc.velocities()
     xmin, ymin, xmax, ymax = sc.bounds
     rng = np.random.default_rng(0)
@@ -94,19 +100,20 @@ def measure(sc: Scenario, *, plan_time: float, repeats: int, do_plan: bool,
                            "map": f"{xmax - xmin:.0f} x {ymax - ymin:.0f} m"}
     row["cluster"], _ = _timed(lambda: cluster_groups(poses, sc.params, velocities=vel),
                                repeats)
-    an = analyse_scene(sc)
+    an = analyse_scene(sc, tail=tail)
     row["field"], _ = _timed(lambda: an.field.at(pts), repeats)
-    row["analyse"], an = _timed(lambda: analyse_scene(sc), repeats)
+    row["analyse"], an = _timed(lambda: analyse_scene(sc, tail=tail), repeats)
     row["groups"] = an.n_groups
     goal = reachable_goal(sc, an, plan_time) if do_plan else -1
     row["plan"] = math.nan
     row["iterations"] = 0
     if do_plan and goal >= 0:
-        row["plan"], res = _timed(lambda: plan(sc, goal, time=plan_time, seed=1), repeats)
+        row["plan"], res = _timed(lambda: plan(sc, goal, time=plan_time, seed=1,
+                                               analysis=analyse_scene(sc, tail=tail)), repeats)
         row["iterations"] = res.iterations
     gc.collect()
     tracemalloc.start()
-    a2 = analyse_scene(sc)
+    a2 = analyse_scene(sc, tail=tail)
     if goal >= 0:
         try:  # tracemalloc slows the planner: a miss here still allocated the tables
             plan(sc, goal, time=plan_time, seed=1, analysis=a2)
@@ -140,18 +147,24 @@ def main(argv: list[str] | None = None) -> int:
                    help="plan only up to N people (default 300)")
     p.add_argument("--seed", type=int, default=0, help="plaza seed (default 0)")
     p.add_argument("--no-street", action="store_true", help="leave out the street recording")
+    p.add_argument("--tail", type=float, default=DEFAULT_TAIL,
+                   help=f"field truncation, 0 for the full sum (default {DEFAULT_TAIL:g})")
     args = p.parse_args(argv)
     if not args.time > 0 or args.repeats < 1 or any(n < 1 for n in args.people):
         p.error("--time must be > 0, --repeats and N >= 1")
+    if not 0 <= args.tail < 1:
+        p.error("--tail must be in [0, 1)")
+    tail = args.tail or None
     rows = []
     for n in args.people:
         sc = plaza(n, seed=args.seed)
         rows.append(measure(sc, plan_time=args.time, repeats=args.repeats if n <= 100 else 1,
-                            do_plan=n <= args.plan_max))
+                            do_plan=n <= args.plan_max, tail=tail))
         print(format_rows(rows[-1:], args.time).splitlines()[-1], flush=True)
     if not args.no_street:
         sc = street_scene()
-        rows.append(measure(sc, plan_time=args.time, repeats=args.repeats, do_plan=True))
+        rows.append(measure(sc, plan_time=args.time, repeats=args.repeats, do_plan=True,
+                            tail=tail))
     print()
     print(format_rows(rows, args.time))
     gc.collect()

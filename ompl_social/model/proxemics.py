@@ -219,6 +219,11 @@ class ProxemicsField:
         if len(pts) == 0:
             return out
         lo = pts.min(axis=0)
+        hi = pts.max(axis=0)
+        people = self.poses[:, :2]
+        span = np.maximum(hi, people.max(axis=0)) - np.minimum(lo, people.min(axis=0))
+        if float(np.hypot(*span)) <= R:  # nobody is beyond the cut-off from any point
+            return self._sum(pts, np.arange(self.n))
         side = min(R, max(2.0, 0.25 * R))
         cell = np.floor((pts - lo) / side).astype(np.int64)
         key = cell[:, 0] * (int(cell[:, 1].max()) + 1) + cell[:, 1]
