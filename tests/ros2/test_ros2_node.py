@@ -115,6 +115,7 @@ def episode(tmp_path_factory):
 def test_node_exits_cleanly_with_its_status(episode):
     assert episode.returncode == 0, episode.stderr[-2000:]
     assert episode.status is not None and "Traceback" not in episode.stderr
+    assert "leaked" not in episode.stderr
     assert episode.status["planner_errors"] == 0
     assert episode.status["rejected"] == {}
 
