@@ -85,10 +85,6 @@ def kappa(params: SocialParams) -> float:
     return params.delta_dis + params.delta_dir * (params.w - params.l)
 
 
-#: Side of a lazily built tile, in cells (3.2 m at 0.05 m cells).
-TILE = 64
-
-
 @dataclass(frozen=True, eq=False)
 class CostGrid:
     """The scene field's unit direction and ``ln(1 + |V_gC| / V0)`` sampled on a grid.
@@ -96,12 +92,6 @@ class CostGrid:
     The field is evaluated at nodes ``coarse`` metres apart and bilinearly refined to cells
     of size ``resolution`` (cell-centred), so building it is cheap (tens of ms for a
     14 m x 14 m map) while lookups are one list index.
-
-    A grid built with ``lazy=True`` starts empty (every cell NaN) and fills square tiles
-    of :data:`TILE` cells the first time an edge or a lookup reaches them
-    (:meth:`ensure`), so a query pays only for the part of the map its planner visits.
-    A tile holds the same values as the whole grid built at once (same nodes, same
-    arithmetic).
 
     Attributes
     ----------
@@ -123,106 +113,37 @@ class CostGrid:
     uy: list[float] = field(repr=False)
     g: list[float] = field(repr=False)
     _tables: dict[tuple[Any, ...], Any] = field(default_factory=dict, repr=False)
-    coarse: float = 0.1
-    vfield: ProxemicsField | None = field(default=None, repr=False)
-    _todo: set[tuple[int, int]] = field(default_factory=set, repr=False)
+    _todo: set[Any] = field(default_factory=set, repr=False)
 
     @classmethod
     def build(cls, vfield: ProxemicsField, bounds: tuple[float, float, float, float],
-              resolution: float = 0.05, coarse: float = 0.1, *, lazy: bool = False) -> CostGrid:
-        """Sample ``vfield`` over ``bounds`` (uses ``vfield.params.field_ref`` as V0).
-
-        With ``lazy`` nothing is sampled yet: tiles are filled on first use.
-        """
+              resolution: float = 0.05, coarse: float = 0.1) -> CostGrid:
+        """Sample ``vfield`` over ``bounds`` (uses ``vfield.params.field_ref`` as V0)."""
         xmin, ymin, xmax, ymax = (float(b) for b in bounds)
         if resolution <= 0 or coarse <= 0:
             raise ValueError("CostGrid resolutions must be > 0")
         nx = max(1, int(math.ceil((xmax - xmin) / resolution)))
         ny = max(1, int(math.ceil((ymax - ymin) / resolution)))
-        nan = [math.nan] * (nx * ny)
-        grid = cls((xmin, ymin, xmax, ymax), float(resolution), nx, ny, nan, nan[:], nan[:],
-                   coarse=float(coarse), vfield=vfield)
-        tiles = {(tx, ty) for tx in range(-(-nx // TILE)) for ty in range(-(-ny // TILE))}
-        if lazy:
-            grid._todo.update(tiles)
-        else:
-            grid._fill(0, nx, 0, ny)
-        return grid
-
-    @property
-    def complete(self) -> bool:
-        """Whether every tile has been filled."""
-        return not self._todo
-
-    @property
-    def tiles_built(self) -> float:
-        """Fraction of the tiles filled so far."""
-        total = -(-self.nx // TILE) * -(-self.ny // TILE)
-        return 1.0 - len(self._todo) / total
-
-    def ensure(self, x1: float, y1: float, x2: float, y2: float) -> None:
-        """Fill every tile that meets the box spanned by (x1, y1) and (x2, y2)."""
-        if not self._todo:
-            return
-        inv = 1.0 / (self.resolution * TILE)
-        x0, y0 = self.bounds[0], self.bounds[1]
-        mx = (self.nx - 1) // TILE
-        my = (self.ny - 1) // TILE
-        tx0 = min(max(int((min(x1, x2) - x0) * inv), 0), mx)
-        tx1 = min(max(int((max(x1, x2) - x0) * inv), 0), mx)
-        ty0 = min(max(int((min(y1, y2) - y0) * inv), 0), my)
-        ty1 = min(max(int((max(y1, y2) - y0) * inv), 0), my)
-        for ty in range(ty0, ty1 + 1):
-            for tx in range(tx0, tx1 + 1):
-                if (tx, ty) in self._todo:
-                    self._todo.discard((tx, ty))
-                    self._fill(tx * TILE, min((tx + 1) * TILE, self.nx), ty * TILE,
-                               min((ty + 1) * TILE, self.ny))
-
-    def _fill(self, ix0: int, ix1: int, iy0: int, iy1: int) -> None:
-        """Sample the field for cells [ix0, ix1) x [iy0, iy1) and update every table."""
-        assert self.vfield is not None
-        xmin, ymin, xmax, ymax = self.bounds
-        h, res = self.coarse, self.resolution
-        kx = int(math.ceil((xmax - xmin) / h)) + 1
-        ky = int(math.ceil((ymax - ymin) / h)) + 1
-        cx = xmin + res * (np.arange(ix0, ix1) + 0.5)
-        cy = ymin + res * (np.arange(iy0, iy1) + 0.5)
-        fx = np.clip((cx - xmin) / h, 0.0, kx - 1.000001)
-        fy = np.clip((cy - ymin) / h, 0.0, ky - 1.000001)
-        jx0, jx1 = int(fx[0]), int(fx[-1]) + 2
-        jy0, jy1 = int(fy[0]), int(fy[-1]) + 2
-        gx, gy = np.meshgrid(xmin + h * np.arange(jx0, jx1), ymin + h * np.arange(jy0, jy1))
-        v = self.vfield.at(np.stack([gx.ravel(), gy.ravel()], axis=1)).reshape(
-            jy1 - jy0, jx1 - jx0, 2)
+        kx = int(math.ceil((xmax - xmin) / coarse)) + 1
+        ky = int(math.ceil((ymax - ymin) / coarse)) + 1
+        xs = xmin + coarse * np.arange(kx)
+        ys = ymin + coarse * np.arange(ky)
+        gx, gy = np.meshgrid(xs, ys)
+        v = vfield.at(np.stack([gx.ravel(), gy.ravel()], axis=1)).reshape(ky, kx, 2)
         mag = np.hypot(v[..., 0], v[..., 1])
         with np.errstate(invalid="ignore", divide="ignore"):
             u = np.where(mag[..., None] > 0, v / mag[..., None], 0.0)
-        g = np.log1p(mag / self.vfield.params.field_ref)
-        vals = [_bilinear(a, fx, fy, jx0, jy0) for a in (u[..., 0], u[..., 1], g)]
-        for name, arr in zip(("ux", "uy", "g"), vals, strict=True):
-            _write(getattr(self, name), self.nx, ix0, iy0, arr)
-        for key, tables in self._tables.items():
-            self._update_tables(key, tables, ix0, ix1, iy0, iy1, vals)
+        g = np.log1p(mag / vfield.params.field_ref)
+        cx = xmin + resolution * (np.arange(nx) + 0.5)
+        cy = ymin + resolution * (np.arange(ny) + 0.5)
+        fux = _bilinear(u[..., 0], xmin, ymin, coarse, cx, cy)
+        fuy = _bilinear(u[..., 1], xmin, ymin, coarse, cx, cy)
+        fg = _bilinear(g, xmin, ymin, coarse, cx, cy)
+        return cls((xmin, ymin, xmax, ymax), float(resolution), nx, ny,
+                   fux.ravel().tolist(), fuy.ravel().tolist(), fg.ravel().tolist())
 
-    def _update_tables(self, key: tuple[Any, ...], tables: Any, ix0: int, ix1: int, iy0: int,
-                       iy1: int, vals: list[FloatArray]) -> None:
-        """Write the cells [ix0, ix1) x [iy0, iy1) of a cached derived table."""
-        a, bx, by = _weighted(key[1:], vals[0], vals[1], vals[2])
-        if key[0] == "scaled":
-            for lst, arr in zip(tables, (a, bx, by), strict=True):
-                _write(lst, self.nx, ix0, iy0, arr)
-            return
-        stride, pa, pz = tables
-        z = bx + 1j * by
-        if ix1 == self.nx:  # the padding column repeats the last one
-            a = np.concatenate([a, a[:, -1:]], axis=1)
-            z = np.concatenate([z, z[:, -1:]], axis=1)
-        if iy1 == self.ny:  # and the padding row the last row
-            a = np.concatenate([a, a[-1:]], axis=0)
-            z = np.concatenate([z, z[-1:]], axis=0)
-        _write(pa, stride, ix0, iy0, a)
-        _write(pz, stride, ix0, iy0, z)
+    def ensure(self, x1: float, y1: float, x2: float, y2: float) -> None:
+        """Make the cells of the box spanned by (x1, y1) and (x2, y2) known (all are)."""
 
     def scaled_tables(self, params: SocialParams) -> tuple[list[float], list[float], list[float]]:
         """Per-cell tables of :meth:`VMDObjective.edge_cost`, cached per weights.
@@ -230,18 +151,15 @@ class CostGrid:
         ``A = delta_dis + delta_dir w + delta_mag g`` and ``(Bx, By) = delta_dir l u``, so
         an edge's cost is ``(L sum A - dx sum Bx - dy sum By) / n``.
         """
-        key = ("scaled", params.delta_dis, params.delta_dir, params.delta_mag, params.w,
-               params.l)
+        key = (params.delta_dis, params.delta_dir, params.delta_mag, params.w, params.l)
         cached = self._tables.get(key)
         if cached is None:
-            if self._todo:  # lazy: the tiles built so far, NaN elsewhere
-                n = self.nx * self.ny
-                cached = ([math.nan] * n, [math.nan] * n, [math.nan] * n)
-                self._refill(key, cached)
-            else:
-                a, bx, by = _weighted(key[1:], np.asarray(self.ux), np.asarray(self.uy),
-                                      np.asarray(self.g))
-                cached = (a.tolist(), bx.tolist(), by.tolist())
+            s = 1.0
+            g = np.asarray(self.g)
+            a = s * (params.delta_dis + params.delta_dir * params.w + params.delta_mag * g)
+            k = s * params.delta_dir * params.l
+            cached = (a.tolist(), (k * np.asarray(self.ux)).tolist(),
+                      (k * np.asarray(self.uy)).tolist())
             self._tables[key] = cached
         return cached
 
@@ -255,28 +173,10 @@ class CostGrid:
                params.l)
         cached = self._tables.get(key)
         if cached is None:
-            if self._todo:
-                n = (self.nx + 1) * (self.ny + 1)
-                cached = (self.nx + 1, [math.nan] * n, [complex(math.nan, math.nan)] * n)
-                self._refill(key, cached)
-            else:
-                a, bx, by = self.scaled_tables(params)
-                cached = _padded_tables(self, a, bx, by)
+            a, bx, by = self.scaled_tables(params)
+            cached = _padded_tables(self, a, bx, by)
             self._tables[key] = cached
         return cached
-
-    def _refill(self, key: tuple[Any, ...], tables: Any) -> None:
-        """Write the tiles built so far into a new derived table."""
-        nx, ny = self.nx, self.ny
-        for ty in range(-(-ny // TILE)):
-            for tx in range(-(-nx // TILE)):
-                if (tx, ty) in self._todo:
-                    continue
-                ix0, ix1 = tx * TILE, min((tx + 1) * TILE, nx)
-                iy0, iy1 = ty * TILE, min((ty + 1) * TILE, ny)
-                vals = [np.array([lst[r * nx + ix0:r * nx + ix1] for r in range(iy0, iy1)])
-                        for lst in (self.ux, self.uy, self.g)]
-                self._update_tables(key, tables, ix0, ix1, iy0, iy1, vals)
 
     def lookup(self, points: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(ux, uy, g) at ``points`` (m, 2), nearest cell (vectorised, for tests/reports)."""
@@ -290,34 +190,16 @@ class CostGrid:
         return (np.asarray(self.ux)[k], np.asarray(self.uy)[k], np.asarray(self.g)[k])
 
 
-def _weighted(w: tuple[Any, ...], ux: NDArray[Any], uy: NDArray[Any],
-              g: NDArray[Any]) -> tuple[NDArray[Any], NDArray[Any], NDArray[Any]]:
-    """``A``, ``Bx``, ``By`` of :meth:`CostGrid.scaled_tables` for weights ``w``."""
-    delta_dis, delta_dir, delta_mag, w_, l_ = w
-    s = 1.0
-    a = s * (delta_dis + delta_dir * w_ + delta_mag * g)
-    k = s * delta_dir * l_
-    return a, k * ux, k * uy
-
-
-def _write(lst: list[Any], stride: int, ix0: int, iy0: int, arr: NDArray[Any]) -> None:
-    """Write the 2-D block ``arr`` into the row-major list ``lst`` at column ix0, row iy0."""
-    w = arr.shape[1]
-    for r, row in enumerate(arr.tolist()):
-        k = (iy0 + r) * stride + ix0
-        lst[k:k + w] = row
-
-
-def _bilinear(values: NDArray[Any], fx: NDArray[Any], fy: NDArray[Any], jx0: int,
-              jy0: int) -> FloatArray:
-    """Bilinear interpolation of node ``values`` (the nodes from column jx0, row jy0 on) at
-    the fractional node coordinates ``fy`` x ``fx`` of the whole grid."""
+def _bilinear(values: NDArray[Any], x0: float, y0: float, h: float, cx: NDArray[Any],
+              cy: NDArray[Any]) -> FloatArray:
+    """Bilinear interpolation of node ``values`` (ky, kx) at the grid ``cy`` x ``cx``."""
+    ky, kx = values.shape
+    fx = np.clip((cx - x0) / h, 0.0, kx - 1.000001)
+    fy = np.clip((cy - y0) / h, 0.0, ky - 1.000001)
     ix = fx.astype(int)
     iy = fy.astype(int)
     tx = (fx - ix)[None, :]
     ty = (fy - iy)[:, None]
-    ix = ix - jx0
-    iy = iy - jy0
     v00 = values[np.ix_(iy, ix)]
     v01 = values[np.ix_(iy, ix + 1)]
     v10 = values[np.ix_(iy + 1, ix)]

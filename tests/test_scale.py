@@ -15,9 +15,10 @@ from ompl_social.model.grouping import cluster_groups
 from ompl_social.model.observation import oop_residual
 from ompl_social.model.params import SocialParams
 from ompl_social.model.proxemics import DEFAULT_TAIL, ProxemicsField, cutoff_radius
-from ompl_social.objectives.vmd import TILE, CostGrid
+from ompl_social.objectives.vmd import CostGrid
 from ompl_social.planning import plan_path
 from ompl_social.planning.scene import PlanningScene
+from ompl_social.planning.tiles import TILE, LazyCostGrid
 from ompl_social.planning.validity import GRID_CAP, clearance_points
 from ompl_social.scene.analysis import analyse_scene
 from ompl_social.scene.plaza import PlazaError, plaza, plaza_groups
@@ -117,7 +118,7 @@ def test_lazy_cost_grid_fills_only_what_is_reached_with_the_same_values():
     sc = plaza(40, seed=1)
     an = analyse_scene(sc)
     eager = CostGrid.build(an.field, sc.bounds)
-    lazy = CostGrid.build(an.field, sc.bounds, lazy=True)
+    lazy = LazyCostGrid.build(an.field, sc.bounds)
     stride, pa, pz = lazy.padded_tables(sc.params)
     assert lazy.tiles_built == 0.0 and all(math.isnan(v) for v in pa[:50])
     lazy.ensure(1.0, 1.0, 2.0, 2.0)

@@ -28,6 +28,7 @@ from ompl_social.model.geometry import Circle, Polygon, segment_point_distance
 from ompl_social.model.params import SocialParams
 from ompl_social.model.proxemics import ProxemicsField
 from ompl_social.objectives.vmd import CostGrid
+from ompl_social.planning.tiles import LazyCostGrid
 from ompl_social.planning.validity import Box, Disc, FreeSpace, Vertices
 
 if TYPE_CHECKING:
@@ -110,7 +111,8 @@ class PlanningScene:
                      for g in analysis.gaze_spaces)
         if cost_grid is None:
             w, h = sc.size
-            cost_grid = CostGrid.build(analysis.field, sc.bounds, lazy=w * h > LAZY_AREA)
+            cost_grid = (LazyCostGrid.build(analysis.field, sc.bounds) if w * h > LAZY_AREA
+                         else CostGrid.build(analysis.field, sc.bounds))
         bounds = (float(sc.bounds[0]), float(sc.bounds[1]), float(sc.bounds[2]),
                   float(sc.bounds[3]))
         people = np.asarray(analysis.poses[:, :2], dtype=float)
