@@ -42,6 +42,7 @@ from ompl_social.planning.registry import (
 )
 from ompl_social.planning.scene import PlanningScene
 from ompl_social.planning.status import PlanFailure, PlanResult, PlanStatus
+from ompl_social.planning.tiles import LazyCostGrid
 from ompl_social.planning.validity import FreeSpace, SocialMotionValidator, SocialValidityChecker
 
 __all__ = [
@@ -69,4 +70,5 @@ __all__ = [
     "build_setup",
     "path_array",
     "VMDCostModel",
+    "LazyCostGrid",
 ]
