@@ -36,8 +36,8 @@ from ompl_social.errors import OmplSocialError
 from ompl_social.ros2 import messages as m
 from ompl_social.ros2.definitions import schema
 
-__all__ = ["McapRecorder", "McapError", "TOPIC_TYPES", "record_cruise", "read_topics",
-           "read_messages", "read_metadata"]
+__all__ = ["McapRecorder", "McapError", "TOPIC_TYPES", "record_cruise", "BridgeRecorder",
+           "read_topics", "read_messages", "read_metadata"]
 
 #: ROS 2 type of each recorded topic.
 TOPIC_TYPES = {
@@ -233,6 +233,90 @@ def record_cruise(result: Any, path: str, *, frame: str = "map",
             rec.write("/social_markers", m.markers(scene, frame, t_end), t_end)
             rec.write("/social_costmap", m.costmap(scene, frame, t_end), t_end)
         return dict(rec.counts)
+
+
+class BridgeRecorder:
+    """Record a MAVLink bridge run (:class:`ompl_social.hardware.bridge.Bridge`) as the
+    node's topics: pass it as the bridge's ``on_status`` callback, close it after the run.
+
+    Every tick writes ``/odom`` (the mocap pose) and ``/cmd_vel`` (the setpoint sent); each
+    new perception of the planner's cruise (``planner.cruise``, a
+    :class:`~ompl_social.hardware.bridge.CruisePlanner`) writes ``/people``, and at most
+    ``publish_rate`` times a second ``/social_markers``, ``/social_costmap`` and
+    ``/social_status``; each new command ``/social_plan`` and, when its OOP changes,
+    ``/social_goal``. Times are the bridge's monotonic clock.
+
+    Parameters
+    ----------
+    path : str
+        Output MCAP file.
+    planner : object, optional
+        The bridge's planner; its ``cruise`` attribute (an OnlineCruise) is read if present.
+    """
+
+    def __init__(self, path: str, planner: Any = None, *, frame: str = "map",
+                 publish_rate: float = 2.0) -> None:
+        self.rec = McapRecorder(path)
+        self.cruise = getattr(planner, "cruise", None)
+        # the cruise's times count from the planner's start (CruisePlanner._t0, monotonic)
+        self.t0 = float(getattr(planner, "_t0", 0.0))
+        self.frame = frame
+        self.period = 1.0 / publish_rate
+        self._scene: Any = None
+        self._command: Any = None
+        self._goal: tuple[float, float] | None = None
+        self._last = -float("inf")
+        self.rec.metadata("ompl_social", {
+            "scenario": getattr(getattr(self.cruise, "scenario", None), "source", ""),
+            "name": getattr(getattr(self.cruise, "scenario", None), "name", ""),
+            "start": repr(self.t0), "map_frame": frame})
+
+    def __call__(self, status: Any) -> None:
+        t, f = float(status.t), self.frame
+        if status.pose is not None:
+            self.rec.write("/odom", m.odometry(status.pose, f, "base_link", t), t)
+        self.rec.write("/cmd_vel", m.twist(status.setpoint.forward, status.setpoint.yaw_rate),
+                       t)
+        c = self.cruise
+        if c is None:
+            return
+        scene, cmd = c.scene, c.command
+        if scene is not None and scene is not self._scene:
+            self._scene = scene
+            self.rec.write("/people", m.pose_array(scene.poses, f, t), t)
+            if t - self._last >= self.period:
+                self._last = t
+                self.rec.write("/social_markers", m.markers(scene, f, t), t)
+                self.rec.write("/social_costmap", m.costmap(scene, f, t), t)
+                self.rec.write("/social_status", {"data": json.dumps(self._status(status))},
+                               t)
+        if cmd is not None and cmd is not self._command:
+            self._command = cmd
+            if cmd.path is not None:
+                self.rec.write("/social_plan", m.path(cmd.path, f, t, cmd.heading), t)
+            if cmd.oop is not None:
+                key = (float(cmd.oop.position[0]), float(cmd.oop.position[1]))
+                if key != self._goal:
+                    self._goal = key
+                    self.rec.write("/social_goal", m.goal(cmd.oop, f, t), t)
+
+    def _status(self, status: Any) -> dict[str, Any]:
+        c = self.cruise
+        return {"state": status.state, "reason": status.reason,
+                "target": None if c.target is None else "+".join(c.target),
+                "visited": ["+".join(k) for k in c.visited],
+                "oops_visited": [list(p) for p in c.oops_visited],
+                "arrivals": [{"t": a.time + self.t0, "group": "+".join(a.group),
+                              "oop": list(a.oop),
+                              "heading": a.heading, "arrive_rate": round(a.arrive_rate, 4),
+                              "visited": a.visited} for a in c.arrivals]}
+
+    def close(self, status: Any = None) -> None:
+        """Write a last status (when given the bridge's last one) and close the file."""
+        if status is not None and self.cruise is not None:
+            t = float(status.t)
+            self.rec.write("/social_status", {"data": json.dumps(self._status(status))}, t)
+        self.rec.close()
 
 
 def _cruise_events(result: Any, frame: str) -> list[tuple[float, str, dict[str, Any]]]:

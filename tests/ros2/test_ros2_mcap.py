@@ -104,3 +104,42 @@ def test_figures_of_a_recorded_run(cruise_run, tmp_path, cli):
     bad = cli("ros2-figures", str(tmp_path / "missing.mcap"), "--out", str(tmp_path / "x"))
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "x").exists()
+
+
+def test_bridge_recorder_writes_a_bridge_run(tmp_path):
+    import time
+
+    from ompl_social.cruising.policy import CommandKind
+    from ompl_social.cruising.tracker import STOP, TrackerConfig, pure_pursuit, unicycle_step
+    from ompl_social.hardware.bridge import BridgeStatus, CruisePlanner
+    from ompl_social.hardware.poses import PoseSample
+    from ompl_social.ros2.figures import load_run, segments
+    from ompl_social.ros2.mcap import BridgeRecorder
+
+    sc = osoc.load_scenario("default")
+    planner = CruisePlanner(sc)
+    rec = BridgeRecorder(str(tmp_path / "bridge.mcap"), planner)
+    cfg = TrackerConfig()
+    pose = tuple(sc.robot_pose)
+    people = {p.id: (p.x, p.y, p.heading) for p in sc.people}
+    status = None
+    for _ in range(400):  # the bridge's loop, without its clock: 0.1 s per tick
+        now = time.monotonic()
+        x, y, th = pose
+        cmd = planner(PoseSample(t=time.time(), name="robot", x=x, y=y, heading=th,
+                                 received=now), people)
+        sp = pure_pursuit(cmd.path, pose, cfg, cmd.heading) \
+            if cmd.kind is CommandKind.FOLLOW else STOP
+        status = BridgeStatus(t=now, state="driving", reason=None, pose=pose, setpoint=sp,
+                              vehicle_age=0.0, mocap_age=0.0, planner_age=0.0, accepted=1)
+        rec(status)
+        pose = unicycle_step(pose, sp, 0.1)
+        if len(planner.cruise.visited) >= 1:
+            break
+    rec.close(status)
+    topics = read_topics(str(tmp_path / "bridge.mcap"))
+    assert set(topics) == set(TOPIC_TYPES)
+    assert topics["/odom"][1] == topics["/cmd_vel"][1] == topics["/people"][1]
+    segs = segments(load_run(str(tmp_path / "bridge.mcap")))
+    assert [s.group for s in segs] == ["p1+p2"]
+    assert segs[0].arrive_rate >= 0.9 and segs[0].length > 1.0
