@@ -174,9 +174,9 @@ def test_cruise_to_waypoints_through_mavproxy(rig):
     assert len(vis) / (vis[-1]._timestamp - vis[0]._timestamp) > 4.0
     assert vis[0].yaw == pytest.approx(math.pi / 2, abs=0.05)  # started facing east
     assert (vis[-1].x, vis[-1].y) == pytest.approx((traj[-1, 2], traj[-1, 1]), abs=0.1)  # n=y
-    # GUIDED then arm were acknowledged
+    # the pre-flight check, then GUIDED, then arming were acknowledged
     acks = [(m.command, m.result) for m in msgs if m.get_type() == "COMMAND_ACK"]
-    assert acks[:2] == [(176, 0), (400, 0)]
+    assert acks[:3] == [(401, 0), (176, 0), (400, 0)]
 
 
 SMALL = """\

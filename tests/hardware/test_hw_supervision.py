@@ -172,13 +172,13 @@ def test_disarm_by_someone_else_stops_the_setpoints(make_rig):
 # 2. HOLD retried until confirmed ---------------------------------------------------------
 def test_hold_is_retried_until_the_heartbeat_reports_it(make_rig):
     """The link is down while the stop begins: the HOLD attempts keep going, and once the
-    link is back the vehicle ends in HOLD (the old single request was lost)."""
+    link is back the vehicle ends in HOLD (a single request would have been lost)."""
     rig = make_rig()
     rig.start(StraightLinePlanner([(5.0, 1.0)]))
     rig.wait_driving()
     rig.relay.down.set()
     rig.estop.trip("test")
-    time.sleep(3.0)  # > the old three attempts of 0.5 s
+    time.sleep(3.0)  # longer than a request with a few quick retries would last
     assert rig.sim.mode == 15  # nothing got through
     rig.relay.down.clear()
     assert wait_until(lambda: rig.sim.mode == 4, 6.0), "HOLD never reached the vehicle"
