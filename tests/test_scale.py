@@ -17,7 +17,7 @@ from ompl_social.model.params import SocialParams
 from ompl_social.model.proxemics import DEFAULT_TAIL, ProxemicsField, cutoff_radius
 from ompl_social.objectives.vmd import CostGrid
 from ompl_social.planning import plan_path
-from ompl_social.planning.scene import PlanningScene
+from ompl_social.planning.scene import LAZY_TAIL, PlanningScene
 from ompl_social.planning.tiles import TILE, LazyCostGrid
 from ompl_social.planning.validity import GRID_CAP, clearance_points
 from ompl_social.scene.analysis import analyse_scene
@@ -137,15 +137,23 @@ def test_lazy_grid_plans_the_same_path():
     an = analyse_scene(sc)
     k = next(i for i, c in enumerate(an.oops) if c)
     start = sc.robot_pose[:2]
-    eager = PlanningScene.from_analysis(an, target=k,
-                                        cost_grid=CostGrid.build(an.field, sc.bounds))
+    whole = CostGrid.build(an.field.with_tail(LAZY_TAIL), sc.bounds)
+    eager = PlanningScene.from_analysis(an, target=k, cost_grid=whole)
     lazy = PlanningScene.from_analysis(an, target=k)
-    assert lazy.cost_grid is not None and not lazy.cost_grid.complete
+    assert isinstance(lazy.cost_grid, LazyCostGrid) and not lazy.cost_grid.complete
+    assert lazy.cost_grid.vfield is not None and lazy.cost_grid.vfield.tail == LAZY_TAIL
     a = plan_path(eager, start, None, time=30.0, seed=3, iterations=400)
     b = plan_path(lazy, start, None, time=30.0, seed=3, iterations=400)
     np.testing.assert_array_equal(a.path, b.path)
     assert a.cost == b.cost
     assert lazy.cost_grid.tiles_built < 1.0 or lazy.cost_grid.complete
+
+
+def test_builtin_scenes_keep_a_whole_grid_of_the_analysis_field():
+    an = analyse_scene(load_scenario("default"))
+    grid = PlanningScene.from_analysis(an).cost_grid
+    assert type(grid) is CostGrid
+    assert grid.g == CostGrid.build(ProxemicsField(an.poses), an.scenario.bounds).g
 
 
 def test_clearance_grid_is_a_lower_bound_exact_below_its_cap():

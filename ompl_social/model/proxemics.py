@@ -124,6 +124,10 @@ class ProxemicsField:
         self.cutoff = math.inf if tail is None else cutoff_radius(self.params, tail)
         self._tree: cKDTree | None = None
 
+    def with_tail(self, tail: float | None) -> ProxemicsField:
+        """The field of the same people and parameters with another truncation."""
+        return ProxemicsField(self.poses, self.params, tail=tail)
+
     @property
     def tail_bound(self) -> float:
         """Largest magnitude of one person's field beyond the cut-off (0 without one)."""

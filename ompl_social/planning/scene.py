@@ -34,11 +34,14 @@ from ompl_social.planning.validity import Box, Disc, FreeSpace, Vertices
 if TYPE_CHECKING:
     from ompl_social.scene.analysis import SceneAnalysis
 
-__all__ = ["PlanningScene", "LAZY_AREA"]
+__all__ = ["PlanningScene", "LAZY_AREA", "LAZY_TAIL"]
 
 #: Maps larger than this (m^2) get a cost grid built lazily, tile by tile, as the planner
 #: reaches it; smaller ones (every built-in scene) are sampled whole up front (~35 ms).
 LAZY_AREA = 400.0
+#: The field truncation of a lazily built cost grid (at least): a person's field is left
+#: out beyond 4.5 m, where it is below 1e-3 of its largest value on the personal circle.
+LAZY_TAIL = 1e-3
 
 FloatArray = NDArray[np.float64]
 #: A raw gaze disc: centre x, centre y, radius and the group's label (0-based).
@@ -101,7 +104,10 @@ class PlanningScene:
         ``target`` is a group label (0-based) whose gaze space is left open; None for a
         free (x, y) goal, where every gaze space is forbidden. ``cost_grid`` reuses the
         field grid of another scene of the same analysis; ``clear_res`` is the clearance
-        grid's cell size (m).
+        grid's cell size (m). Without ``cost_grid``, a map over :data:`LAZY_AREA` gets a
+        :class:`~ompl_social.planning.tiles.LazyCostGrid` of the field truncated at
+        :data:`LAZY_TAIL` (docs/scale.md); a smaller map the whole grid of the analysis's
+        field.
         """
         sc = analysis.scenario
         _check_target(target, analysis.n_groups)
@@ -111,8 +117,8 @@ class PlanningScene:
                      for g in analysis.gaze_spaces)
         if cost_grid is None:
             w, h = sc.size
-            cost_grid = (LazyCostGrid.build(analysis.field, sc.bounds) if w * h > LAZY_AREA
-                         else CostGrid.build(analysis.field, sc.bounds))
+            cost_grid = (LazyCostGrid.build(_lazy_field(analysis.field), sc.bounds)
+                         if w * h > LAZY_AREA else CostGrid.build(analysis.field, sc.bounds))
         bounds = (float(sc.bounds[0]), float(sc.bounds[1]), float(sc.bounds[2]),
                   float(sc.bounds[3]))
         people = np.asarray(analysis.poses[:, :2], dtype=float)
@@ -229,6 +235,13 @@ class PlanningScene:
                 inside |= np.hypot(pts[:, 0] - x, pts[:, 1] - y) < r - self.gaze_tol
             total += seg * float(inside.mean())
         return total
+
+
+def _lazy_field(field: ProxemicsField) -> ProxemicsField:
+    """``field`` truncated at least as much as :data:`LAZY_TAIL` asks."""
+    if field.tail is not None and field.tail >= LAZY_TAIL:
+        return field
+    return field.with_tail(LAZY_TAIL)
 
 
 def _check_target(target: int | None, n_groups: int) -> None:
