@@ -257,7 +257,7 @@ class BridgeRecorder:
     def __init__(self, path: str, planner: Any = None, *, frame: str = "map",
                  publish_rate: float = 2.0) -> None:
         self.rec = McapRecorder(path)
-        self.cruise = getattr(planner, "cruise", None)
+        self.cruise: Any = getattr(planner, "cruise", None)
         # the cruise's times count from the planner's start (CruisePlanner._t0, monotonic)
         self.t0 = float(getattr(planner, "_t0", 0.0))
         self.frame = frame
