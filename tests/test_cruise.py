@@ -350,3 +350,21 @@ def test_cli_cruise_exits_1_when_a_group_cannot_be_reached(tmp_path):
     assert p.returncode == 1, p.stderr
     assert "FAILED" in p.stdout
     assert "Traceback" not in p.stderr and "leaked" not in p.stderr
+
+
+def test_cli_cruise_records_the_run_as_mcap(tmp_path):
+    from ompl_social.ros2.mcap import read_topics
+
+    out = tmp_path / "run.mcap"
+    p = _cli("cruise", "sta6_dyn0", "--iterations", "100", "--max-cycles", "3",
+             "--json", str(tmp_path / "c.json"), "--mcap", str(out))
+    assert p.returncode in (0, 1), p.stderr
+    topics = read_topics(str(out))
+    d = json.loads((tmp_path / "c.json").read_text())
+    samples = len(d["trajectory"]["t"])
+    assert topics["/odom"][0] == "nav_msgs/msg/Odometry"
+    assert topics["/people"][1] == topics["/odom"][1] > 0
+    # 10 Hz resampling of the recorded trajectory
+    assert abs(topics["/odom"][1] - 10 * (d["trajectory"]["t"][-1] - d["trajectory"]["t"][0])) <= 2
+    assert samples > 1 and topics["/social_goal"][1] == len(d["subgoals"])
+    assert [f.name for f in tmp_path.iterdir() if f.name.endswith(".part.mcap")] == []

@@ -108,8 +108,17 @@ def test_json_is_strict_without_people(tmp_path):
 def test_write_bytes_replaces_whole_or_not_at_all(tmp_path):
     target = tmp_path / "a.txt"
     target.write_text("old")
+    target.chmod(0o640)
     write_bytes(target, b"new")
     assert target.read_text() == "new"
+    assert target.stat().st_mode & 0o777 == 0o640  # an existing file keeps its mode
+    fresh = tmp_path / "sub" / "f.txt"
+    write_bytes(fresh, b"x")
+    umask = os.umask(0)
+    os.umask(umask)
+    assert fresh.stat().st_mode & 0o777 == 0o666 & ~umask  # as open() would make it
+    fresh.unlink()
+    fresh.parent.rmdir()
     assert [p.name for p in tmp_path.iterdir()] == ["a.txt"]  # no temporary left
     with pytest.raises(OutputError, match="cannot write"):
         write_bytes(tmp_path / "a.txt" / "b", b"x")

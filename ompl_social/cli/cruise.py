@@ -88,6 +88,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", metavar="FILE", help="write the full result as JSON ('-': stdout)")
     p.add_argument("--out", metavar="FIG.png", help="write the Fig. 8 + Fig. 9 figure here")
     p.add_argument("--gif", metavar="ANIM.gif", help="write an animation here")
+    p.add_argument("--mcap", metavar="RUN.mcap",
+                   help="record the run as ROS 2 messages in an MCAP file (Foxglove, ros2 bag; "
+                   "needs the ros2 extra)")
     p.set_defaults(func=run)
 
 
@@ -101,6 +104,7 @@ def run(args: argparse.Namespace) -> int:
     json_path = outputs.file("--json", args.json, stdout_ok=True)
     fig_path = outputs.file("--out", args.out, kind="figure")
     gif_path = outputs.file("--gif", args.gif, kind="gif")
+    mcap_path = outputs.file("--mcap", args.mcap)
     sc = load_scenario(args.scenario)
     params = params_for(sc, args.r_rob)
     opts = options_from_args(args, planner=resolve_planner_name(args.planner))
@@ -124,6 +128,13 @@ def run(args: argparse.Namespace) -> int:
         with replacing(gif_path, suffix=".part.gif") as tmp:
             n = cruise_animation(sc, res, str(tmp), frame_dt=max(1.0, res.duration / 40))
         print(f"wrote {gif_path} ({n} frames)", file=say)
+    if mcap_path:
+        from ompl_social.cli.outputs import replacing
+        from ompl_social.ros2.mcap import record_cruise
+
+        with replacing(mcap_path, suffix=".part.mcap") as tmp:
+            counts = record_cruise(res, str(tmp))
+        print(f"wrote {mcap_path} ({sum(counts.values())} messages)", file=say)
     # outputs are written either way; the status tells scripts whether the cruise succeeded
     return 0 if res.success else 1
 

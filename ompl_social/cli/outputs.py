@@ -121,6 +121,17 @@ def _special(path: Path) -> bool:
         return False
 
 
+def _mode_for(target: Path) -> int:
+    """The mode a plain ``open(target, "w")`` would give: the existing file's, else 0666
+    less the umask."""
+    try:
+        return stat.S_IMODE(target.stat().st_mode)
+    except OSError:
+        umask = os.umask(0)
+        os.umask(umask)
+        return 0o666 & ~umask
+
+
 @contextlib.contextmanager
 def replacing(path: str | os.PathLike[str], suffix: str = ".part") -> Iterator[Path]:
     """A temporary path in ``path``'s folder that replaces ``path`` when the block succeeds.
@@ -139,6 +150,7 @@ def replacing(path: str | os.PathLike[str], suffix: str = ".part") -> Iterator[P
         raise OutputError(f"cannot write {target}: {exc.strerror}") from None
     try:
         yield Path(tmp)
+        os.chmod(tmp, _mode_for(target))  # mkstemp makes 0600 files; give the usual mode
         os.replace(tmp, target)
     except OSError as exc:
         raise OutputError(f"cannot write {target}: {exc.strerror}") from None
