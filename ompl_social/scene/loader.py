@@ -75,10 +75,6 @@ def parse_scenario(data: Any, source: str = "<scenario>", base_dir: Path | None 
         from ompl_social.scene.crowd import parse_crowd_scenario
 
         return parse_crowd_scenario(data, source, base_dir)
-    if isinstance(data, dict) and "crowd" in data:  # people from a recording
-        from ompl_social.scene.crowd import parse_crowd_scenario
-
-        return parse_crowd_scenario(data, source, base_dir)
     ctx = Ctx(source)
     top = as_mapping(ctx, data, "", getattr(data, "line", 1), _TOP)
     name = _parse_header(ctx, top)
