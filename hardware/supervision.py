@@ -115,12 +115,12 @@ def preflight_report(link: MavlinkLink, timeout: float = 0.5, settle: float = 0.
 
 def drive_mode(autopilot: str) -> int:
     """HEARTBEAT ``custom_mode`` of the mode the bridge drives in (GUIDED / OFFBOARD)."""
-    return px4_custom_mode(*PX4_OFFBOARD) if autopilot == "px4" else ROVER_MODES["GUIDED"]
+    return int(px4_custom_mode(*PX4_OFFBOARD) if autopilot == "px4" else ROVER_MODES["GUIDED"])
 
 
 def hold_mode(autopilot: str) -> int:
     """HEARTBEAT ``custom_mode`` of HOLD (ArduPilot HOLD, PX4 AUTO.LOITER)."""
-    return px4_custom_mode(*PX4_HOLD) if autopilot == "px4" else ROVER_MODES["HOLD"]
+    return int(px4_custom_mode(*PX4_HOLD) if autopilot == "px4" else ROVER_MODES["HOLD"])
 
 
 def _same_mode(autopilot: str, a: int, b: int) -> bool:
@@ -257,7 +257,7 @@ class HoldRequester:
                 _same_mode(self.autopilot, v.custom_mode, m) for m in (
                     drive_mode(self.autopilot), hold_mode(self.autopilot))):
             return None
-        return mode_name(self.autopilot, v.custom_mode)
+        return str(mode_name(self.autopilot, v.custom_mode))
 
     def _run(self) -> None:
         main, sub = PX4_HOLD if self.autopilot == "px4" else (ROVER_MODES["HOLD"], 0)
