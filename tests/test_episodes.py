@@ -151,3 +151,27 @@ def test_crowd_command_writes_both_files(tmp_path):
     assert "RRTstar (1 episode;" in r.stdout
     table = (out / "summary.md").read_text()
     assert "| success rate | " in table and "ProxemicsGaussRRTstar (n = 1)" in table
+
+
+def test_crowd_command_on_a_scenario_file_with_obstacles(tmp_path):
+    src = tmp_path / "pair.csv"
+    src.write_text("\n".join(pair_lines(frames=200)) + "\n")
+    y = tmp_path / "street.yaml"
+    y.write_text("crowd: {file: pair.csv, start: 20, end: 70}\n"
+                 "obstacles:\n  - circle: {x: 2.5, y: 3.5, radius: 0.5}\n"
+                 "robot: {x: 1, y: 1, radius: 0.3}\n")
+    out = tmp_path / "out"
+    r = run_cli("crowd", str(y), "--episodes", "1", "--planner", "RRTstar", "--iterations",
+                "200", "--replan", "2", "--out", str(out), timeout=240)
+    assert r.returncode == 0, r.stderr
+    with (out / "episodes.csv").open() as fh:
+        row = next(csv.DictReader(fh))
+    assert 20.0 <= float(row["t0"]) <= 70.0  # the file's window
+    with (out / "steps.csv").open() as fh:
+        xy = np.array([[float(s["x"]), float(s["y"])] for s in csv.DictReader(fh)])
+    # the robot's disc (0.3 m, the file's) stays off the obstacle, up to the tracker's cut
+    assert np.min(np.hypot(xy[:, 0] - 2.5, xy[:, 1] - 3.5)) > 0.5 + 0.2
+    y.write_text(y.read_text() + "people:\n  - {id: guide, x: 5, y: 1, heading: 0}\n")
+    r = run_cli("crowd", str(y), "--out", str(tmp_path / "out2"), timeout=120)
+    assert r.returncode == 2 and "remove the file's own people" in r.stderr
+    assert not (tmp_path / "out2").exists()

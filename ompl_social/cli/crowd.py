@@ -22,8 +22,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "react to the robot), and write DIR/episodes.csv (one row per episode, "
                        "every metric) and DIR/steps.csv (one row per time step).")
     p.add_argument("file", metavar="FILE",
-                   help="ETH/UCY obsmat.txt, 'frame id x y' text, TrajNet++ .ndjson or the "
-                   "project's CSV (data/README.md)")
+                   help="ETH/UCY obsmat.txt, 'frame id x y' text, TrajNet++ .ndjson, the "
+                   "project's CSV (data/README.md), or a scenario .yaml with a crowd: key "
+                   "(its map, obstacles, robot radius, params and time window apply)")
     p.add_argument("--format", choices=FORMATS, default=None,
                    help="file format (default: from the file name)")
     p.add_argument("--fps", type=float, default=None,
@@ -74,19 +75,19 @@ def run(args: argparse.Namespace) -> int:
         sample_tasks,
     )
     from ompl_social.planning import resolve_planner_name
-    from ompl_social.scene.crowd import read_recording
 
     _check(args)
     planners = [resolve_planner_name(p) for p in (args.planner or ["VMDRRTstar"])]
-    rec = read_recording(args.file, args.format, fps=args.fps)
+    rec, obstacles, window, extra = _load(args)
     cfg = EpisodeConfig(dt=args.dt, replan_period=args.replan,
-                        plan_iterations=args.iterations, max_speed=args.max_speed)
-    tasks = sample_tasks(rec, args.episodes, args.seed, cfg)
+                        plan_iterations=args.iterations, max_speed=args.max_speed, **extra)
+    tasks = sample_tasks(rec, args.episodes, args.seed, cfg, window=window,
+                         obstacles=obstacles)
     jobs = [Job(task, planner, args.seed) for task in tasks for planner in planners]
     print(f"{args.file}: {len(rec.tracks)} people, {rec.duration:.1f} s at {1 / rec.dt:g} fps; "
           f"{len(tasks)} tasks x {len(planners)} planner(s)", flush=True)
-    results = run_jobs(rec, jobs, cfg, workers=args.workers, ray_address=args.ray,
-                       progress=_progress(len(jobs)))
+    results = run_jobs(rec, jobs, cfg, obstacles=obstacles, workers=args.workers,
+                       ray_address=args.ray, progress=_progress(len(jobs)))
     rows = [r for r, _ in results]
     steps = [s for _, ss in results for s in ss]
     _write(args.out, rows, steps)
@@ -94,9 +95,30 @@ def run(args: argparse.Namespace) -> int:
     print(f"wrote {os.path.join(args.out, 'episodes.csv')}, "
           f"{os.path.join(args.out, 'steps.csv')} and {os.path.join(args.out, 'summary.md')}")
     if args.png:
-        _figure(args.png, rec, tasks[0], planners, args.seed, cfg)
+        _figure(args.png, rec, tasks[0], planners, args.seed, cfg, obstacles)
         print(f"wrote {args.png}")
     return 0
+
+
+def _load(args: argparse.Namespace) -> tuple[Any, tuple[Any, ...], tuple[float, float] | None,
+                                             dict[str, Any]]:
+    """The recording, obstacles, time window and robot settings: from a recording, or from
+    a scenario file with a ``crowd:`` key (its map, obstacles, robot radius, params)."""
+    from ompl_social.scene.crowd import load_crowd_file, read_recording
+
+    if not args.file.lower().endswith((".yaml", ".yml")):
+        return read_recording(args.file, args.format, fps=args.fps), (), None, {}
+    if args.format is not None or args.fps is not None:
+        raise OmplSocialError("--format and --fps apply to recordings; a scenario file names "
+                              "them in its crowd: key")
+    cf = load_crowd_file(args.file)
+    sc = cf.scenario
+    if len(sc.people) != sum(1 for tr in cf.recording.tracks
+                             if tr.end >= cf.start and tr.start <= cf.end):
+        raise OmplSocialError(f"{args.file}: people: episodes take their people from the "
+                              "recording only; remove the file's own people")
+    extra = {"params": sc.params, "robot_radius": sc.robot.radius}
+    return cf.recording, tuple(sc.obstacles), (cf.start, cf.end), extra
 
 
 def _progress(total: int) -> Any:
@@ -146,7 +168,7 @@ def format_summary(rows: Sequence[dict[str, Any]], metrics: Sequence[str] = SUMM
 
 
 def _figure(path: str, rec: Any, task: Any, planners: Sequence[str], seed: int,
-            cfg: Any) -> None:
+            cfg: Any, obstacles: Sequence[Any] = ()) -> None:
     """The first task, every planner's driven path over the people's tracks and groups."""
     import numpy as np
 
@@ -157,7 +179,13 @@ def _figure(path: str, rec: Any, task: Any, planners: Sequence[str], seed: int,
     xmin, ymin, xmax, ymax = rec.bounds
     w = 6.5
     fig, ax = plt.subplots(figsize=(w, min(12.0, w * (ymax - ymin) / (xmax - xmin)) + 1.8))
-    episodes = [run_episode(rec, task, p, seed, cfg) for p in planners]
+    episodes = [run_episode(rec, task, p, seed, cfg, obstacles) for p in planners]
+    for ob in obstacles:
+        verts = getattr(ob, "vertices", None)
+        if verts is not None:
+            ax.add_patch(plt.Polygon(verts, color="0.3", alpha=0.5))
+        else:
+            ax.add_patch(plt.Circle((ob.x, ob.y), ob.radius, color="0.3", alpha=0.5))
     tr = episodes[0].trace
     for j in range(tr.people.shape[1]):
         xy = tr.people[:, j]

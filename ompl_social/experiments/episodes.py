@@ -48,7 +48,7 @@ from ompl_social.experiments.metrics import (
     summarise,
     summary_markdown,
 )
-from ompl_social.model.geometry import Obstacle
+from ompl_social.model.geometry import Obstacle, obstacle_clearance
 from ompl_social.model.params import SocialParams
 from ompl_social.scene.crowd import Recording
 from ompl_social.scene.scenario import Robot
@@ -143,10 +143,14 @@ def _side_point(rng: np.random.Generator, box: tuple[float, float, float, float]
 
 
 def sample_tasks(rec: Recording, n: int, seed: int = 0, cfg: EpisodeConfig | None = None,
-                 *, min_people: int = 1, inset: float = 1.0,
-                 tries: int = 500) -> list[Task]:
+                 *, min_people: int = 1, inset: float = 1.0, tries: int = 500,
+                 window: tuple[float, float] | None = None,
+                 obstacles: Sequence[Obstacle] = ()) -> list[Task]:
     """``n`` crossing tasks: start and goal on opposite sides of the area, at a time when
     at least ``min_people`` are present and nobody is within ``cfg.clearance`` of either.
+
+    ``window`` (s) bounds the start times; start and goal keep the robot's disc clear of
+    the ``obstacles``' reactive boundaries.
 
     Raises
     ------
@@ -160,17 +164,21 @@ def sample_tasks(rec: Recording, n: int, seed: int = 0, cfg: EpisodeConfig | Non
     if min(box[2] - box[0], box[3] - box[1]) < 6 * inset:
         raise DataError(f"{rec.source}: the recorded area {box} is too small for crossing "
                         f"tasks (needs {6 * inset:g} m a side)")
+    first, last = window if window is not None else (0.0, rec.duration)
     rng = np.random.default_rng(seed)
     tasks: list[Task] = []
     for _ in range(tries * n):
         side = int(rng.integers(4))
         start = _side_point(rng, box, side, inset)
         goal = _side_point(rng, box, side ^ 1, inset)
-        probe = Task(len(tasks), 0.0, start, goal)
-        latest = rec.duration - 0.5 * cfg.time_limit(probe)
-        if latest <= 0:
+        if obstacles and float(np.min(obstacle_clearance([start, goal], tuple(obstacles)))) \
+                < cfg.robot_radius:
             continue
-        t0 = float(np.round(rng.uniform(0.0, latest) / cfg.dt) * cfg.dt)
+        probe = Task(len(tasks), 0.0, start, goal)
+        latest = last - 0.5 * cfg.time_limit(probe)
+        if latest <= first:
+            continue
+        t0 = float(np.round(rng.uniform(first, latest) / cfg.dt) * cfg.dt)
         _, poses, _ = rec.state(t0)
         if len(poses) < min_people:
             continue

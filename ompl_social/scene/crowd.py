@@ -66,7 +66,8 @@ if TYPE_CHECKING:
     from ompl_social.scene.fields import Ctx
 
 __all__ = ["FORMATS", "SLOW", "Track", "Recording", "read_recording", "parse_lines",
-           "guess_format", "parse_crowd_scenario"]
+           "guess_format", "CrowdFile", "parse_crowd_scenario", "parse_crowd_file",
+           "load_crowd_file"]
 
 FloatArray = NDArray[np.float64]
 
@@ -486,6 +487,26 @@ _CROWD_TOP = {"name": False, "angle_unit": False, "map": False, "obstacles": Fal
 _CROWD_KEYS = {"file": True, "format": False, "fps": False, "start": False, "end": False}
 
 
+@dataclass(frozen=True, eq=False)
+class CrowdFile:
+    """A scenario file's ``crowd:`` key and what comes with it.
+
+    Attributes
+    ----------
+    recording : Recording
+        With the file's map bounds when it gives them.
+    start, end : float
+        The window (s).
+    scenario : Scenario
+        The file's scenario: its own people, then the recorded ones as timed walkers.
+    """
+
+    recording: Recording
+    start: float
+    end: float
+    scenario: Scenario
+
+
 def parse_crowd_scenario(data: Any, source: str = "<scenario>",
                          base_dir: Path | None = None) -> Scenario:
     """A scenario file with a ``crowd:`` key (``docs/scenario.md``): the recorded people
@@ -498,6 +519,25 @@ def parse_crowd_scenario(data: Any, source: str = "<scenario>",
         ``file:line: field: ...`` for the scenario, the recording's own message (file and
         line) under ``crowd.file``.
     """
+    return parse_crowd_file(data, source, base_dir).scenario
+
+
+def load_crowd_file(path: str | Path) -> CrowdFile:
+    """Read a scenario file that has a ``crowd:`` key (:func:`parse_crowd_file`)."""
+    from ompl_social.errors import ScenarioError
+    from ompl_social.scene.fields import read_yaml
+
+    p = Path(path)
+    data = read_yaml(p)
+    if not (isinstance(data, dict) and "crowd" in data):
+        raise ScenarioError("expected a 'crowd:' key naming a recording (docs/scenario.md)",
+                            source=str(p))
+    return parse_crowd_file(data, str(p), p.parent)
+
+
+def parse_crowd_file(data: Any, source: str = "<scenario>",
+                     base_dir: Path | None = None) -> CrowdFile:
+    """Validate a document with a ``crowd:`` key: the recording, window and scenario."""
     from ompl_social.scene import loader
     from ompl_social.scene.fields import Ctx, as_list, as_mapping, as_number, line_of
 
@@ -508,12 +548,10 @@ def parse_crowd_scenario(data: Any, source: str = "<scenario>",
     cm = as_mapping(ctx, top["crowd"], "crowd", cline, _CROWD_KEYS)
     rec = _crowd_recording(ctx, cm, base_dir)
     start = as_number(ctx, cm, "start", "crowd.start", nonneg=True) if "start" in cm else 0.0
-    end = as_number(ctx, cm, "end", "crowd.end", positive=True) if "end" in cm else None
-    if not start < (rec.duration if end is None else end) or (
-            end is not None and end > rec.duration + rec.dt):
+    end = as_number(ctx, cm, "end", "crowd.end", positive=True) if "end" in cm else rec.duration
+    if not start < end <= rec.duration + rec.dt:
         raise ctx.fail(f"expected 0 <= start < end <= {rec.duration:g} s (the recording's "
-                       f"length), got [{start:g}, {end if end is not None else rec.duration:g}]",
-                       "crowd", cline)
+                       f"length), got [{start:g}, {end:g}]", "crowd", cline)
     bounds = loader._parse_bounds(ctx, top) if "map" in top else rec.bounds
     obstacles: list[Obstacle] = []
     if top.get("obstacles") is not None:
@@ -534,8 +572,10 @@ def parse_crowd_scenario(data: Any, source: str = "<scenario>",
     if clash:
         raise ctx.fail(f"person id {clash[0]!r} is also in the recording; rename it", "people",
                        line_of(top, "people"))
-    return Scenario(name, bounds, tuple(obstacles), tuple(own) + sc.people, robot, params,
-                    source=source)
+    scenario = Scenario(name, bounds, tuple(obstacles), tuple(own) + sc.people, robot, params,
+                        source=source)
+    windowed = Recording(rec.name, rec.source, rec.tracks, rec.dt, bounds)
+    return CrowdFile(windowed, start, end, scenario)
 
 
 def _crowd_recording(ctx: Ctx, cm: dict[Any, Any], base_dir: Path | None) -> Recording:
