@@ -138,6 +138,9 @@ def add_bridge_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="s the shutdown retries HOLD until the heartbeat reports it (default 5)")
     p.add_argument("--tlog", type=Path, default=None,
                    help="telemetry log (default runs/bridge-<time>.tlog)")
+    p.add_argument("--mcap", metavar="RUN.mcap", default=None,
+                   help="also record the run as ROS 2 messages in an MCAP file (odometry, "
+                   "setpoints, people, groups, plans; needs the ros2 extra)")
     p.add_argument("--forward-pose", nargs="?", const="vision", default=None,
                    choices=("vision", "odometry"),
                    help="send the mocap pose to the vehicle as VISION_POSITION_ESTIMATE "
@@ -303,6 +306,46 @@ def _report(final: Any) -> None:
           file=sys.stderr)
 
 
+def _check_outputs(args: argparse.Namespace) -> tuple[Path | None, str | None]:
+    """The tlog (None in a dry run) and MCAP paths, checked before anything runs: never an
+    input, never a folder, in a writable place."""
+    from ompl_social.outputs import Outputs
+
+    # a replay source names its file after the scheme ("replay:poses.csv")
+    outputs = Outputs([args.scenario, args.mocap, args.mocap.split(":", 1)[-1]])
+    tlog = None if args.dry_run else (
+        args.tlog or Path("runs") / time.strftime("bridge-%Y%m%d-%H%M%S.tlog"))
+    if tlog is not None:
+        outputs.file("--tlog", str(tlog))
+    return tlog, outputs.file("--mcap", args.mcap)
+
+
+def _recording(show: Any, mcap_path: str | None, planner: Any) -> tuple[Any, Any]:
+    """The status callback, recording every status to ``mcap_path`` too when given."""
+    if not mcap_path:
+        return show, None
+    from ompl_social.ros2.mcap import BridgeRecorder
+
+    recorder = BridgeRecorder(mcap_path, planner)
+
+    def on_status(st: Any) -> None:
+        show(st)
+        recorder(st)
+
+    return on_status, recorder
+
+
+def _run_recorded(bridge: Any, duration: float | None, recorder: Any,
+                  mcap_path: str | None) -> Any:
+    """``bridge.run``, closing the MCAP recording (if any) whatever happens."""
+    try:
+        return bridge.run(duration=duration)
+    finally:
+        if recorder is not None:
+            recorder.close(bridge.status)
+            print(f"wrote {mcap_path}", file=sys.stderr)
+
+
 def run_bridge(args: argparse.Namespace) -> int:
     """``bridge`` entry point; exit status as :func:`_exit_status` (2: bad input)."""
     from ompl_social.hardware.bridge import Bridge
@@ -311,6 +354,7 @@ def run_bridge(args: argparse.Namespace) -> int:
 
     if not args.dry_run and not args.connect:
         raise BridgeError("--connect URL is required (or give --dry-run)")
+    tlog, mcap_path = _check_outputs(args)
     scenario = _load_scenario(args.scenario)
     planner = _load_planner(args.planner, scenario)
     tracker, safety, config, frame = _configs(args)
@@ -346,8 +390,7 @@ def run_bridge(args: argparse.Namespace) -> int:
         closers.append(source)
         source.start()
         link = None
-        if not args.dry_run:
-            tlog = args.tlog or Path("runs") / time.strftime("bridge-%Y%m%d-%H%M%S.tlog")
+        if tlog is not None:
             link = MavlinkLink(args.connect, tlog=tlog)
             closers.append(link)
             print(f"tlog: {tlog}", file=sys.stderr)
@@ -356,15 +399,16 @@ def run_bridge(args: argparse.Namespace) -> int:
         if sys.stdin is not None and sys.stdin.isatty():
             KeyEStopListener(estop)
         tty = sys.stderr.isatty()
+        on_status, recorder = _recording(_status_printer(args, tty), mcap_path, planner)
         bridge = Bridge(link, source, planner, bounds=tuple(scenario.bounds), tracker=tracker,
                         safety=safety, config=config, estop=estop,
-                        geofence_margin=args.fence_margin, on_status=_status_printer(args, tty))
+                        geofence_margin=args.fence_margin, on_status=on_status)
         bridge_box.append(bridge)
         if interrupted_early.is_set():
             bridge.interrupt()
         elif stop_now.is_set():
             bridge.request_stop(TERMINATED)
-        final = bridge.run(duration=args.duration)
+        final = _run_recorded(bridge, args.duration, recorder, mcap_path)
         if tty and not args.quiet:
             print(file=sys.stderr)
         _report(final)

@@ -11,8 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from ompl_social.cli.outputs import OutputError, Outputs, write_bytes
 from ompl_social.jsonio import dumps
+from ompl_social.outputs import OutputError, Outputs, write_bytes
 
 EMPTY = """\
 name: empty

@@ -104,7 +104,8 @@ def _load(args: argparse.Namespace) -> tuple[Any, tuple[Any, ...], tuple[float, 
                                              dict[str, Any]]:
     """The recording, obstacles, time window and robot settings: from a recording, or from
     a scenario file with a ``crowd:`` key (its map, obstacles, robot radius, params)."""
-    from ompl_social.scene.crowd import load_crowd_file, read_recording
+    from ompl_social.scene.crowd import read_recording
+    from ompl_social.scene.crowd_file import load_crowd_file
 
     if not args.file.lower().endswith((".yaml", ".yml")):
         return read_recording(args.file, args.format, fps=args.fps), (), None, {}

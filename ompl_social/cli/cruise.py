@@ -95,8 +95,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ompl_social.cli.outputs import Outputs, save_figure, write_text
     from ompl_social.cruising import cruise
+    from ompl_social.outputs import Outputs, save_figure, write_text
     from ompl_social.planning import resolve_planner_name
     from ompl_social.scene.scenario import load_scenario
 
@@ -122,14 +122,14 @@ def run(args: argparse.Namespace) -> int:
         save_figure(cruise_figure(sc, res), fig_path)
         print(f"wrote {fig_path}", file=say)
     if gif_path:
-        from ompl_social.cli.outputs import replacing
+        from ompl_social.outputs import replacing
         from ompl_social.viz.cruise import cruise_animation
 
         with replacing(gif_path, suffix=".part.gif") as tmp:
             n = cruise_animation(sc, res, str(tmp), frame_dt=max(1.0, res.duration / 40))
         print(f"wrote {gif_path} ({n} frames)", file=say)
     if mcap_path:
-        from ompl_social.cli.outputs import replacing
+        from ompl_social.outputs import replacing
         from ompl_social.ros2.mcap import record_cruise
 
         with replacing(mcap_path, suffix=".part.mcap") as tmp:

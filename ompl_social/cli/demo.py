@@ -19,9 +19,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ompl_social.cli.cruise import format_summary
-    from ompl_social.cli.outputs import Outputs, save_figure, write_text
     from ompl_social.cli.show import format_scene
     from ompl_social.cruising import CruiseOptions, cruise
+    from ompl_social.outputs import Outputs, save_figure, write_text
     from ompl_social.scene.analysis import analyse_scene
     from ompl_social.scene.scenario import load_scenario
     from ompl_social.viz import scene as plotting

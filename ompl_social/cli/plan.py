@@ -34,7 +34,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ompl_social.cli.outputs import Outputs, json_text, save_figure, write_text
+    from ompl_social.outputs import Outputs, json_text, save_figure, write_text
     from ompl_social.planning import (
         PlanningScene,
         parse_goal,

@@ -338,3 +338,30 @@ def test_key_estop_listener_trips_on_e():
     KeyEStopListener(estop, io.StringIO("hello\n\ne\n"))
     assert wait_until(lambda: estop.tripped, 1.0)
     assert estop.reason == "key on the console"
+
+
+def test_dry_run_records_mcap_and_checks_outputs_first(tmp_path):
+    from ompl_social.ros2.mcap import read_topics
+
+    f = tmp_path / "poses.csv"
+    rows = ["t,name,x,y,yaw"] + [f"{0.05 * i:.2f},robot,1.0,1.0,0.0" for i in range(60)]
+    f.write_text("\n".join(rows) + "\n")
+    base = [sys.executable, "-m", "ompl_social.hardware", "bridge", "--mocap", f"replay:{f}",
+            "--scenario", "default", "--planner", PLUGIN, "--duration", "1.5"]
+    env = {**os.environ, "HW_TEST_WAYPOINTS": "3,1"}
+    res = subprocess.run([*base, "--dry-run", "--mcap", str(tmp_path / "run.mcap")],
+                         capture_output=True, text=True, timeout=30, env=env, cwd=tmp_path,
+                         stdin=subprocess.DEVNULL)
+    assert res.returncode == 0, res.stderr
+    topics = read_topics(str(tmp_path / "run.mcap"))
+    assert topics["/odom"][1] > 5 and topics["/cmd_vel"][1] == topics["/odom"][1]
+    # an output that is an input, or under a file: one line, exit 2, nothing written
+    before = sorted(p.name for p in tmp_path.iterdir())
+    for bad in (["--tlog", str(f)], ["--tlog", str(f / "x.tlog")], ["--dry-run", "--mcap", str(f)]):
+        res = subprocess.run([*base, "--connect", "udpout:127.0.0.1:9", *bad],
+                             capture_output=True, text=True, timeout=30, env=env,
+                             cwd=tmp_path, stdin=subprocess.DEVNULL)
+        assert res.returncode == 2, res.stderr
+        assert len(res.stderr.strip().splitlines()) == 1 and "Traceback" not in res.stderr
+        assert sorted(p.name for p in tmp_path.iterdir()) == before
+    assert f.read_text().startswith("t,name,x,y,yaw\n") and len(f.read_text().splitlines()) == 61
