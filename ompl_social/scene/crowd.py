@@ -52,7 +52,7 @@ from collections import Counter
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -62,12 +62,8 @@ from ompl_social.model.geometry import Obstacle
 from ompl_social.model.params import SocialParams
 from ompl_social.scene.scenario import Person, Robot, Scenario, Waypoint
 
-if TYPE_CHECKING:
-    from ompl_social.scene.fields import Ctx
-
 __all__ = ["FORMATS", "SLOW", "Track", "Recording", "read_recording", "parse_lines",
-           "guess_format", "CrowdFile", "parse_crowd_scenario", "parse_crowd_file",
-           "load_crowd_file"]
+           "guess_format", "parse_crowd_scenario"]
 
 FloatArray = NDArray[np.float64]
 
@@ -479,119 +475,10 @@ def _track(pid: str, t: FloatArray, xy: FloatArray, v_file: FloatArray,
     return Track(pid, t, xy, v, heading, from_file)
 
 
-# ---- the ``crowd:`` key of scenario files ------------------------------------------------
-
-_CROWD_TOP = {"name": False, "angle_unit": False, "map": False, "obstacles": False,
-              "people": False, "robot": True, "params": False, "params_file": False,
-              "description": False, "crowd": True}
-_CROWD_KEYS = {"file": True, "format": False, "fps": False, "start": False, "end": False}
-
-
-@dataclass(frozen=True, eq=False)
-class CrowdFile:
-    """A scenario file's ``crowd:`` key and what comes with it.
-
-    Attributes
-    ----------
-    recording : Recording
-        With the file's map bounds when it gives them.
-    start, end : float
-        The window (s).
-    scenario : Scenario
-        The file's scenario: its own people, then the recorded ones as timed walkers.
-    """
-
-    recording: Recording
-    start: float
-    end: float
-    scenario: Scenario
-
-
 def parse_crowd_scenario(data: Any, source: str = "<scenario>",
                          base_dir: Path | None = None) -> Scenario:
-    """A scenario file with a ``crowd:`` key (``docs/scenario.md``): the recorded people
-    of ``crowd.file`` between ``start`` and ``end`` (s) as timed walkers, the file's own
-    ``people`` (if any) first; ``map`` defaults to the recording's bounds.
+    """A scenario file with a ``crowd:`` key as a Scenario
+    (:func:`ompl_social.scene.crowd_file.parse_crowd_file`)."""
+    from ompl_social.scene.crowd_file import parse_crowd_file
 
-    Raises
-    ------
-    ScenarioError
-        ``file:line: field: ...`` for the scenario, the recording's own message (file and
-        line) under ``crowd.file``.
-    """
     return parse_crowd_file(data, source, base_dir).scenario
-
-
-def load_crowd_file(path: str | Path) -> CrowdFile:
-    """Read a scenario file that has a ``crowd:`` key (:func:`parse_crowd_file`)."""
-    from ompl_social.errors import ScenarioError
-    from ompl_social.scene.fields import read_yaml
-
-    p = Path(path)
-    data = read_yaml(p)
-    if not (isinstance(data, dict) and "crowd" in data):
-        raise ScenarioError("expected a 'crowd:' key naming a recording (docs/scenario.md)",
-                            source=str(p))
-    return parse_crowd_file(data, str(p), p.parent)
-
-
-def parse_crowd_file(data: Any, source: str = "<scenario>",
-                     base_dir: Path | None = None) -> CrowdFile:
-    """Validate a document with a ``crowd:`` key: the recording, window and scenario."""
-    from ompl_social.scene import loader
-    from ompl_social.scene.fields import Ctx, as_list, as_mapping, as_number, line_of
-
-    ctx = Ctx(source)
-    top = as_mapping(ctx, data, "", getattr(data, "line", 1), _CROWD_TOP)
-    name = loader._parse_header(ctx, top)
-    cline = line_of(top, "crowd")
-    cm = as_mapping(ctx, top["crowd"], "crowd", cline, _CROWD_KEYS)
-    rec = _crowd_recording(ctx, cm, base_dir)
-    start = as_number(ctx, cm, "start", "crowd.start", nonneg=True) if "start" in cm else 0.0
-    end = as_number(ctx, cm, "end", "crowd.end", positive=True) if "end" in cm else rec.duration
-    if not start < end <= rec.duration + rec.dt:
-        raise ctx.fail(f"expected 0 <= start < end <= {rec.duration:g} s (the recording's "
-                       f"length), got [{start:g}, {end:g}]", "crowd", cline)
-    bounds = loader._parse_bounds(ctx, top) if "map" in top else rec.bounds
-    obstacles: list[Obstacle] = []
-    if top.get("obstacles") is not None:
-        olist = as_list(ctx, top, "obstacles", "obstacles")
-        obstacles = [loader._parse_obstacle(ctx, item, f"obstacles[{i}]", line_of(olist, i))
-                     for i, item in enumerate(olist)]
-    robot = loader._parse_robot(ctx, top)
-    xmin, ymin, xmax, ymax = bounds
-    if not (xmin + robot.radius <= robot.x <= xmax - robot.radius
-            and ymin + robot.radius <= robot.y <= ymax - robot.radius):
-        raise ctx.fail(f"the robot's disc (radius {robot.radius:g} m at ({robot.x:g}, "
-                       f"{robot.y:g})) is not inside the map bounds {list(bounds)}", "robot",
-                       line_of(top["robot"], "x"))
-    own = loader._parse_people(ctx, top) if top.get("people") is not None else []
-    params = loader._parse_params(ctx, top, base_dir)
-    sc = rec.to_scenario(start, end, robot, obstacles, params, bounds)
-    clash = sorted({p.id for p in own} & set(sc.ids))
-    if clash:
-        raise ctx.fail(f"person id {clash[0]!r} is also in the recording; rename it", "people",
-                       line_of(top, "people"))
-    scenario = Scenario(name, bounds, tuple(obstacles), tuple(own) + sc.people, robot, params,
-                        source=source)
-    windowed = Recording(rec.name, rec.source, rec.tracks, rec.dt, bounds)
-    return CrowdFile(windowed, start, end, scenario)
-
-
-def _crowd_recording(ctx: Ctx, cm: dict[Any, Any], base_dir: Path | None) -> Recording:
-    from ompl_social.scene.fields import as_number, line_of
-
-    f = cm["file"]
-    if not isinstance(f, str):
-        raise ctx.fail(f"expected a file path, got {type(f).__name__}", "crowd.file",
-                       line_of(cm, "file"))
-    fmt = cm.get("format")
-    if fmt is not None and fmt not in FORMATS:
-        raise ctx.fail(f"unknown format {fmt!r}; accepted: {', '.join(FORMATS)}",
-                       "crowd.format", line_of(cm, "format"))
-    fps = as_number(ctx, cm, "fps", "crowd.fps", positive=True) if "fps" in cm else None
-    path = (base_dir / f) if base_dir is not None else Path(f)
-    try:
-        return read_recording(path, fmt, fps=fps)
-    except DataError as exc:
-        raise ctx.fail(str(exc), "crowd.file", line_of(cm, "file")) from None
