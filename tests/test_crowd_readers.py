@@ -111,6 +111,8 @@ def test_snapshot_scenario_and_waypoint_scenario_agree():
     ("txt", ["0 1 2 3", "10 1 1e9 3"], "t.txt:2: x: expected a finite number of magnitude"),
     ("txt", ["0 1 2 3", "0 1 2 4"], "t.txt:2: person 1 appears twice in frame 0 (also line 1)"),
     ("txt", ["# nothing"], "t.txt: no data rows"),
+    ("txt", ["0 1 0 0", "10 1 5000 0"], "t.txt: x, y: the recorded area is 5002 m across; "
+     "at most 200 m"),
     ("obsmat", ["1 2 3 4"], "t.txt:1: expected 8 columns (frame id x z y vx vz vy), got 4"),
     ("trajnet", ["{not json"], "t.txt:1: not a JSON object"),
     ("trajnet", ['{"track": {"f": 1, "p": 2, "x": "a", "y": 0}}'],

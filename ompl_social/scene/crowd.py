@@ -79,6 +79,10 @@ DEFAULT_FPS = 2.5
 #: Largest coordinate magnitude accepted (m): anything beyond is a unit or parsing error.
 MAX_COORD = 1e5
 
+#: Largest side (m) of the recorded area: pedestrian recordings span tens of metres, and the
+#: planners' grids cover the whole map.
+MAX_EXTENT = 200.0
+
 #: Margin (m) added around the recorded positions for the map bounds.
 BOUNDS_MARGIN = 1.0
 
@@ -448,6 +452,10 @@ def _build(rows: list[_Row], name: str, source: str, fps: float) -> Recording:
     xy = np.concatenate([tr.xy for tr in tracks])
     lo = xy.min(axis=0) - BOUNDS_MARGIN
     hi = xy.max(axis=0) + BOUNDS_MARGIN
+    side = float(np.max(hi - lo))
+    if side > MAX_EXTENT:
+        raise DataError(f"{source}: x, y: the recorded area is {side:.0f} m across; at most "
+                        f"{MAX_EXTENT:g} m is accepted (positions must be in metres)")
     bounds = (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
     return Recording(name, source, tuple(tracks), dt, bounds)
 
