@@ -108,9 +108,14 @@ def measure(sc: Scenario, *, plan_time: float, repeats: int, do_plan: bool,
     row["plan"] = math.nan
     row["iterations"] = 0
     if do_plan and goal >= 0:
-        row["plan"], res = _timed(lambda: plan(sc, goal, time=plan_time, seed=1,
-                                               analysis=analyse_scene(sc, tail=tail)), repeats)
-        row["iterations"] = res.iterations
+        def query() -> Any:
+            try:
+                return plan(sc, goal, time=plan_time, seed=1,
+                            analysis=analyse_scene(sc, tail=tail))
+            except PlanFailure:  # reached once within T, not this time: still timed
+                return None
+        row["plan"], res = _timed(query, repeats)
+        row["iterations"] = res.iterations if res is not None else "no path"
     gc.collect()
     tracemalloc.start()
     a2 = analyse_scene(sc, tail=tail)
