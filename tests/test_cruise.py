@@ -120,6 +120,21 @@ def test_open_tour_order_and_path_length():
     assert res.path_length == pytest.approx(straight, rel=1e-6)
 
 
+def test_tracked_groups_make_the_same_visits_on_a_static_scene():
+    from ompl_social.cruising import CruisePolicy
+
+    sc = open_room(TWO_GROUPS)
+    res = cruise(sc, planner=straight_line_planner, options=CruiseOptions(track_groups=True))
+    plain = cruise(sc, planner=straight_line_planner)
+    assert set(res.visited) == {("a",), ("b", "c")}
+    np.testing.assert_array_equal(res.robot, plain.robot)  # nobody moves: the same groups
+    policy = CruisePolicy(sc, options=CruiseOptions(track_groups=True),
+                          planner=straight_line_planner)
+    policy.update(sc.robot_pose, sc.poses(0.0), 0.0)
+    assert policy.tracker is not None and policy.tracker.time == 0.0
+    assert CruisePolicy(sc, planner=straight_line_planner).tracker is None
+
+
 def test_group_identity_is_membership_not_label():
     sc = open_room(TWO_GROUPS)
     rev = open_room(list(reversed(TWO_GROUPS)))  # labels permute, members do not

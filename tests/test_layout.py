@@ -14,7 +14,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 #: each stage may import only the stages before it (and ``errors``)
 ORDER = ["model", "scene", "objectives", "planning", "cruising", "experiments", "viz",
-         "hardware", "ros2", "cli"]
+         "ros2", "hardware", "cli"]
 FOLDER = {"objectives": REPO / "objectives", "hardware": REPO / "hardware"}
 
 

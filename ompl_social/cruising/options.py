@@ -87,6 +87,11 @@ class CruiseOptions:
     replan_period : float
         A sub-path not reached after this long (s) is re-planned from where the robot is
         (live loops; the simulated loop always finishes a sub-path first).
+    track_groups : bool
+        Take groups from a :class:`~ompl_social.model.group_tracking.GroupTracker` fed every
+        perception (hysteresis on joining and leaving) instead of each frame's clustering.
+        Off by default: on ``fig14`` (seed 2, 400 iterations) the delayed regrouping makes
+        the robot approach a person walking between groups (0.30 m < D_thres).
     """
 
     planner: str = "VMDRRTstar"
@@ -115,6 +120,7 @@ class CruiseOptions:
     reach_tolerance: float = 0.25
     heading_tolerance: float = 0.1
     replan_period: float = 5.0
+    track_groups: bool = False
 
     def __post_init__(self) -> None:
         _check_numbers(self, ("plan_time", "speed", "turn_rate", "max_time", "wait_distance",

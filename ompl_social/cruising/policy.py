@@ -8,7 +8,8 @@ wait, or stop. The policy owns the rest:
 
 * perception: one :func:`~ompl_social.scene.analysis.analyse_scene` per update (groups,
   field, OOPs and gaze spaces), velocities estimated from successive poses when the loop
-  does not know them;
+  does not know them (with ``track_groups``, groups tracked over the run by a
+  :class:`~ompl_social.model.group_tracking.GroupTracker`);
 * group identity by member ids (a re-formed group is a new group, visited again);
 * arrival: at the end of a sub-path that ends at an OOP, the group is visited when the
   arrive rate A_r of eq 25 reaches ``arrive_threshold`` (0.9), taken at the group's best
@@ -54,6 +55,7 @@ from ompl_social.cruising.records import (
 )
 from ompl_social.cruising.tour import visit_order
 from ompl_social.errors import OmplSocialError
+from ompl_social.model.group_tracking import GroupTracker
 from ompl_social.model.observation import OOP, arrive_rate
 from ompl_social.model.params import SocialParams
 from ompl_social.scene.analysis import SceneAnalysis, analyse_scene
@@ -184,6 +186,7 @@ class CruisePolicy:
         self._failed_goals: dict[GroupKey, list[FloatArray]] = {}
         self._deferred: set[GroupKey] = set()
         self._last_seen: tuple[float, dict[str, FloatArray]] | None = None
+        self.tracker = GroupTracker(self.params) if self.options.track_groups else None
 
     # -- the loop's entry point -------------------------------------------------------
 
@@ -221,8 +224,10 @@ class CruisePolicy:
                 Person(i, float(p[0]), float(p[1]), float(p[2]))
                 for i, p in zip(ids, poses, strict=True)))
         ref = self.scenario.robot_pose if self.options.rank_from == "start" else pose
+        # with track_groups, groups tracked over the run (stable identities, no flicker);
+        # roots of eq 13 kept for groups whose members did not move since the last perception
         return analyse_scene(live, t, poses=poses, velocities=vels, robot=ref,
-                             params=self.params)
+                             params=self.params, tracker=self.tracker, previous=self.scene)
 
     def decide(self, scene: SceneAnalysis, pose: FloatArray, t: float) -> Command:
         """The command for ``scene`` with the robot at ``pose`` at time ``t``."""

@@ -13,7 +13,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ompl_social.model.grouping import ClusterKind, cluster_groups, cluster_kinds
+from ompl_social.model.group_tracking import GroupTracker
+from ompl_social.model.grouping import ClusterKind, canonical_labels, cluster_groups, cluster_kinds
 from ompl_social.model.observation import OOP, group_roots, observation_positions
 from ompl_social.model.params import SocialParams
 from ompl_social.model.proxemics import DEFAULT_TAIL, ProxemicsField
@@ -90,6 +91,7 @@ def analyse_scene(
     tail: float | None = DEFAULT_TAIL,
     previous: SceneAnalysis | None = None,
     reuse_tol: float = 0.0,
+    tracker: GroupTracker | None = None,
 ) -> SceneAnalysis:
     """Cluster, build the field, and find OOPs and gaze spaces for ``scenario`` at time ``t``.
 
@@ -101,12 +103,18 @@ def analyse_scene(
     members of a group of ``previous`` keeps that group's roots of eq 13 instead of
     solving again (:func:`reused_roots`); with the default 0 only unmoved groups do, and
     the result is the same as without ``previous``. The admissibility filters and the
-    ranking always run on the current scene.
+    ranking always run on the current scene. With ``tracker`` (a
+    :class:`~ompl_social.model.group_tracking.GroupTracker` fed every perception of one run,
+    in time order), groups come from it instead of one frame's clustering: identities
+    stay stable and a group does not flicker in and out as people shift.
     """
     params = params or scenario.params
     p = scenario.poses(t) if poses is None else np.asarray(poses, dtype=float)
     v = scenario.velocities(t) if velocities is None else np.asarray(velocities, dtype=float)
-    labels = cluster_groups(p, params, velocities=v)
+    if tracker is not None:
+        labels = canonical_labels(tracker.update(scenario.ids, p, v, float(t)))
+    else:
+        labels = cluster_groups(p, params, velocities=v)
     kinds = cluster_kinds(labels, v, params)
     field = ProxemicsField(p, params, tail=tail)
     roots, reused = reused_roots(p, labels, params, previous, reuse_tol)
