@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import DATA
+from support import DATA
 
 from ompl_social.errors import DataError
 from ompl_social.experiments.calibration import (

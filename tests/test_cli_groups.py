@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import DATA
+from support import DATA
 
 from ompl_social.experiments.calibration import read_params_file
 

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import DATA, run_cli
+from support import DATA, run_cli
 
 from ompl_social.errors import DataError
 from ompl_social.scene.analysis import analyse_scene

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import run_cli
+from support import run_cli
 
 from ompl_social.errors import DataError
 from ompl_social.experiments.episodes import (

@@ -6,7 +6,7 @@ import csv
 
 import numpy as np
 import pytest
-from conftest import DATA
+from support import DATA
 
 from ompl_social.errors import DataError
 from ompl_social.experiments.evaluation import (

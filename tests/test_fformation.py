@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import DATA
+from support import DATA
 
 from ompl_social.experiments.evaluation import read_frames, score_frames
 from ompl_social.model.fformation import (

@@ -6,9 +6,9 @@ import math
 
 import numpy as np
 import pytest
-from conftest import DATA
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+from support import DATA
 
 from ompl_social.experiments.evaluation import read_frames, score_frames
 from ompl_social.model.grouping import (

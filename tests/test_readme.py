@@ -7,7 +7,7 @@ import re
 import subprocess
 import sys
 
-from conftest import DATA, REPO
+from support import DATA, REPO
 
 from ompl_social.experiments.calibration import DETECTORS, predict_frames
 from ompl_social.experiments.evaluation import (

@@ -6,7 +6,7 @@ import csv
 import re
 import subprocess
 
-from conftest import DATA, REPO
+from support import DATA, REPO
 
 # Built from pieces so that this file does not match itself.
 OUTSIDE = (b"../" + b"shared", b"DESIGN" + b".md")
