@@ -175,3 +175,15 @@ def test_crowd_command_on_a_scenario_file_with_obstacles(tmp_path):
     r = run_cli("crowd", str(y), "--out", str(tmp_path / "out2"), timeout=120)
     assert r.returncode == 2 and "remove the file's own people" in r.stderr
     assert not (tmp_path / "out2").exists()
+
+
+def test_ray_gives_the_same_rows_as_one_process(pair):
+    """The same runner on a local Ray cluster (``--ray local``): the same episodes."""
+    jobs = [Job(TASK, "RRTstar", 1), Job(Task(1, 4.0, (0.8, 1.0), (8.2, 1.5)), "RRTstar", 2)]
+    one = run_jobs(pair, jobs, CFG, workers=1)
+    on_ray = run_jobs(pair, jobs, CFG, ray_address="local")
+    import ray
+
+    assert not ray.is_initialized()  # the runner shuts down the cluster it started
+    assert [r for r, _ in on_ray] == [r for r, _ in one]
+    assert [len(s) for _, s in on_ray] == [len(s) for _, s in one]
