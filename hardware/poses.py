@@ -131,12 +131,17 @@ class PoseSource:
         log.debug("rejected %d sample(s): %s", n, reason)
 
     def _ingest_bytes(self, data: bytes) -> None:
+        """One datagram: counted and dropped when bad, never fatal to the receiver."""
         try:
             frame = json.loads(data)
-        except (ValueError, UnicodeDecodeError):
+        except (ValueError, UnicodeDecodeError, RecursionError):  # nested thousands deep
             self._reject("malformed")
             return
-        self._ingest_frame(frame)
+        try:
+            self._ingest_frame(frame)
+        except Exception as exc:  # a datagram must never stop the receiver
+            log.warning("dropped a datagram: %s: %s", type(exc).__name__, exc)
+            self._reject("malformed")
 
     def _ingest_frame(self, frame: Any, *, now_wall: float | None = None) -> None:
         """Validate one wire-format frame and store its accepted bodies."""
@@ -162,8 +167,18 @@ class PoseSource:
             if prev is not None and sample.t <= prev.t:
                 self._rejected["out_of_order"] += 1
                 return
+            if prev is not None and self._jumped(prev, sample):
+                self._rejected["jump"] += 1
+                return
             self._latest[sample.name] = sample
             self._accepted += 1
+
+    def _jumped(self, prev: PoseSample, sample: PoseSample) -> bool:
+        """Faster than ``max_speed`` since a recent previous sample of the same body."""
+        dt = sample.t - prev.t
+        v = self.validator
+        return dt < v.jump_window and math.hypot(sample.x - prev.x, sample.y - prev.y) > \
+            v.max_speed * dt + 0.05
 
     def _validate(self, t: float, body: Any, now_wall: float) -> PoseSample:
         if not isinstance(body, dict) or not isinstance(body.get("name"), str) \

@@ -180,17 +180,27 @@ class SampleValidator:
         Reject a sample stamped more than this many seconds in the future.
     max_abs : float
         Reject world coordinates beyond +-max_abs metres.
+    max_speed : float
+        Reject a body's sample that would mean moving faster than this (m/s) since its
+        previous sample less than ``jump_window`` s before (a mocap mix-up or glitch); a
+        body seen again after a longer gap is accepted wherever it is.
+    jump_window : float
+        See ``max_speed``, seconds.
     """
 
     max_age: float | None = 0.5
     max_future: float = 0.5
     max_abs: float = 1e4
+    max_speed: float = 10.0
+    jump_window: float = 1.0
 
     def __post_init__(self) -> None:
         if self.max_age is not None and not self.max_age > 0:
             raise BridgeError("max_age must be positive or None")
         if not (self.max_future >= 0 and self.max_abs > 0):
             raise BridgeError("max_future must be >= 0 and max_abs > 0")
+        if not (self.max_speed > 0 and self.jump_window >= 0):
+            raise BridgeError("max_speed must be > 0 and jump_window >= 0")
 
 
 class RejectedSample(Exception):
@@ -203,9 +213,13 @@ def number_field(body: Mapping[str, Any], key: str) -> float:
     v = body.get(key)
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         raise RejectedSample("malformed")
-    if not math.isfinite(v):
+    try:
+        f = float(v)
+    except OverflowError:  # an integer of hundreds of digits
+        raise RejectedSample("out_of_range") from None
+    if not math.isfinite(f):
         raise RejectedSample("nan")
-    return float(v)
+    return f
 
 
 def encode_frame(t: float, bodies: Iterable[tuple[str, float, float, float]]) -> bytes:

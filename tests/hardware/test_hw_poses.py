@@ -105,6 +105,23 @@ def test_udp_source_accepts_good_and_counts_every_bad_sample():
         assert snap.people_array().shape == (1, 3)
 
 
+def test_hostile_datagrams_are_counted_and_the_receiver_lives_on():
+    with UdpPoseSource("127.0.0.1", 0, validator=SampleValidator(max_age=0.5)) as src:
+        now = time.time()
+        _send(src.port, _frame(now, [{"name": "robot", "x": 1.0, "y": 2.0, "yaw": 0.0}]))
+        assert wait_until(lambda: src.snapshot().accepted == 1, 2.0)
+        _send(src.port, b'{"t": %f, "bodies": [{"name": "robot", "x": %s, "y": 2, "yaw": 0}]}'
+              % (now + 0.01, b"9" * 400))                                 # 400-digit number
+        _send(src.port, b"[" * 30_000 + b"]" * 30_000)                    # nested 30 000 deep
+        _send(src.port, _frame(now + 0.02, [{"name": "robot", "x": 51.0, "y": 2.0, "yaw": 0}]))
+        # a valid pose after all of them is still received
+        _send(src.port, _frame(now + 0.1, [{"name": "robot", "x": 1.05, "y": 2.0, "yaw": 0}]))
+        assert wait_until(lambda: src.snapshot().accepted == 2, 2.0), src.snapshot()
+        snap = src.snapshot()
+        assert snap.rejected == {"out_of_range": 1, "malformed": 1, "jump": 1}
+        assert snap.robot.x == pytest.approx(1.05) and src.error is None
+
+
 def test_replay_csv_in_real_time_with_bad_rows(tmp_path):
     f = tmp_path / "poses.csv"
     f.write_text("t,name,x,y,yaw\n0.0,robot,0,0,0\n0.1,robot,0.1,0,0\nbad,robot,0,0,0\n"
@@ -123,9 +140,10 @@ def test_replay_csv_in_real_time_with_bad_rows(tmp_path):
 
 def test_replay_jsonl_with_frame_convention(tmp_path):
     f = tmp_path / "poses.jsonl"
+    # 1 m in 0.3 s between the two poses: a walk, not a jump
     lines = [_frame(10.0, [{"name": "robot", "x": 1000, "y": 0, "z": -2000, "yaw": 0.0}]),
              "garbage",
-             _frame(10.05, [{"name": "robot", "x": 1000, "y": 0, "z": -3000, "yaw": 0.0}])]
+             _frame(10.3, [{"name": "robot", "x": 1000, "y": 0, "z": -3000, "yaw": 0.0}])]
     f.write_text("\n".join(x if isinstance(x, str) else json.dumps(x) for x in lines) + "\n")
     src = ReplayPoseSource(f, frame=FrameConvention(axes="yup", units="mm"))
     with src:
