@@ -461,3 +461,19 @@ def test_cli_plan_never_prints_leaks(planner):
     assert out.returncode == 0, out.stderr
     assert "leaked" not in out.stderr and out.stderr.strip() == ""
     assert f"{planner} on default" in out.stdout
+
+
+@pytest.mark.parametrize("start, goal, status", [
+    ((float("nan"), 1.0), (3.0, 3.0), "INVALID_START"),
+    ((1.0, 1.0), (3.0, float("inf")), "INVALID_GOAL"),
+    ((1.0, 1.0), (1e308, 1e308), "INVALID_GOAL"),
+])
+def test_non_finite_or_absurd_query_points_are_plan_failures(start, goal, status):
+    from ompl_social import analyse_scene, load_scenario
+    from ompl_social.planning import PlanFailure, PlanningScene, PlanStatus, plan_path
+
+    scene = PlanningScene.from_analysis(analyse_scene(load_scenario("default")))
+    with pytest.raises(PlanFailure) as exc:
+        plan_path(scene, start, goal, time=0.1)
+    assert exc.value.status is PlanStatus[status]
+    assert len(str(exc.value)) < 200 and "\n" not in str(exc.value)

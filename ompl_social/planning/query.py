@@ -129,6 +129,13 @@ def path_array(path: Any) -> FloatArray:
 # ----------------------------------------------------------------------------------------
 
 
+def _xy(x: float, y: float) -> str:
+    """A point for messages: centimetres, or three digits for absurd magnitudes."""
+    if max(abs(x), abs(y)) < 1e6:
+        return f"({x:.2f}, {y:.2f})"
+    return f"({x:.3g}, {y:.3g})"
+
+
 def _query_points(scene: PlanningScene, start: ArrayLike, goal: ArrayLike | None,
                   time: float) -> tuple[Point, Point]:
     """Start and goal as floats, checked: both in free space, a positive budget."""
@@ -142,15 +149,19 @@ def _query_points(scene: PlanningScene, start: ArrayLike, goal: ArrayLike | None
         gx, gy = (float(v) for v in np.asarray(goal, dtype=float).reshape(2))
     if not (math.isfinite(time) and time > 0):
         raise PlanningError(f"time budget must be > 0 s, got {time}")
+    for name, (x, y), status in (("start", (sx, sy), PlanStatus.INVALID_START),
+                                 ("goal", (gx, gy), PlanStatus.INVALID_GOAL)):
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise PlanFailure(f"{name} must be two finite numbers, got ({x}, {y})", status)
     what = scene.blocked_by(sx, sy)
     if what is not None:
-        raise PlanFailure(f"start ({sx:.2f}, {sy:.2f}) is not in free space: {what}",
+        raise PlanFailure(f"start {_xy(sx, sy)} is not in free space: {what}",
                           PlanStatus.INVALID_START)
     what = scene.blocked_by(gx, gy)
     if what is not None:
         tgt = "" if scene.target is None else f" (target G{scene.target + 1})"
         inside = "" if what.startswith("outside") else "inside "
-        raise PlanFailure(f"goal ({gx:.2f}, {gy:.2f}){tgt} is unreachable: {inside}{what}",
+        raise PlanFailure(f"goal {_xy(gx, gy)}{tgt} is unreachable: {inside}{what}",
                           PlanStatus.INVALID_GOAL)
     return (sx, sy), (gx, gy)
 
