@@ -262,3 +262,10 @@ def test_seq_hotel_motion_method_micro_f1():
     assert s.micro_f1 >= 0.75
     truth, pred = _labels("eth_ucy_seq_hotel.csv", "paper")
     assert score_frames(truth, pred, 2 / 3).micro_f1 < 0.3
+
+
+@pytest.mark.parametrize("bad", [float("nan"), 2.0, -0.1, float("inf")])
+def test_a_threshold_outside_the_score_range_is_refused(bad):
+    poses = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, np.pi]])
+    with pytest.raises(ValueError, match=r"threshold must be a number in \[0, 1\]"):
+        cluster_groups(poses, threshold=bad, method="paper")

@@ -397,6 +397,9 @@ def cluster_groups(
     """
     params = params or SocialParams()
     thr = params.a_thres if threshold is None else float(threshold)
+    if not 0.0 <= thr <= 1.0:  # NaN fails too
+        raise ValueError(f"threshold must be a number in [0, 1] (pair scores are "
+                         f"probabilities), got {threshold!r}")
     method = _resolve_method(method, velocities)
     p = _as_poses(poses)
     v = None if velocities is None else _as_velocities(velocities, len(p))
