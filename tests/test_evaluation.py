@@ -184,3 +184,31 @@ def test_flicker_counts_changes_of_fellow_members():
              np.array([0, 1, 1])]
     # b leaves a for c at 20 s: a, b and c each change once, over 3 people x 1 minute
     assert flicker_per_minute(fr, moved, times) == pytest.approx(1.0)
+
+
+HEADER = "frame,person,x,y,theta\n"
+
+
+def test_csv_with_a_byte_order_mark_is_read(tmp_path):
+    from ompl_social.experiments.evaluation import read_frames
+
+    f = tmp_path / "bom.csv"
+    f.write_bytes(("\ufeff" + HEADER + "0,a,0,0,0\n0,b,1,0,3.14\n").encode("utf-8"))
+    frames, _, columns = read_frames(f)
+    assert columns[0] == "frame" and len(frames) == 1 and frames[0].ids == ("a", "b")
+
+
+@pytest.mark.parametrize("make, needle", [
+    (lambda p: p.mkdir(), "is a folder"),
+    (lambda p: p.write_bytes(HEADER.encode() + b"0,a,0,0,\xff\n"), "not UTF-8"),
+    (lambda p: p.write_text(HEADER + "0,a,0,0," + "9" * 200_000 + "\n"), "not a valid CSV row"),
+])
+def test_unreadable_csv_is_one_data_error(tmp_path, make, needle):
+    from ompl_social.errors import DataError
+    from ompl_social.experiments.evaluation import read_frames
+
+    f = tmp_path / "bad.csv"
+    make(f)
+    with pytest.raises(DataError, match=needle) as exc:
+        read_frames(f)
+    assert str(exc.value).startswith(str(f)) and "\n" not in str(exc.value)

@@ -38,6 +38,33 @@ class Frame:
 _REQUIRED = ("frame", "person", "x", "y", "theta")
 
 
+def _read_rows(path: Path) -> tuple[list[str], list[dict[str, str]]]:
+    """Header and rows of a CSV file (UTF-8, with or without a byte-order mark)."""
+    try:
+        # utf-8-sig: spreadsheet exports start with a byte-order mark
+        fh = path.open(newline="", encoding="utf-8-sig")
+    except FileNotFoundError:
+        raise DataError(f"{path}: file not found") from None
+    except IsADirectoryError:
+        raise DataError(f"{path}: is a folder; expected a CSV file") from None
+    except OSError as exc:
+        raise DataError(f"{path}: cannot read ({exc.strerror})") from None
+    reader = csv.DictReader(fh)
+    try:
+        with fh:
+            columns = list(reader.fieldnames or [])
+            missing = [c for c in _REQUIRED if c not in columns]
+            if missing:
+                raise DataError(f"{path}:1: missing column(s) {', '.join(missing)}; expected "
+                                "frame, person, x, y, theta[, vx, vy][, group]")
+            rows = list(reader)
+    except UnicodeDecodeError as exc:
+        raise DataError(f"{path}: not UTF-8 text (byte {exc.start})") from None
+    except csv.Error as exc:  # e.g. a field longer than the csv module's limit
+        raise DataError(f"{path}:{reader.line_num}: not a valid CSV row ({exc})") from None
+    return columns, rows
+
+
 def read_frames(path: str | Path) -> tuple[list[Frame], list[dict[str, str]], list[str]]:
     """Read a CSV of frames: frame, person, x, y, theta[, vx, vy][, group] (``data/README.md``).
 
@@ -56,18 +83,7 @@ def read_frames(path: str | Path) -> tuple[list[Frame], list[dict[str, str]], li
         Naming the file, line and column of the first bad value.
     """
     path = Path(path)
-    try:
-        fh = path.open(newline="", encoding="utf-8")
-    except FileNotFoundError:
-        raise DataError(f"{path}: file not found") from None
-    with fh:
-        reader = csv.DictReader(fh)
-        columns = list(reader.fieldnames or [])
-        missing = [c for c in _REQUIRED if c not in columns]
-        if missing:
-            raise DataError(f"{path}:1: missing column(s) {', '.join(missing)}; expected "
-                            "frame, person, x, y, theta[, vx, vy][, group]")
-        rows = list(reader)
+    columns, rows = _read_rows(path)
     has_v = "vx" in columns and "vy" in columns
     has_g = "group" in columns
     order: dict[str, list[int]] = {}
@@ -109,14 +125,14 @@ def write_predictions(path: str | Path, rows: list[dict[str, str]], columns: lis
     for fr, lab in zip(frames, predicted, strict=True):
         for i, g in zip(fr.rows, lab, strict=True):
             pred_by_row[i] = int(g)
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    with tmp.open("w", newline="", encoding="utf-8") as fh:
+    from ompl_social.outputs import replacing
+
+    with replacing(path, suffix=".part.csv") as tmp, \
+            tmp.open("w", newline="", encoding="utf-8") as fh:
         w = csv.DictWriter(fh, fieldnames=out_cols, extrasaction="ignore")
         w.writeheader()
         for i, r in enumerate(rows):
             w.writerow({**r, "predicted": pred_by_row[i]})
-    tmp.replace(path)
 
 
 def _groups_of(labels: NDArray[np.int64]) -> list[frozenset[int]]:
