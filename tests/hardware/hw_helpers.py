@@ -18,6 +18,7 @@ import sys
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -256,3 +257,61 @@ class UdpLinkRelay:
             t.join(timeout=1)
         self.front.close()
         self.back.close()
+
+
+class BridgeRig:
+    """The part every bridge test rig shares: the bridge on a thread, its result or error,
+    the observer's view of the vehicle and the bridge's tlog.
+
+    A rig sets ``link``, ``tlog`` and ``obs`` in its ``__init__``, builds its ``Bridge`` and
+    hands it to :meth:`launch`; its ``close`` calls :meth:`stop_bridge` first.
+    """
+
+    link: Any
+    tlog: Path
+    obs: PoseObserver
+
+    def __init__(self) -> None:
+        self.bridge: Any = None
+        self.result: Any = None
+        self.error: BaseException | None = None
+        self._thread: threading.Thread | None = None
+
+    def launch(self, bridge: Any, duration: float) -> Any:
+        """Run ``bridge`` for ``duration`` seconds on a daemon thread; returns it."""
+        self.bridge = bridge
+
+        def run() -> None:
+            try:
+                self.result = bridge.run(duration=duration)
+            except BaseException as exc:  # the test re-raises it in join()
+                self.error = exc
+
+        self._thread = threading.Thread(target=run, daemon=True)
+        self._thread.start()
+        return bridge
+
+    def wait_driving(self, speed: float = 0.3, timeout: float = 20.0) -> None:
+        """Wait until the observed vehicle drives faster than ``speed`` (m/s)."""
+        assert wait_until(lambda: self.obs.samples and self.obs.speed() > speed, timeout), \
+            (self.bridge.status, self.error)
+
+    def join(self, timeout: float = 30.0) -> Any:
+        """Wait for the bridge's run to end; its result, or its exception raised here."""
+        assert self._thread is not None
+        self._thread.join(timeout)
+        assert not self._thread.is_alive(), "bridge did not end"
+        if self.error is not None:
+            raise self.error
+        return self.result
+
+    def messages(self) -> list:
+        """Every message of the bridge's tlog so far."""
+        self.link.tlog.flush()
+        return read_tlog(self.tlog)
+
+    def stop_bridge(self, timeout: float) -> None:
+        if self.bridge is not None:
+            self.bridge.request_stop()
+            if self._thread is not None:
+                self._thread.join(timeout)

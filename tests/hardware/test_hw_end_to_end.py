@@ -21,12 +21,12 @@ import time
 import numpy as np
 import pytest
 from hw_helpers import (
+    BridgeRig,
     MavproxyRouter,
     MocapRelay,
     PoseObserver,
     StraightLinePlanner,
     free_udp_port,
-    read_tlog,
     wait_until,
 )
 
@@ -45,8 +45,9 @@ GUID_TIMEOUT = 0.4
 STOP_EPS = 0.03  # m/s: "stopped"
 
 
-class Rig:
+class Rig(BridgeRig):
     def __init__(self, tmp_path, people=None) -> None:
+        super().__init__()
         vport, bport = free_udp_port(), free_udp_port()
         self.tmp = tmp_path
         self.source = UdpPoseSource("127.0.0.1", 0).start()
@@ -61,47 +62,16 @@ class Rig:
         self.tlog = tmp_path / "bridge.tlog"
         self.link = MavlinkLink(f"udpin:127.0.0.1:{bport}", tlog=self.tlog)
         self.estop = EStop()
-        self.bridge: Bridge | None = None
-        self.result = None
-        self.error: BaseException | None = None
-        self._thread: threading.Thread | None = None
 
     def start(self, planner, duration: float = 30.0, bounds=BOUNDS, safety=SAFETY,
               **bridge_kw) -> Bridge:
-        self.bridge = Bridge(self.link, self.source, planner, bounds=bounds, tracker=TRACKER,
-                             safety=safety, estop=self.estop,
-                             config=BridgeConfig(connect_timeout=15.0, **bridge_kw))
-
-        def run() -> None:
-            try:
-                self.result = self.bridge.run(duration=duration)
-            except BaseException as exc:
-                self.error = exc
-
-        self._thread = threading.Thread(target=run, daemon=True)
-        self._thread.start()
-        return self.bridge
-
-    def wait_driving(self, speed: float = 0.3, timeout: float = 20.0) -> None:
-        assert wait_until(lambda: self.obs.samples and self.obs.speed() > speed, timeout), \
-            (self.bridge.status, self.error)
-
-    def join(self, timeout: float = 30.0):
-        self._thread.join(timeout)
-        assert not self._thread.is_alive(), "bridge did not end"
-        if self.error is not None:
-            raise self.error
-        return self.result
-
-    def messages(self):
-        self.link.tlog.flush()
-        return read_tlog(self.tlog)
+        return self.launch(Bridge(self.link, self.source, planner, bounds=bounds,
+                                  tracker=TRACKER, safety=safety, estop=self.estop,
+                                  config=BridgeConfig(connect_timeout=15.0, **bridge_kw)),
+                           duration)
 
     def close(self) -> None:
-        if self.bridge is not None:
-            self.bridge.request_stop()
-            if self._thread is not None:
-                self._thread.join(10)
+        self.stop_bridge(10)
         self.router.kill()
         self.link.close()
         self.sim.stop()

@@ -11,17 +11,16 @@ Topology (loopback, free ports)::
 from __future__ import annotations
 
 import math
-import threading
 import time
 
 import numpy as np
 import pytest
 from hw_helpers import (
+    BridgeRig,
     PoseObserver,
     StraightLinePlanner,
     UdpLinkRelay,
     free_udp_port,
-    read_tlog,
     wait_until,
 )
 
@@ -41,8 +40,9 @@ SAFETY = SafetyConfig(mocap_timeout=0.5, planner_timeout=1.0, vehicle_timeout=1.
 STOP_EPS = 0.03
 
 
-class Rig:
+class Rig(BridgeRig):
     def __init__(self, tmp_path, people=None, **sim_kw) -> None:
+        super().__init__()
         vport = free_udp_port()
         self.source = UdpPoseSource("127.0.0.1", 0).start()
         self.obs = PoseObserver()
@@ -56,46 +56,15 @@ class Rig:
         self.tlog = tmp_path / "bridge.tlog"
         self.link = MavlinkLink(f"udpout:127.0.0.1:{self.relay.port}", tlog=self.tlog)
         self.estop = EStop()
-        self.bridge: Bridge | None = None
-        self.result = None
-        self.error: BaseException | None = None
-        self._thread: threading.Thread | None = None
 
     def start(self, planner, duration: float = 30.0, safety=SAFETY, **config_kw) -> Bridge:
         config_kw.setdefault("connect_timeout", 10.0)
-        self.bridge = Bridge(self.link, self.source, planner, bounds=BOUNDS, tracker=TRACKER,
-                             safety=safety, estop=self.estop, config=BridgeConfig(**config_kw))
-
-        def run() -> None:
-            try:
-                self.result = self.bridge.run(duration=duration)
-            except BaseException as exc:
-                self.error = exc
-
-        self._thread = threading.Thread(target=run, daemon=True)
-        self._thread.start()
-        return self.bridge
-
-    def wait_driving(self, timeout: float = 20.0) -> None:
-        assert wait_until(lambda: self.obs.samples and self.obs.speed() > 0.3, timeout), \
-            (self.bridge.status, self.error)
-
-    def join(self, timeout: float = 30.0):
-        self._thread.join(timeout)
-        assert not self._thread.is_alive(), "bridge did not end"
-        if self.error is not None:
-            raise self.error
-        return self.result
-
-    def messages(self):
-        self.link.tlog.flush()
-        return read_tlog(self.tlog)
+        return self.launch(Bridge(self.link, self.source, planner, bounds=BOUNDS,
+                                  tracker=TRACKER, safety=safety, estop=self.estop,
+                                  config=BridgeConfig(**config_kw)), duration)
 
     def close(self) -> None:
-        if self.bridge is not None:
-            self.bridge.request_stop()
-            if self._thread is not None:
-                self._thread.join(15)
+        self.stop_bridge(15)
         self.link.close()
         self.relay.close()
         self.sim.stop()
