@@ -20,10 +20,23 @@ from pathlib import Path
 from typing import Any
 
 from ompl_social.hardware.errors import BridgeError
+from ompl_social.options import Parser, integer, real
 
 __all__ = ["add_bridge_parser", "add_sim_vehicle_parser", "main"]
 
 log = logging.getLogger(__name__)
+
+
+#: Longest timeout (s) and run (s) the options accept: an hour, a year.
+MAX_TIMEOUT, MAX_DURATION = 3600.0, 3.2e7
+
+
+def _positive(hi: float, unit: str) -> Any:
+    return real(0, hi, lo_open=True, unit=unit)
+
+
+def _seconds(hi: float = MAX_TIMEOUT) -> Any:
+    return real(0, hi, lo_open=True, unit="s")
 
 
 def _host_port(text: str) -> tuple[str, int]:
@@ -101,25 +114,31 @@ def add_bridge_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--frame-offset", type=_floats(2, "X,Y (metres)"), default=(0.0, 0.0),
                    metavar="X,Y", help="world position of the mocap origin, m, added after "
                    "the axes are mapped (default 0,0)")
-    p.add_argument("--yaw-offset", type=float, default=0.0, metavar="RAD",
+    p.add_argument("--yaw-offset", type=real(-math.tau, math.tau, unit="rad"), default=0.0,
+                   metavar="RAD",
                    help="added to every mocap heading, rad (default 0)")
-    p.add_argument("--rate", type=float, default=10.0, help="setpoint rate, Hz (default 10)")
-    p.add_argument("--max-speed", type=float, default=0.5, help="m/s (default 0.5)")
-    p.add_argument("--max-yaw-rate", type=float, default=1.0, help="rad/s (default 1.0)")
-    p.add_argument("--max-accel", type=float, default=0.5, help="m/s^2 (default 0.5)")
-    p.add_argument("--min-turn-radius", type=float, default=0.0, metavar="M",
+    p.add_argument("--rate", type=real(2, 100, lo_open=True, unit="Hz"), default=10.0,
+                   help="setpoint rate, Hz (default 10)")
+    p.add_argument("--max-speed", type=_positive(20, "m/s"), default=0.5,
+                   help="m/s (default 0.5)")
+    p.add_argument("--max-yaw-rate", type=_positive(20, "rad/s"), default=1.0,
+                   help="rad/s (default 1.0)")
+    p.add_argument("--max-accel", type=_positive(20, "m/s^2"), default=0.5,
+                   help="m/s^2 (default 0.5)")
+    p.add_argument("--min-turn-radius", type=real(0, 100, unit="m"), default=0.0, metavar="M",
                    help="Ackermann base: smallest turning radius, m; no turning on the spot "
                    "(default 0: a differential base)")
-    p.add_argument("--mocap-timeout", type=float, default=0.5, help="s (default 0.5)")
-    p.add_argument("--mocap-max-age", type=float, default=0.5,
+    p.add_argument("--mocap-timeout", type=_seconds(), default=0.5, help="s (default 0.5)")
+    p.add_argument("--mocap-max-age", type=real(0, MAX_TIMEOUT, unit="s"), default=0.5,
                    help="reject UDP/replay samples stamped older than this, s (sender and "
                    "bridge share a clock); 0 disables (default 0.5)")
-    p.add_argument("--planner-timeout", type=float, default=2.0, help="s (default 2)")
-    p.add_argument("--vehicle-timeout", type=float, default=2.5, help="s (default 2.5)")
-    p.add_argument("--people-timeout", type=float, default=1.0,
+    p.add_argument("--planner-timeout", type=_seconds(), default=2.0, help="s (default 2)")
+    p.add_argument("--vehicle-timeout", type=_seconds(), default=2.5, help="s (default 2.5)")
+    p.add_argument("--people-timeout", type=_seconds(), default=1.0,
                    help="drop a person not seen for this long, s (default 1)")
-    p.add_argument("--fence-margin", type=float, default=0.2, help="m from the map bounds")
-    p.add_argument("--estop-port", type=int, default=None,
+    p.add_argument("--fence-margin", type=real(0, 100, unit="m"), default=0.2,
+                   help="m from the map bounds")
+    p.add_argument("--estop-port", type=integer(1, 65535), default=None,
                    help="listen for a UDP 'ESTOP' datagram on --estop-host:PORT")
     p.add_argument("--estop-host", default="127.0.0.1",
                    help="address the UDP e-stop listens on (default 127.0.0.1; 0.0.0.0: "
@@ -134,7 +153,7 @@ def add_bridge_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--ekf-origin", type=_floats(3, "LAT,LON,ALT"), default=None,
                    metavar="LAT,LON,ALT", help="ArduPilot without GPS: send this EKF origin "
                    "(SET_GPS_GLOBAL_ORIGIN) before GUIDED")
-    p.add_argument("--hold-timeout", type=float, default=5.0,
+    p.add_argument("--hold-timeout", type=_seconds(), default=5.0,
                    help="s the shutdown retries HOLD until the heartbeat reports it (default 5)")
     p.add_argument("--tlog", type=Path, default=None,
                    help="telemetry log (default runs/bridge-<time>.tlog)")
@@ -148,12 +167,13 @@ def add_bridge_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--planner", metavar="FILE.py:FACTORY", default=None,
                    help="planner plug-in: FACTORY(scenario) returns planner(robot, people); "
                    "default: the online cruise (ompl_social.cruising)")
-    p.add_argument("--connect-timeout", type=float, default=10.0,
+    p.add_argument("--connect-timeout", type=_seconds(), default=10.0,
                    help="s to wait for the vehicle's heartbeat (default 10)")
-    p.add_argument("--pose-timeout", type=float, default=5.0,
+    p.add_argument("--pose-timeout", type=_seconds(), default=5.0,
                    help="s to wait for the first robot pose (default 5)")
     p.add_argument("--no-arm", action="store_true", help="do not arm (vehicle armed by hand)")
-    p.add_argument("--duration", type=float, default=None, help="stop after this many s")
+    p.add_argument("--duration", type=_seconds(MAX_DURATION), default=None,
+                   help="stop after this many s")
     p.add_argument("--quiet", action="store_true", help="no live status line")
     p.set_defaults(func=run_bridge)
     return p
@@ -173,9 +193,9 @@ def add_sim_vehicle_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--scenario", default=None,
                    help="start at the scenario's robot pose and publish its people")
     p.add_argument("--start", type=_triple, default=None, metavar="X,Y,HEADING")
-    p.add_argument("--guid-timeout", type=float, default=3.0, help="s (default 3)")
+    p.add_argument("--guid-timeout", type=_seconds(), default=3.0, help="s (default 3)")
     p.add_argument("--robot-body", default="robot")
-    p.add_argument("--mocap-rate", type=float, default=30.0, help="Hz (default 30)")
+    p.add_argument("--mocap-rate", type=_positive(1000, "Hz"), default=30.0, help="Hz (default 30)")
     p.add_argument("--prearm-fail", action="store_true", help="refuse to arm")
     p.add_argument("--personality", choices=("rover", "copter", "px4-rover"), default="rover",
                    help="ArduPilot Rover (default), an ArduPilot copter, or a PX4 rover that "
@@ -187,7 +207,8 @@ def add_sim_vehicle_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--needs-position", action="store_true",
                    help="refuse GUIDED and arming without an EKF origin and external "
                    "navigation, as ArduPilot does indoors without GPS")
-    p.add_argument("--duration", type=float, default=None, help="exit after this many s")
+    p.add_argument("--duration", type=_seconds(MAX_DURATION), default=None,
+                   help="exit after this many s")
     p.set_defaults(func=run_sim_vehicle)
     return p
 
@@ -468,9 +489,9 @@ def main(argv: list[str] | None = None) -> int:
     """``python -m ompl_social.hardware {bridge,sim-vehicle} ...`` (same as ompl-social's)."""
     from ompl_social.errors import OmplSocialError
 
-    parser = argparse.ArgumentParser(prog="python -m ompl_social.hardware")
+    parser = Parser(prog="python -m ompl_social.hardware")
     parser.add_argument("-v", "--verbose", action="store_true")
-    sub = parser.add_subparsers(dest="command", required=True)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     add_bridge_parser(sub)
     add_sim_vehicle_parser(sub)
     args = parser.parse_args(argv)

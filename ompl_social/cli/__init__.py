@@ -16,6 +16,7 @@ import sys
 from collections.abc import Sequence
 
 from ompl_social.errors import OmplSocialError
+from ompl_social.options import Parser
 
 __all__ = ["main", "build_parser"]
 
@@ -42,19 +43,14 @@ EXTERNAL = (
 )
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, exit 2, like every other error
-        self.exit(2, f"{self.prog}: error: {message}\n")
-
-
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(
+    parser = Parser(
         prog="ompl-social",
         description="Group-aware social navigation: groups, proxemics fields, observation "
         "positions and VMD-RRT* planning on OMPL.",
     )
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress to stderr")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     for name in COMMANDS:
         try:
             mod = importlib.import_module(f"{__name__}.{name}")

@@ -11,6 +11,10 @@ from collections.abc import Sequence
 from typing import Any
 
 from ompl_social.errors import OmplSocialError
+from ompl_social.options import SEED_MAX, integer, real
+
+#: Most tasks and worker processes ``crowd`` accepts.
+MAX_EPISODES, MAX_WORKERS = 100_000, 256
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -27,24 +31,29 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "(its map, obstacles, robot radius, params and time window apply)")
     p.add_argument("--format", choices=FORMATS, default=None,
                    help="file format (default: from the file name)")
-    p.add_argument("--fps", type=float, default=None,
+    p.add_argument("--fps", type=real(0, 1000, lo_open=True), default=None,
                    help="annotated frames per second (default: the file's, else 2.5)")
-    p.add_argument("--episodes", type=int, default=10, metavar="N",
+    p.add_argument("--episodes", type=integer(1, MAX_EPISODES), default=10, metavar="N",
                    help="tasks to sample (default 10); every planner runs every task")
     p.add_argument("--planner", action="append", metavar="NAME",
                    help="planner (repeat for several; default VMDRRTstar)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the tasks and the planners")
-    p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument("--seed", type=integer(0, SEED_MAX), default=0,
+                   help="seed of the tasks and the planners")
+    p.add_argument("--workers", type=integer(1, MAX_WORKERS), default=1,
+                   help="worker processes (default 1)")
     p.add_argument("--ray", metavar="ADDRESS", default=None,
                    help="run the episodes on Ray ('local' starts one here, 'auto' joins a "
                    "running cluster, or ray://HOST:PORT); needs the ray package")
-    p.add_argument("--iterations", type=int, default=1500,
+    p.add_argument("--iterations", type=integer(1, 10**8), default=1500,
                    help="planner iterations per query (default 1500)")
-    p.add_argument("--replan", type=float, default=1.0, metavar="SECONDS",
+    p.add_argument("--replan", type=real(0, 100, lo_open=True, unit="s"), default=1.0,
+                   metavar="SECONDS",
                    help="seconds between perception and planning steps (default 1)")
-    p.add_argument("--dt", type=float, default=0.2, metavar="SECONDS",
+    p.add_argument("--dt", type=real(0, 100, lo_open=True, unit="s"), default=0.2,
+                   metavar="SECONDS",
                    help="control step (default 0.2)")
-    p.add_argument("--max-speed", type=float, default=1.0, metavar="M/S",
+    p.add_argument("--max-speed", type=real(0, 100, lo_open=True, unit="m/s"), default=1.0,
+                   metavar="M/S",
                    help="robot speed limit (default 1.0)")
     p.add_argument("--png", metavar="FIG.png",
                    help="draw the first episode (robot path, tracks, groups)")

@@ -8,6 +8,7 @@ import sys
 from typing import TYPE_CHECKING
 
 from ompl_social.errors import OmplSocialError
+from ompl_social.options import SEED_MAX, integer, real
 
 if TYPE_CHECKING:
     from ompl_social.cruising import CruiseOptions, CruiseResult
@@ -15,24 +16,32 @@ if TYPE_CHECKING:
     from ompl_social.scene.scenario import Scenario
 
 
+#: Upper bounds of the cruise options: a plan budget of an hour, a hundred million
+#: iterations, a fast car, perception noise of a map's width, a radius of a large hall.
+MAX_PLAN_TIME, MAX_ITERATIONS, MAX_SPEED, MAX_NOISE = 3600.0, 10**8, 20.0, 10.0
+MAX_CYCLES, MAX_R_ROB = 10**6, 100.0
+
+
 def add_cruise_options(p: argparse.ArgumentParser) -> None:
     """Options shared by cruise, table2 and table3."""
     p.add_argument("--planner", default="VMDRRTstar",
                    help="planner name (case-insensitive; e.g. RRT, RRTstar, VMDRRTstar)")
-    p.add_argument("--plan-time", type=float, default=0.1, metavar="S",
-                   help="time budget per plan in s (default 0.1)")
-    p.add_argument("--iterations", type=int, default=None, metavar="N",
+    p.add_argument("--plan-time", type=real(0, MAX_PLAN_TIME, lo_open=True, unit="s"),
+                   default=0.1, metavar="S", help="time budget per plan in s (default 0.1)")
+    p.add_argument("--iterations", type=integer(1, MAX_ITERATIONS), default=None, metavar="N",
                    help="stop each plan after N iterations instead of shortly after its "
                    "first solution: reproducible on any machine")
-    p.add_argument("--speed", type=float, default=0.5, help="robot speed in m/s (default 0.5)")
-    p.add_argument("--noise", type=float, default=0.0, metavar="SIGMA",
+    p.add_argument("--speed", type=real(0, MAX_SPEED, lo_open=True, unit="m/s"), default=0.5,
+                   help="robot speed in m/s (default 0.5)")
+    p.add_argument("--noise", type=real(0, MAX_NOISE, unit="m"), default=0.0, metavar="SIGMA",
                    help="std of Gaussian noise on perceived positions in m (headings: "
                    "SIGMA/2 rad)")
     p.add_argument("--track", "--unicycle", dest="track", action="store_true",
                    help="follow sub-paths with the hardware bridge's pure-pursuit tracker on "
                    "a simulated unicycle base (speed, turn-rate and acceleration limits) "
                    "instead of perfectly")
-    p.add_argument("--max-cycles", type=int, default=150, help="cycle bound (default 150)")
+    p.add_argument("--max-cycles", type=integer(1, MAX_CYCLES), default=150,
+                   help="cycle bound (default 150)")
     p.add_argument("--no-wait", action="store_true",
                    help="people never wait for the robot (drop the paper's Assumption 2)")
 
@@ -81,8 +90,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "Fig. 6). Prints the summary; draws Fig. 8 over Fig. 9. Exit status 0 "
                        "when the cruise succeeds, 1 when it fails, 2 on bad input.")
     p.add_argument("scenario", help="a scenario file or built-in name (e.g. default, fig14)")
-    p.add_argument("--seed", type=int, default=0, help="seed of planner and noise (default 0)")
-    p.add_argument("--r-rob", type=float, default=None, metavar="R",
+    p.add_argument("--seed", type=integer(0, SEED_MAX), default=0,
+                   help="seed of planner and noise (default 0)")
+    p.add_argument("--r-rob", type=real(0, MAX_R_ROB, lo_open=True, unit="m"), default=None,
+                   metavar="R",
                    help="radius of the robot motion space in m (default: the scenario's, 1.9)")
     add_cruise_options(p)
     p.add_argument("--json", metavar="FILE", help="write the full result as JSON ('-': stdout)")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ompl_social.errors import OmplSocialError
+from ompl_social.options import SEED_MAX, integer
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -13,7 +14,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "'default', cruise among them, and write DIR/scene.png, "
                        "DIR/cruise.png and DIR/cruise.json.")
     p.add_argument("--out", metavar="DIR", default="out", help="output folder (default out)")
-    p.add_argument("--seed", type=int, default=0, help="planner seed (default 0)")
+    p.add_argument("--seed", type=integer(0, SEED_MAX), default=0,
+                   help="planner seed (default 0)")
     p.set_defaults(func=run)
 
 
