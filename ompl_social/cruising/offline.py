@@ -114,6 +114,8 @@ class _Simulation:
                     return EndReason.DONE
                 self._stand(cmd.duration)
             elif cmd.kind is CommandKind.WAIT:
+                if cmd.blocked_by and not self.world.motion_pending():
+                    return EndReason.BLOCKED  # sealed by people who will not move
                 self._stand(cmd.duration)
             else:
                 self._follow(cmd)

@@ -43,6 +43,10 @@ class OnlineCruise(CruisePolicy):
     replan_period : float, optional
         Overrides ``options.replan_period``: a sub-path not reached after this long (s)
         is re-planned from where the robot is.
+    block_patience : float
+        How long (s) to wait while the only way to the target passes through another
+        group's space (``Command.blocked_by``) before giving the target up: a live loop
+        cannot know whether the group will move.
 
     Examples
     --------
@@ -52,14 +56,14 @@ class OnlineCruise(CruisePolicy):
 
     def __init__(self, scenario: Scenario, params: SocialParams | None = None,
                  options: CruiseOptions | None = None, *, planner: PathPlanner | None = None,
-                 arrive_radius: float | None = None, replan_period: float | None = None
-                 ) -> None:
+                 arrive_radius: float | None = None, replan_period: float | None = None,
+                 block_patience: float = 60.0) -> None:
         opts = options or CruiseOptions()
         if arrive_radius is not None:
             opts = dataclasses.replace(opts, reach_tolerance=arrive_radius)
         if replan_period is not None:
             opts = dataclasses.replace(opts, replan_period=replan_period)
-        super().__init__(scenario, params, opts, planner=planner)
+        super().__init__(scenario, params, opts, planner=planner, block_patience=block_patience)
 
     @property
     def arrive_radius(self) -> float:

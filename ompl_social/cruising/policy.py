@@ -20,7 +20,11 @@ wait, or stop. The policy owns the rest:
   spaces relaxed when nothing is reachable (:func:`~ompl_social.cruising.planner.relax_gaze`);
 * the sub-goal where the path leaves the motion-space circle ``r_rob`` (Section II.C.3);
 * deferring a target whose OOP vanished, giving a group up after ``max_plan_failures``,
-  and the bounds ``max_cycles`` / ``max_time``.
+  and the bounds ``max_cycles`` / ``max_time``;
+* waiting while the only way to a target passes through another group's space (its gaze
+  space or its members' personal discs, :class:`~ompl_social.cruising.blocking.Reachability`):
+  ``WAIT`` with ``blocked_by`` (the loop may end the cruise with ``EndReason.BLOCKED`` when
+  it knows nobody will move), the target given up after ``block_patience`` s.
 
 A command is kept until it is done: a sub-path until its end is reached (a live loop also
 re-plans after ``replan_period``), a wait until its time is up.
@@ -39,6 +43,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ompl_social.cruising.blocking import Reachability
 from ompl_social.cruising.options import CruiseOptions
 from ompl_social.cruising.paths import path_length, remaining_path, subgoal_on_circle, wrap
 from ompl_social.cruising.planner import PathPlanner, ScenePlanner, relax_gaze
@@ -72,7 +77,7 @@ class CommandKind(NamedEnum):
     """What a loop is told to do."""
 
     FOLLOW = "follow"  #: track ``path``; at its end face ``heading`` when given
-    WAIT = "wait"      #: stand still for ``duration`` (no path this time)
+    WAIT = "wait"      #: stand still for ``duration`` (no path this time; see ``blocked_by``)
     IDLE = "idle"      #: nothing to visit now; a loop whose world will not change ends
     END = "end"        #: the cruise is over (``end_reason``)
 
@@ -100,6 +105,9 @@ class Command:
         Wall time (s) the planner spent on this decision.
     end_reason : EndReason or None
         END: why.
+    blocked_by : tuple of GroupKey
+        WAIT: the groups whose space the only way to ``target`` passes through (empty
+        when the wait has another cause).
     """
 
     kind: CommandKind
@@ -111,6 +119,7 @@ class Command:
     duration: float = 0.0
     planning_time: float = 0.0
     end_reason: EndReason | None = None
+    blocked_by: tuple[GroupKey, ...] = ()
 
     @property
     def at_oop(self) -> bool:
@@ -157,11 +166,15 @@ class CruisePolicy:
         Defaults to :func:`default_planner` of ``options``.
     progress : callable, optional
         Called with a short message at each decision.
+    block_patience : float
+        How long (s) to wait for a group whose space seals the only way to the target
+        before giving the target up (``FailureKind.GIVEN_UP``).
     """
 
     def __init__(self, scenario: Scenario, params: SocialParams | None = None,
                  options: CruiseOptions | None = None, *, planner: PathPlanner | None = None,
-                 progress: Callable[[str], None] | None = None) -> None:
+                 progress: Callable[[str], None] | None = None,
+                 block_patience: float = 60.0) -> None:
         self.params = params or scenario.params
         self.scenario = (scenario if scenario.params is self.params
                          else dataclasses.replace(scenario, params=self.params))
@@ -186,6 +199,9 @@ class CruisePolicy:
         self._failed_goals: dict[GroupKey, list[FloatArray]] = {}
         self._deferred: set[GroupKey] = set()
         self._last_seen: tuple[float, dict[str, FloatArray]] | None = None
+        #: targets whose only way is sealed by other groups: since when, and by whom
+        self._blocked: dict[GroupKey, tuple[float, tuple[GroupKey, ...]]] = {}
+        self.block_patience = float(block_patience)
         self.tracker = GroupTracker(self.params) if self.options.track_groups else None
 
     # -- the loop's entry point -------------------------------------------------------
@@ -354,8 +370,16 @@ class CruisePolicy:
         self.target = target
         if self.progress is not None:
             self.progress(f"t={t:.1f}s target {'+'.join(target)}")
+        if target in self._blocked:
+            # no planner call while the way stays sealed: the grid check is cheaper
+            wait = self._still_blocked(scene, groups, target, pose, t, 0.0)
+            if wait is not None:
+                return wait
         path, chosen, wall = self._plan(scene, groups[target], target, pose, t)
         if path is None or chosen is None:
+            wait = self._still_blocked(scene, groups, target, pose, t, wall)
+            if wait is not None:
+                return wait
             self._record_failure(target, t)
             return Command(CommandKind.WAIT, t, target=target, duration=opts.wait_step,
                            planning_time=wall)
@@ -383,7 +407,9 @@ class CruisePolicy:
             self._deferred.add(self.target)
         todo_all = [key for key, k in groups.items() if key not in self.visited
                     and key not in self._given_up and scene.oops[k]]
-        return [key for key in todo_all if key not in self._deferred] or todo_all
+        # a target whose way is sealed by another group waits behind the others
+        todo = [key for key in todo_all if key not in self._blocked] or todo_all
+        return [key for key in todo if key not in self._deferred] or todo
 
     def _candidates(self, scene: SceneAnalysis, k: int, target: GroupKey, pose: FloatArray
                     ) -> list[OOP]:
@@ -441,6 +467,42 @@ class CruisePolicy:
             int(res.vertices) if res is not None else 0, path is not None, status, relaxed,
             length, cost))
         return path, wall
+
+    def _still_blocked(self, scene: SceneAnalysis, groups: dict[GroupKey, int],
+                       target: GroupKey, pose: FloatArray, t: float, wall: float
+                       ) -> Command | None:
+        """WAIT while another group's space seals every OOP of ``target`` (a grid proof on
+        the most relaxed scene the planner was given), else None (and the target is no
+        longer blocked). Recorded once per episode (``FailureKind.BLOCKED``); after
+        ``block_patience`` s the target is given up."""
+        k = groups[target]
+        relaxed = relax_gaze(scene, pose[:2], self.scenario.robot.radius, k,
+                             every=self.options.relax_when_stuck)
+        reach = Reachability(relaxed, k, pose[:2])
+        labels = reach.blockers([c.position for c in scene.oops[k]])
+        keys = {k2: key for key, k2 in groups.items()}
+        blockers = tuple(keys[g] for g in labels)
+        if not blockers:
+            self._blocked.pop(target, None)
+            return None
+        names = " and ".join("+".join(b) for b in blockers)
+        since = self._blocked.get(target, (t, ()))[0]
+        if target not in self._blocked:
+            self.failures.append(Failure(round(t, 4), FailureKind.BLOCKED, target,
+                                         f"the only way passes through the space of group "
+                                         f"{names}: waiting for it to move"))
+            log.info("t=%.1f %s: the only way passes through %s", t, "+".join(target), names)
+        self._blocked[target] = (since, blockers)
+        if t - since >= self.block_patience:
+            self._blocked.pop(target, None)
+            self._given_up.add(target)
+            self.failures.append(Failure(round(t, 4), FailureKind.GIVEN_UP, target,
+                                         f"the only way passes through the space of group "
+                                         f"{names}, which stayed for {t - since:.0f} s"))
+            return Command(CommandKind.WAIT, t, target=target, duration=self.options.wait_step,
+                           planning_time=wall)
+        return Command(CommandKind.WAIT, t, target=target, duration=self.options.wait_step,
+                       planning_time=wall, blocked_by=blockers)
 
     def _record_failure(self, target: GroupKey, t: float) -> None:
         n = self._fail_count[target] = self._fail_count.get(target, 0) + 1

@@ -37,6 +37,9 @@ class EndReason(NamedEnum):
     DONE = "done"            #: nothing left to visit and nothing more to come
     MAX_CYCLES = "max_cycles"
     MAX_TIME = "max_time"
+    #: the only way to every group left passes through another group's space, and
+    #: nobody is due to move (the simulated loop knows the people's schedule)
+    BLOCKED = "blocked"
 
 
 class FailureKind(NamedEnum):
@@ -45,6 +48,9 @@ class FailureKind(NamedEnum):
     NO_OOP = "no_oop"        #: a group without an admissible observation position
     PLANNING = "planning"    #: no path to any OOP of the target this cycle
     GIVEN_UP = "given_up"    #: planning failed ``max_plan_failures`` times: group skipped
+    #: the only way to every OOP of the group passes through another group's space (gaze
+    #: space or personal discs): the robot waits for that group to move
+    BLOCKED = "blocked"
 
 
 @dataclass(frozen=True)
