@@ -178,6 +178,20 @@ class CostGrid:
             self._tables[key] = cached
         return cached
 
+    def native_tables(self, params: SocialParams) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``A``, ``Bx``, ``By`` padded as in :meth:`padded_tables`, as flat float64 arrays of
+        (ny + 1) x (nx + 1) cells that the native objective reads in place. Cached per weights.
+        """
+        key = ("native", params.delta_dis, params.delta_dir, params.delta_mag, params.w,
+               params.l)
+        cached = self._tables.get(key)
+        if cached is None:
+            cached = tuple(np.pad(np.asarray(t, dtype=float).reshape(self.ny, self.nx),
+                                  ((0, 1), (0, 1)), mode="edge").ravel()
+                           for t in self.scaled_tables(params))
+            self._tables[key] = cached
+        return cached
+
     def lookup(self, points: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(ux, uy, g) at ``points`` (m, 2), nearest cell (vectorised, for tests/reports)."""
         p = np.asarray(points, dtype=float).reshape(-1, 2)

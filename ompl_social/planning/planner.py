@@ -21,7 +21,9 @@ from ompl import geometric as og
 
 from ompl_social.model.params import SocialParams
 from ompl_social.model.proxemics import ProxemicsField
+from ompl_social.objectives.native import resolve_backend
 from ompl_social.objectives.vmd import CostGrid, VMDObjective
+from ompl_social.objectives.vmd_native import make_objective
 
 __all__ = ["VMDRRTstar", "DEFAULT_RANGE", "DEFAULT_PLAN_SPACING"]
 
@@ -64,6 +66,10 @@ class VMDRRTstar(ob.Planner):  # type: ignore[misc]
         by ``range``; the r-disc keeps edges short, so each ``motionCost`` is cheap.
     name : str, optional
         Defaults to "VMDRRTstar" / "VMDRRTstar-uninformed".
+    backend : str, optional
+        ``"native"`` (the objective's callbacks in C++; the default when the native core
+        loads) or ``"python"`` (:mod:`ompl_social.objectives.native`). Same costs, same
+        plans for a seed and an iteration budget.
 
     Notes
     -----
@@ -74,7 +80,8 @@ class VMDRRTstar(ob.Planner):  # type: ignore[misc]
     def __init__(self, si: Any, field: ProxemicsField, params: SocialParams | None = None, *,
                  informed: bool = True, grid: CostGrid | None = None,
                  range: float = DEFAULT_RANGE, spacing: float = DEFAULT_PLAN_SPACING,
-                 knearest: bool = False, name: str | None = None) -> None:
+                 knearest: bool = False, name: str | None = None,
+                 backend: str | None = None) -> None:
         super().__init__(si, name or ("VMDRRTstar" if informed else "VMDRRTstar-uninformed"))
         self._si = si
         self.field = field
@@ -84,6 +91,7 @@ class VMDRRTstar(ob.Planner):  # type: ignore[misc]
         self._range = float(range)
         self._spacing = float(spacing)
         self._knearest = bool(knearest)
+        self.backend = resolve_backend(backend)
         self._objective: VMDObjective | None = None
         self._inner: Any = None
         self._inner_pdef: Any = None
@@ -159,8 +167,8 @@ class VMDRRTstar(ob.Planner):  # type: ignore[misc]
         if self._inner is not None and self._objective is not None:
             return self._objective
         si = self._si
-        objective = VMDObjective(si, self.field, self.params, grid=self._grid,
-                                 spacing=self._spacing)
+        objective: VMDObjective = make_objective(si, self.field, self.params, grid=self._grid,
+                                                 spacing=self._spacing, backend=self.backend)
         inner = og.InformedRRTstar(si) if self.informed else og.RRTstar(si)
         if self._range > 0:
             inner.setRange(self._range)

@@ -28,7 +28,9 @@ from ompl import geometric as og
 from ompl import util as ou
 
 from ompl_social.errors import PlanningError
+from ompl_social.objectives.native import resolve_backend
 from ompl_social.planning.cost import VMDCostModel
+from ompl_social.planning.native import motion_validator, validity_checker
 from ompl_social.planning.planner import VMDRRTstar
 from ompl_social.planning.registry import (
     VMD_PLANNERS,
@@ -39,7 +41,6 @@ from ompl_social.planning.registry import (
 )
 from ompl_social.planning.scene import PlanningScene
 from ompl_social.planning.status import PlanFailure, PlanResult, PlanStatus
-from ompl_social.planning.validity import SocialMotionValidator, SocialValidityChecker
 
 if TYPE_CHECKING:
     from ompl_social.scene.analysis import SceneAnalysis
@@ -92,11 +93,13 @@ def parse_goal(goal: Any, n_groups: int) -> tuple[int | None, Point | None]:
 
 
 def build_setup(scene: PlanningScene, start: Point, goal: Point,
-                goal_radius: float = 0.1) -> Any:
+                goal_radius: float = 0.1, backend: str | None = None) -> Any:
     """An ``og.SimpleSetup`` on the map's 2-D box with the scene's checker and validator.
 
     The goal is the disc of radius ``goal_radius`` around ``goal`` (an ``ob.GoalState``,
-    which the informed samplers need). No objective and no planner are set.
+    which the informed samplers need). No objective and no planner are set. ``backend``
+    chooses the C++ or the Python checker and validator (same answers;
+    :mod:`ompl_social.planning.native`).
     """
     xmin, ymin, xmax, ymax = scene.bounds
     space = ob.RealVectorStateSpace(2)
@@ -108,8 +111,8 @@ def build_setup(scene: PlanningScene, start: Point, goal: Point,
     space.setBounds(bounds)
     ss = og.SimpleSetup(space)
     si = ss.getSpaceInformation()
-    ss.setStateValidityChecker(SocialValidityChecker(si, scene))
-    si.setMotionValidator(SocialMotionValidator(si, scene))
+    ss.setStateValidityChecker(validity_checker(si, scene, backend))
+    si.setMotionValidator(motion_validator(si, scene, backend))
     s = si.allocState()
     s[0], s[1] = float(start[0]), float(start[1])
     g = si.allocState()
@@ -289,7 +292,7 @@ def plan_path(scene: PlanningScene | SceneAnalysis, start: ArrayLike,
               seed: int = 0, goal_radius: float = 0.1, improve_time: float | None = None,
               iterations: int | None = None, steer_range: float = 0.0, spacing: float = 0.1,
               plan_spacing: float | None = None, with_tree: bool = False,
-              simplify: bool = False) -> PlanResult:
+              simplify: bool = False, backend: str | None = None) -> PlanResult:
     """Plan from ``start`` (x, y) to ``goal`` (x, y; default: the target group's OOP).
 
     The low-level query the cruise loop calls at every sub-goal: ``scene`` is reused
@@ -326,6 +329,9 @@ def plan_path(scene: PlanningScene | SceneAnalysis, start: ArrayLike,
         Also return the planner's tree.
     simplify : bool
         Shortcut the path with OMPL's simplifier (only for path-length planners).
+    backend : str, optional
+        ``"native"`` (validity checker, motion validator and VMD objective in C++; the
+        default when the native core loads) or ``"python"``; same answers.
 
     Raises
     ------
@@ -340,12 +346,13 @@ def plan_path(scene: PlanningScene | SceneAnalysis, start: ArrayLike,
     name = resolve_planner_name(planner)
     start_xy, goal_xy = _query_points(scene, start, goal, time)
     seed_ompl(seed)
-    ss = build_setup(scene, start_xy, goal_xy, goal_radius)
+    backend = resolve_backend(backend)
+    ss = build_setup(scene, start_xy, goal_xy, goal_radius, backend)
     si = ss.getSpaceInformation()
     length_obj = ob.PathLengthOptimizationObjective(si)
     ss.setOptimizationObjective(length_obj)
     p = make_planner(name, si, scene, range=steer_range,
-                     spacing=spacing if plan_spacing is None else plan_spacing)
+                     spacing=spacing if plan_spacing is None else plan_spacing, backend=backend)
     ss.setPlanner(p)
     try:
         with quiet_ompl(ou.LogLevel.LOG_ERROR):

@@ -27,7 +27,8 @@ __all__ = ["PLANNERS", "VMD_PLANNERS", "PlannerFactory", "planner_names",
            "resolve_planner_name", "make_planner", "quiet_ompl", "seed_ompl"]
 
 #: ``factory(si, scene, options) -> ob.Planner``; options: ``range`` (m, 0 or absent:
-#: the planner's default) and ``spacing`` (m, VMD planners only).
+#: the planner's default), ``spacing`` (m, VMD planners only) and ``backend`` (VMD
+#: planners only: "native" or "python", None for the default).
 PlannerFactory = Callable[[Any, "PlanningScene", dict[str, Any]], Any]
 
 
@@ -46,7 +47,8 @@ def _vmd(informed: bool) -> PlannerFactory:
     def make(si: Any, scene: PlanningScene, opts: dict[str, Any]) -> Any:
         return VMDRRTstar(si, scene.field, scene.params, informed=informed,
                           grid=scene.cost_grid, range=opts.get("range") or DEFAULT_RANGE,
-                          spacing=opts.get("spacing") or DEFAULT_PLAN_SPACING)
+                          spacing=opts.get("spacing") or DEFAULT_PLAN_SPACING,
+                          backend=opts.get("backend"))
     make.__doc__ = ("VMD-RRT*: InformedRRTstar with the VMD objective" if informed
                     else "RRTstar with the VMD objective, no informed sampling")
     return make
@@ -58,7 +60,8 @@ def _proxemics_gauss(si: Any, scene: PlanningScene, opts: dict[str, Any]) -> Any
 
     return ProxemicsGaussRRTstar(si, scene.field.poses, scene.bounds,
                                  range=opts.get("range") or DEFAULT_RANGE,
-                                 spacing=opts.get("spacing") or DEFAULT_PLAN_SPACING)
+                                 spacing=opts.get("spacing") or DEFAULT_PLAN_SPACING,
+                          backend=opts.get("backend"))
 
 
 def _bitstar(si: Any) -> Any:
@@ -122,7 +125,8 @@ def make_planner(name: str, si: Any, scene: PlanningScene, **opts: Any) -> Any:
     scene : PlanningScene
         Gives the VMD planners the field, the weights and the cost grid.
     **opts
-        ``range`` (steering range, m) and ``spacing`` (VMD integral pieces, m).
+        ``range`` (steering range, m), ``spacing`` (VMD integral pieces, m) and
+        ``backend`` ("native" / "python", VMD planners).
 
     Raises
     ------

@@ -141,16 +141,16 @@ class LazyCostGrid(CostGrid):  # type: ignore[misc]
             for lst, arr in zip(tables, (a, bx, by), strict=True):
                 _write(lst, self.nx, ix0, iy0, arr)
             return
+        # the padding column repeats the last one, and the padding row the last row
+        a, bx, by = (_pad_block(t, ix1 == self.nx, iy1 == self.ny) for t in (a, bx, by))
+        if key[0] == "native":  # flat numpy tables, written in place (the C++ reads them)
+            for arr, blk in zip(tables, (a, bx, by), strict=True):
+                h, w = blk.shape
+                arr.reshape(self.ny + 1, self.nx + 1)[iy0:iy0 + h, ix0:ix0 + w] = blk
+            return
         stride, pa, pz = tables
-        z = bx + 1j * by
-        if ix1 == self.nx:  # the padding column repeats the last one
-            a = np.concatenate([a, a[:, -1:]], axis=1)
-            z = np.concatenate([z, z[:, -1:]], axis=1)
-        if iy1 == self.ny:  # and the padding row the last row
-            a = np.concatenate([a, a[-1:]], axis=0)
-            z = np.concatenate([z, z[-1:]], axis=0)
         _write(pa, stride, ix0, iy0, a)
-        _write(pz, stride, ix0, iy0, z)
+        _write(pz, stride, ix0, iy0, bx + 1j * by)
 
     def _refill(self, key: tuple[Any, ...], tables: Any) -> None:
         """Write the tiles filled so far into a new derived table."""
@@ -176,6 +176,22 @@ class LazyCostGrid(CostGrid):  # type: ignore[misc]
             self._tables[key] = cached
         return cached  # type: ignore[no-any-return]
 
+    def native_tables(self, params: SocialParams) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """:meth:`CostGrid.native_tables`, NaN where no tile is filled yet.
+
+        The native objective reads these arrays in place and, when its sum meets a NaN,
+        calls :meth:`ensure` (its only call into Python), which fills them here.
+        """
+        key = ("native", params.delta_dis, params.delta_dir, params.delta_mag, params.w,
+               params.l)
+        cached = self._tables.get(key)
+        if cached is None:
+            n = (self.nx + 1) * (self.ny + 1)
+            cached = (np.full(n, np.nan), np.full(n, np.nan), np.full(n, np.nan))
+            self._refill(key, cached)
+            self._tables[key] = cached
+        return cached  # type: ignore[no-any-return]
+
     def padded_tables(self, params: SocialParams) -> tuple[int, list[float], list[complex]]:
         """:meth:`CostGrid.padded_tables`, NaN where no tile is filled yet."""
         key = ("padded", params.delta_dis, params.delta_dir, params.delta_mag, params.w,
@@ -197,6 +213,15 @@ def _weighted(w: tuple[Any, ...], ux: NDArray[Any], uy: NDArray[Any],
     a = s * (delta_dis + delta_dir * w_ + delta_mag * g)
     k = s * delta_dir * l_
     return a, k * ux, k * uy
+
+
+def _pad_block(arr: NDArray[Any], last_col: bool, last_row: bool) -> NDArray[Any]:
+    """``arr`` with its last column and / or row repeated once (the tables' padding)."""
+    if last_col:
+        arr = np.concatenate([arr, arr[:, -1:]], axis=1)
+    if last_row:
+        arr = np.concatenate([arr, arr[-1:]], axis=0)
+    return arr
 
 
 def _write(lst: list[Any], stride: int, ix0: int, iy0: int, arr: NDArray[Any]) -> None:

@@ -199,6 +199,10 @@ class FreeSpace:
         Row-major clearance at the cell centres (a lower bound far from polygons).
     nx, ny : int
         Cells of the clearance grid along x and y.
+    clear_array : ndarray
+        ``clear`` as a float64 array (the native checker reads it in place).
+    native : dict
+        Cache of the native core's copy of this free space (planning/native.py).
     """
 
     bounds: Box
@@ -212,6 +216,8 @@ class FreeSpace:
     clear: list[float] = field(repr=False)
     nx: int
     ny: int
+    clear_array: FloatArray = field(default_factory=lambda: np.zeros(0), repr=False)
+    native: dict[str, Any] = field(default_factory=dict, repr=False)
 
     @classmethod
     def build(cls, bounds: Box, robot_radius: float, discs: tuple[Disc, ...],
@@ -231,7 +237,8 @@ class FreeSpace:
         return cls(bounds=bounds, robot_radius=robot_radius, discs=discs,
                    disc_labels=disc_labels, polygons=polygons, polygon_labels=polygon_labels,
                    clear_res=clear_res, edges=tuple(poly_edges(v) for v, _ in polygons),
-                   clear=clear.tolist(), nx=nx, ny=ny)
+                   clear=clear.tolist(), nx=nx, ny=ny,
+                   clear_array=np.ascontiguousarray(clear, dtype=float))
 
     def clearance_many(self, points: ArrayLike, exact: bool = True,
                        pad: float = 0.0) -> FloatArray:
