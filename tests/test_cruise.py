@@ -314,8 +314,8 @@ def _cli(*args, cwd=None):
 @pytest.mark.parametrize("args, msg", [
     (["cruise", "nope"], "not a built-in scenario"),
     (["cruise", "default", "--planner", "foo"], "unknown planner"),
-    (["cruise", "default", "--r-rob", "0"], "--r-rob must be > 0"),
-    (["cruise", "default", "--speed", "-1"], "--speed must be > 0"),
+    (["cruise", "default", "--r-rob", "0"], "--r-rob: expected a number in (0, 100] m"),
+    (["cruise", "default", "--speed", "-1"], "--speed: expected a number in (0, 20] m/s"),
 ])
 def test_cli_bad_input_is_one_line_exit_2(args, msg):
     p = _cli(*args)
