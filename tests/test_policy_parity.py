@@ -11,6 +11,7 @@ VMD-RRT* and OR-Tools tour; the people are the scenario's, in the same simulated
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,6 +20,7 @@ from ompl_social import load_scenario
 from ompl_social.cruising import (
     CommandKind,
     CruiseOptions,
+    FailureKind,
     OnlineCruise,
     TrackerConfig,
     cruise,
@@ -26,6 +28,9 @@ from ompl_social.cruising import (
 from ompl_social.cruising.policy import group_key
 from ompl_social.cruising.tracker import STOP, SetpointShaper, pure_pursuit, unicycle_step
 from ompl_social.cruising.world import Recorder, SimWorld
+
+#: a pair talking across a corridor until t = 20 s (tests/test_narrow.py)
+CORRIDOR_BLOCKED = str(Path(__file__).parent / "data" / "corridor_blocked.yaml")
 
 #: a look-ahead of 0.3 m and turning on the spot beyond 30 degrees: with the bridge's
 #: defaults (0.6 m, 75 degrees) the arc that leaves an OOP dips a few centimetres into the
@@ -81,3 +86,17 @@ def test_offline_and_live_loops_visit_the_same_groups(name):
     assert len(visits) >= 3
     assert [a.group for a in live.arrivals if a.visited] == visits
     assert offline.success and live_success
+
+
+def test_both_loops_wait_for_a_pair_across_the_corridor():
+    """The live loop, too, waits at the pair's OOP until the pair has left the corridor."""
+    offline = cruise(load_scenario(CORRIDOR_BLOCKED), options=OPTS)
+    live, live_success = live_cruise(CORRIDOR_BLOCKED, OPTS)
+    visits = [a.group for a in offline.arrivals if a.visited]
+    assert visits == [("a", "b"), ("c", "d")]
+    assert [a.group for a in live.arrivals if a.visited] == visits
+    assert offline.success and live_success
+    for run in (offline.failures, live.failures):
+        assert [f.group for f in run if f.kind is FailureKind.BLOCKED] == [("c", "d")]
+    t, x = np.array(live.record.t), np.array(live.record.robot)[:, 0]
+    assert x[t < 20.0].max() < 6.3   # west of the pair while it talks
