@@ -141,8 +141,12 @@ def cruise_figure(scenario: Scenario, result: CruiseResult,
                   title: str | None = None) -> Figure:
     """Fig. 8 (trajectory) above Fig. 9 (a) nearest distance and (b) T_ddm."""
     plt = plotting._mpl()
-    fig: Figure = plt.figure(figsize=(8.0, 12.8), constrained_layout=True)
-    gs = fig.add_gridspec(3, 1, height_ratios=[4.6, 1.25, 0.95])
+    # the map panel follows the map's aspect (a square room: 4.6 of 6.8 units; a corridor
+    # 16 m x 6 m: less, the time plots keep their height)
+    w, h = scenario.size
+    top = 1.0 + 3.6 * min(1.0, h / w) if w > 0 else 4.6
+    fig: Figure = plt.figure(figsize=(8.0, 12.8 / 6.8 * (top + 2.2)), constrained_layout=True)
+    gs = fig.add_gridspec(3, 1, height_ratios=[top, 1.25, 0.95])
     draw_cruise(fig.add_subplot(gs[0]), scenario, result)
     draw_nearest(fig.add_subplot(gs[1]), result)
     draw_tddm(fig.add_subplot(gs[2]), result)
