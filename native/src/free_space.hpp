@@ -13,6 +13,8 @@
 
 #include <nanobind/ndarray.h>
 
+#include "pymath.hpp"
+
 namespace osn {
 
 namespace nb = nanobind;
@@ -27,11 +29,11 @@ inline double seg_point_dist(double x1, double y1, double x2, double y2, double 
     const double dx = x2 - x1;
     const double dy = y2 - y1;
     const double den = dx * dx + dy * dy;
-    if (den == 0.0) return std::hypot(px - x1, py - y1);
+    if (den == 0.0) return py_hypot(px - x1, py - y1);
     double t = ((px - x1) * dx + (py - y1) * dy) / den;
     if (t < 0.0) t = 0.0;
     else if (t > 1.0) t = 1.0;
-    return std::hypot(px - x1 - t * dx, py - y1 - t * dy);
+    return py_hypot(px - x1 - t * dx, py - y1 - t * dy);
 }
 
 inline double seg_seg_dist(double ax, double ay, double bx, double by, double cx, double cy,
@@ -72,7 +74,7 @@ public:
         double c = std::min({x - xmin_ - rr, xmax_ - rr - x, y - ymin_ - rr, ymax_ - rr - y});
         const size_t nd = discs_.size();
         for (size_t i = 0; i < nd; i += 3) {
-            const double d = std::hypot(x - discs_[i], y - discs_[i + 1]) - discs_[i + 2];
+            const double d = py_hypot(x - discs_[i], y - discs_[i + 1]) - discs_[i + 2];
             if (d < c) c = d;
         }
         const size_t np = poly_grow_.size();
@@ -136,7 +138,7 @@ public:
     // The largest fraction t (a multiple of 1 / n, n steps of at most `step` m) such that
     // the motion's prefix up to t is valid; 1 when the whole motion is.
     double last_valid_fraction(double x1, double y1, double x2, double y2, double step) const {
-        const double len = std::hypot(x2 - x1, y2 - y1);
+        const double len = py_hypot(x2 - x1, y2 - y1);
         const int64_t n = std::max<int64_t>(1, static_cast<int64_t>(std::ceil(len / step)));
         if (!is_valid(x1, y1)) return 0.0;
         double t0 = 0.0, px = x1, py = y1;

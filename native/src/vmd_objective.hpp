@@ -24,6 +24,8 @@
 #include <ompl/base/OptimizationObjective.h>
 #include <ompl/base/spaces/RealVectorStateSpace.h>
 
+#include "pymath.hpp"
+
 namespace osn {
 
 namespace nb = nanobind;
@@ -76,9 +78,9 @@ public:
     ob::Cost motionCostHeuristic(const ob::State *s1, const ob::State *s2) const override {
         const double *p = xy(s1), *q = xy(s2);
         const double x2 = q[0], y2 = q[1];
-        double d = std::hypot(p[0] - x2, p[1] - y2);
+        double d = py_hypot(p[0] - x2, p[1] - y2);
         if (has_goal_ && !cost_to_go_) {
-            const double e = std::hypot(x2 - gx_, y2 - gy_) - gr_;
+            const double e = py_hypot(x2 - gx_, y2 - gy_) - gr_;
             if (e > 0.0) d += e;
         }
         return ob::Cost(kappa_ * d);
@@ -86,7 +88,7 @@ public:
 
     ob::Cost motionCostBestEstimate(const ob::State *s1, const ob::State *s2) const override {
         const double *p = xy(s1), *q = xy(s2);
-        return ob::Cost(kappa_ * std::hypot(p[0] - q[0], p[1] - q[1]));
+        return ob::Cost(kappa_ * py_hypot(p[0] - q[0], p[1] - q[1]));
     }
 
     // --- configuration ------------------------------------------------------------------
@@ -129,7 +131,7 @@ private:
             const double gx = gx_, gy = gy_, gr = gr_, k = kappa_;
             setCostToGoHeuristic([gx, gy, gr, k](const ob::State *s, const ob::Goal *) {
                 const double *v = xy(s);
-                const double e = std::hypot(v[0] - gx, v[1] - gy) - gr;
+                const double e = py_hypot(v[0] - gx, v[1] - gy) - gr;
                 return ob::Cost(e > 0.0 ? k * e : 0.0);
             });
         } else {

@@ -252,6 +252,10 @@ def _collect(ss: Any, si: Any, planner: Any, with_tree: bool, simplify: bool) ->
     if simplify:
         ss.simplifySolution()
     path = path_array(ss.getSolutionPath())
+    if isinstance(planner, og.BITstar) and not with_tree:
+        # BITstar's getPlannerData keeps OMPL's objects alive until exit, where nanobind
+        # reports "leaked instances" (probed): its graph is not counted (vertices 0)
+        return _Solution(path, 0, int(planner.numIterations()), None)
     pd = ob.PlannerData(si)
     if isinstance(planner, VMDRRTstar):
         planner.tree(pd)
@@ -326,7 +330,8 @@ def plan_path(scene: PlanningScene | SceneAnalysis, start: ArrayLike,
         ``spacing`` (0.2 m: ~15 % more iterations/s, ~0.3 % higher VMD cost of the returned
         paths, docs/planning.md).
     with_tree : bool
-        Also return the planner's tree.
+        Also return the planner's tree (for BITstar, also what counts its vertices:
+        without it BITstar's result reports 0 vertices, see ``_collect``).
     simplify : bool
         Shortcut the path with OMPL's simplifier (only for path-length planners).
     backend : str, optional
