@@ -294,10 +294,14 @@ def test_native_objective_drives_ompl_planners_directly(default):
     p = og.RRTstar(si)
     p.setRange(1.5)
     ss.setPlanner(p)
-    assert ss.solve(ob.PlannerTerminationCondition(lambda: p.numIterations() >= 500))
+    assert ss.solve(ob.PlannerTerminationCondition(_after(p, 500)))
     path = ss.getSolutionPath()
     xy = np.array([[path.getState(i)[0], path.getState(i)[1]]
                    for i in range(path.getStateCount())])
     assert path.cost(obj).value() == pytest.approx(obj.path_cost(xy), rel=1e-9)
     ss.clear()
     del p, obj, ss, si
+
+
+def _after(planner, n):
+    return lambda: planner.numIterations() >= n
