@@ -26,8 +26,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import ndimage
 
-from ompl_social.planning.scene import free_space
-from ompl_social.planning.validity import HALF_DIAGONAL, clearance_points
 from ompl_social.scene.analysis import SceneAnalysis
 
 __all__ = ["Reachability"]
@@ -37,6 +35,9 @@ FloatArray = NDArray[np.float64]
 _EIGHT = np.ones((3, 3), dtype=bool)
 #: At most this many grid cells (the cell size grows on large maps).
 MAX_CELLS = 250_000
+#: Half-diagonal of a unit cell, rounded up (as ``planning.validity.HALF_DIAGONAL``): a
+#: cell of size h lies within ``HALF_DIAGONAL * h`` of its centre.
+HALF_DIAGONAL = 0.7072
 
 
 @dataclass
@@ -66,6 +67,10 @@ class Reachability:
         init=False, repr=False, default_factory=dict)
 
     def __post_init__(self) -> None:
+        # importing the planning package loads OMPL: only when a diagnosis is made
+        from ompl_social.planning.scene import free_space
+        from ompl_social.planning.validity import clearance_points
+
         an = self.analysis
         sc = an.scenario
         x0, y0, x1, y1 = (float(v) for v in sc.bounds)
