@@ -23,12 +23,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=1, help="OMPL seed (default 1)")
     p.add_argument("--first-seeds", type=int, default=21, metavar="N",
                    help="seeds of the time-to-first-solution medians (default 21)")
+    p.add_argument("--backend", choices=("native", "python"), default=None,
+                   help="OMPL callbacks in C++ (default when the native core loads) or Python")
     args = p.parse_args(argv)
     if not args.time > 0 or args.rounds < 1 or args.first_seeds < 1:
         p.error("TIME_S must be > 0, ROUNDS and --first-seeds >= 1")
     print(format_throughput(measure_throughput(time=args.time, seed=args.seed,
                                                first_seeds=args.first_seeds,
-                                               rounds=args.rounds)))
+                                               rounds=args.rounds, backend=args.backend)))
     gc.collect()
     return 0
 

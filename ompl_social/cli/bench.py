@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from ompl_social.cli.plan import add_backend_option, apply_backend
+
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     from ompl_social.experiments.benchmark import BENCH_PLANNERS
@@ -25,14 +27,17 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--throughput", action="store_true",
                    help="print VMDRRTstar's iterations/s over RRTstar's (C++ path-length "
                    "objective) and the median time to a first solution on default")
+    add_backend_option(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    apply_backend(args)
     if args.throughput:
         from ompl_social.experiments.throughput import format_throughput, measure_throughput
 
-        print(format_throughput(measure_throughput(time=max(args.time, 2.0), seed=args.seed)))
+        print(format_throughput(measure_throughput(time=max(args.time, 2.0), seed=args.seed,
+                                                   backend=args.backend)))
         return 0
     if not args.out:
         raise ValueError("--out DIR is required (or use --throughput)")

@@ -30,7 +30,23 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
                    help="scene time in s (moving people), default 0")
     p.add_argument("--json", metavar="FILE", help="write the result as JSON here")
     p.add_argument("--out", metavar="FIG.png", help="draw the path, the tree and the field")
+    add_backend_option(p)
     p.set_defaults(func=run)
+
+
+def add_backend_option(p: argparse.ArgumentParser) -> None:
+    """``--backend native|python``: where the planner's OMPL callbacks run (same answers)."""
+    p.add_argument("--backend", choices=("native", "python"), default=None,
+                   help="OMPL callbacks (validity, motion check, VMD cost) in C++ (native, the "
+                   "default when the native core loads) or in Python; same results")
+
+
+def apply_backend(args: argparse.Namespace) -> None:
+    """Make ``--backend`` the default of this process and of the workers it starts."""
+    import os
+
+    if getattr(args, "backend", None):
+        os.environ["OMPL_SOCIAL_BACKEND"] = args.backend
 
 
 def run(args: argparse.Namespace) -> int:
@@ -55,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
         raise OmplSocialError(f"group G{group + 1} has no admissible observation position")
     scene = PlanningScene.from_analysis(an, target=group)
     res = plan_path(scene, sc.robot_pose[:2], point, planner=name, time=args.time,
-                    seed=args.seed, with_tree=bool(fig_path))
+                    seed=args.seed, with_tree=bool(fig_path), backend=args.backend)
     # with --json - stdout carries only the JSON; the summary goes to stderr
     say = sys.stderr if json_path == "-" else sys.stdout
     print(format_result(res, sc.name), file=say)

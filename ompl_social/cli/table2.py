@@ -8,6 +8,7 @@ import sys
 from collections.abc import Callable
 
 from ompl_social.cli.cruise import add_cruise_options, options_from_args
+from ompl_social.cli.plan import add_backend_option, apply_backend
 from ompl_social.errors import OmplSocialError
 
 
@@ -28,6 +29,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
     add_cruise_options(p)
     p.add_argument("--out", metavar="DIR", required=True, help="output folder")
+    add_backend_option(p)
     p.set_defaults(func=run)
 
 
@@ -74,6 +76,7 @@ def run(args: argparse.Namespace) -> int:
     from ompl_social.scene.scenario import load_scenario
 
     workers = check_common(args)
+    apply_backend(args)
     for s in args.scenarios:
         load_scenario(s)  # fail fast, one line, before any worker starts
     for r in args.r_rob:

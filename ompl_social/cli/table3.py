@@ -6,6 +6,7 @@ import argparse
 import os
 
 from ompl_social.cli.cruise import add_cruise_options, options_from_args
+from ompl_social.cli.plan import add_backend_option, apply_backend
 from ompl_social.cli.table2 import check_common, progress_bar, write_outputs
 from ompl_social.errors import OmplSocialError
 
@@ -27,6 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
     add_cruise_options(p)
     p.add_argument("--out", metavar="DIR", required=True, help="output folder")
+    add_backend_option(p)
     p.set_defaults(func=run)
 
 
@@ -36,6 +38,7 @@ def run(args: argparse.Namespace) -> int:
     from ompl_social.scene.scenario import load_scenario
 
     workers = check_common(args)
+    apply_backend(args)
     load_scenario(args.scenario)
     planners = [resolve_planner_name(p) for p in args.planners]
     if not args.r_rob > 0:

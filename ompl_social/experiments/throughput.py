@@ -24,18 +24,26 @@ from __future__ import annotations
 import statistics
 from typing import Any
 
-__all__ = ["measure_throughput", "format_throughput", "TARGET"]
+__all__ = ["measure_throughput", "format_throughput", "TARGET", "TARGET_SAME"]
 
 #: Target for VMDRRTstar's iterations/s over those of RRTstar with OMPL's defaults (and
 #: C++ path-length objective).
 TARGET = 0.5
+#: Target (issue #16) over RRTstar given VMDRRTstar's own settings: reachable only with
+#: the native backend (a Python objective is bounded near 0.4-0.6 there).
+TARGET_SAME = 0.8
 
 
 def measure_throughput(time: float = 2.0, seed: int = 1, first_seeds: int = 21,
-                       scenario: str = "default", rounds: int = 3) -> dict[str, Any]:
+                       scenario: str = "default", rounds: int = 3,
+                       backend: str | None = None) -> dict[str, Any]:
+    """Rates, ratios and first-solution times (module docstring); ``backend`` runs every
+    planner's validity checker and motion validator, and VMD-RRT*'s objective, in C++
+    ("native") or in Python ("python")."""
     from ompl import geometric as og
 
     from ompl_social.experiments.benchmark import bench_query
+    from ompl_social.objectives.native import resolve_backend
     from ompl_social.planning.planner import DEFAULT_RANGE
     from ompl_social.planning.query import plan_path
     from ompl_social.planning.registry import PLANNERS
@@ -43,6 +51,7 @@ def measure_throughput(time: float = 2.0, seed: int = 1, first_seeds: int = 21,
     from ompl_social.scene.scenario import load_scenario
 
     query, scene = bench_query(scenario)
+    backend = resolve_backend(backend)
 
     def rrtstar_same(si: Any, _scene: Any, _opts: dict[str, Any]) -> Any:
         p = og.RRTstar(si)
@@ -58,7 +67,7 @@ def measure_throughput(time: float = 2.0, seed: int = 1, first_seeds: int = 21,
         for r in range(max(1, int(rounds))):
             for k in (order if r % 2 == 0 else order[::-1]):
                 runs[k].append(plan_path(scene, query.start, query.goal, planner=names[k],
-                                         time=time, seed=seed))
+                                         time=time, seed=seed, backend=backend))
     finally:
         del PLANNERS["_RRTstar-same-settings"]
     from ompl_social.scene.analysis import analyse_scene
@@ -71,7 +80,7 @@ def measure_throughput(time: float = 2.0, seed: int = 1, first_seeds: int = 21,
         ts = []
         for s in range(first_seeds):
             res = plan_path(sc_g, sc.robot_pose[:2], None, planner="VMDRRTstar", time=1.0,
-                            seed=s, improve_time=0.0)
+                            seed=s, improve_time=0.0, backend=backend)
             ts.append(res.first_solution_time)
         first[label] = statistics.median(ts)
     rate = {k: sum(x.iterations for x in v) / sum(x.solve_time for x in v)
@@ -79,7 +88,7 @@ def measure_throughput(time: float = 2.0, seed: int = 1, first_seeds: int = 21,
     per_round = {k: [v.iterations / v.solve_time for v in vs] for k, vs in runs.items()}
     ratios = {c: [a / b for a, b in zip(per_round["vmd"], per_round[c], strict=True)]
               for c in ("same", "default")}
-    return {"scenario": scenario, "query": query, "time": time, "seed": seed,
+    return {"scenario": scenario, "query": query, "time": time, "seed": seed, "backend": backend,
             "rounds": len(runs["vmd"]), "rate": rate, "per_round": per_round,
             "ratio_same": rate["vmd"] / rate["same"],
             "ratio_default": rate["vmd"] / rate["default"], "round_ratios": ratios,
@@ -92,8 +101,8 @@ def format_throughput(m: dict[str, Any]) -> str:
     r = m["rate"]
     c = m["costs"]
 
-    def verdict(x: float) -> str:
-        return "met" if x >= TARGET else "NOT met"
+    def verdict(x: float, target: float = TARGET) -> str:
+        return "met" if x >= target else "NOT met"
 
     def spread(k: str) -> str:
         v = m["round_ratios"][k]
@@ -103,7 +112,7 @@ def format_throughput(m: dict[str, Any]) -> str:
     lines = [
         f"throughput on {m['scenario']} (robot -> G{q.group + 1}'s OOP), {n} x {m['time']:g} s "
         f"per planner in alternating order, seed {m['seed']}, same validity checker and "
-        "motion validator:",
+        f"motion validator ({m.get('backend', 'python')} backend):",
         f"  VMDRRTstar              {r['vmd']:9.0f} iterations/s (VMD cost {c['vmd']:.1f})",
         f"  RRTstar, OMPL defaults  {r['default']:9.0f} iterations/s (VMD cost of its path "
         f"{c['default']:.1f})",
@@ -112,7 +121,8 @@ def format_throughput(m: dict[str, Any]) -> str:
         f"  ratio VMDRRTstar / RRTstar, OMPL defaults: {m['ratio_default']:.2f} "
         f"({spread('default')}); target >= {TARGET:g} {verdict(m['ratio_default'])}",
         f"  ratio VMDRRTstar / RRTstar, same settings: {m['ratio_same']:.2f} "
-        f"({spread('same')}); target >= {TARGET:g} {verdict(m['ratio_same'])}",
+        f"({spread('same')}); target >= {TARGET_SAME:g} "
+        f"{verdict(m['ratio_same'], TARGET_SAME)}",
     ]
     for label, t in m["first"].items():
         lines.append(f"  median time to a first solution, robot -> {label}'s OOP "
