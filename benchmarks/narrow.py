@@ -29,6 +29,7 @@ from ompl_social.cruising.blocking import Reachability
 from ompl_social.cruising.planner import relax_gaze
 from ompl_social.errors import PlanningError
 from ompl_social.model.geometry import obstacle_clearance, segment_point_distance
+from ompl_social.objectives.native import resolve_backend
 from ompl_social.planning import PlanningScene, plan_path
 from ompl_social.scene.analysis import SceneAnalysis, analyse_scene
 from ompl_social.scene.scenario import load_scenario
@@ -72,7 +73,7 @@ def queries() -> list[tuple[str, SceneAnalysis, int, np.ndarray]]:
 
 
 def run(label: str, an: SceneAnalysis, target: int, start: np.ndarray, budget: float,
-        seeds: range) -> str:
+        seeds: range, backend: str) -> str:
     goal = an.oops[target][0].position
     t0 = _time.perf_counter()
     sealed = Reachability(an, target, start).sealed(goal)
@@ -83,13 +84,14 @@ def run(label: str, an: SceneAnalysis, target: int, start: np.ndarray, budget: f
     for seed in seeds:
         t0 = _time.perf_counter()
         try:
-            plan_path(scene, start, goal, time=budget, seed=seed, improve_time=0.0)
+            plan_path(scene, start, goal, time=budget, seed=seed, improve_time=0.0,
+                      backend=backend)
             first.append(_time.perf_counter() - t0)
         except PlanningError:
             pass
         t0 = _time.perf_counter()
         try:
-            res = plan_path(scene, start, goal, time=budget, seed=seed)
+            res = plan_path(scene, start, goal, time=budget, seed=seed, backend=backend)
         except PlanningError:
             solve.append(_time.perf_counter() - t0)
             continue
@@ -108,15 +110,19 @@ def main(argv: list[str] | None = None) -> int:
                    help="time budget per plan in s (default 1)")
     p.add_argument("seeds", nargs="?", type=int, default=10, metavar="SEEDS",
                    help="seeds 0..SEEDS-1 (default 10)")
+    p.add_argument("--backend", choices=("native", "python"), default=None,
+                   help="objective and validity callbacks (default: native when it loads)")
     args = p.parse_args(argv)
     if not args.time > 0 or args.seeds < 1:
         p.error("TIME_S must be > 0 and SEEDS >= 1")
-    print(f"VMD-RRT*, time budget {args.time:g} s, seeds 0-{args.seeds - 1}")
+    backend = resolve_backend(args.backend)
+    print(f"VMD-RRT* ({backend} backend), time budget {args.time:g} s, "
+          f"seeds 0-{args.seeds - 1}")
     print("| query | sealed (proof time) | found | valid | to a first solution s, median / "
           "max | solve s, median / max |")
     print("|---|---|---|---|---|---|")
     for q in queries():
-        print(run(*q, args.time, range(args.seeds)), flush=True)
+        print(run(*q, args.time, range(args.seeds), backend), flush=True)
     gc.collect()
     return 0
 
