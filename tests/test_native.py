@@ -305,3 +305,27 @@ def test_native_objective_drives_ompl_planners_directly(default):
 
 def _after(planner, n):
     return lambda: planner.numIterations() >= n
+
+
+def test_informed_sampling_reaches_the_native_objective():
+    from ompl_social.planning import make_planner
+
+    sc = load_scenario("default")
+    an = analyse_scene(sc)
+    scene = PlanningScene.from_analysis(an, target=5)
+    ss = build_setup(scene, tuple(sc.robot_pose[:2]), tuple(an.oops[5][0].position))
+    si = ss.getSpaceInformation()
+    ss.setOptimizationObjective(ob.PathLengthOptimizationObjective(si))
+    counts = {}
+    for name in ("VMDRRTstar", "VMDRRTstar-uninformed"):
+        p = make_planner(name, si, scene, backend="native")
+        ss.setPlanner(p)
+        ss.setup()
+        ss.solve(ob.PlannerTerminationCondition(_after(p, 300)))
+        assert isinstance(p.objective, NativeVMDObjective)
+        assert p.objective.goal == pytest.approx((*an.oops[5][0].position, 0.1))
+        counts[name] = p.objective.informed_sampler_allocations
+        ss.clear()
+        p.release()
+    assert counts == {"VMDRRTstar": 1, "VMDRRTstar-uninformed": 0}
+    del ss, si

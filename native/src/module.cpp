@@ -129,6 +129,7 @@ NB_MODULE(_native, m) {
         .def_prop_ro("native_goal", &osn::VMDObjective::goal)
         .def_prop_ro("kappa_native", &osn::VMDObjective::kappa)
         .def_prop_ro("fills", &osn::VMDObjective::fills)
+        .def_prop_ro("informed_sampler_allocations", &osn::VMDObjective::informed_allocs)
         .def("edge_pair", &osn::VMDObjective::edge_pair, "x1"_a, "y1"_a, "x2"_a, "y2"_a)
         .def("motion_cost", &osn::VMDObjective::motion_cost, "x1"_a, "y1"_a, "x2"_a, "y2"_a);
 

@@ -22,6 +22,7 @@
 #include <nanobind/ndarray.h>
 #include <ompl/base/Goal.h>
 #include <ompl/base/OptimizationObjective.h>
+#include <ompl/base/samplers/InformedStateSampler.h>
 #include <ompl/base/spaces/RealVectorStateSpace.h>
 
 #include "pymath.hpp"
@@ -91,6 +92,14 @@ public:
         return ob::Cost(kappa_ * py_hypot(p[0] - q[0], p[1] - q[1]));
     }
 
+    // OMPL's default (its rejection sampler over motionCostHeuristic + costToGo), counted:
+    // a direct ellipse sampler gains nothing here (docs/planning.md, "informed sampling").
+    ob::InformedSamplerPtr allocInformedStateSampler(const ob::ProblemDefinitionPtr &pdef,
+                                                     unsigned int max_calls) const override {
+        ++informed_allocs_;
+        return ob::OptimizationObjective::allocInformedStateSampler(pdef, max_calls);
+    }
+
     // --- configuration ------------------------------------------------------------------
     // The goal disc (x, y, r) of the informed solution heuristic.
     void set_goal(double x, double y, double r) {
@@ -124,6 +133,7 @@ public:
         return batch_cost(x1, y1, x2, y2);
     }
     int64_t fills() const { return fills_; }
+    int64_t informed_allocs() const { return informed_allocs_; }
 
 private:
     void install_cost_to_go() {
@@ -287,7 +297,7 @@ private:
     mutable double cx_ = NAN, cy_ = NAN, hx_ = NAN, hy_ = NAN, hf_ = NAN, hb_ = NAN;
     mutable std::vector<double> bx_s_, by_s_, bc_s_;
     mutable size_t ptr_ = 0;
-    mutable int64_t fills_ = 0;
+    mutable int64_t fills_ = 0, informed_allocs_ = 0;
 };
 
 }  // namespace osn
