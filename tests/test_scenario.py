@@ -235,4 +235,5 @@ def test_scene_time_must_be_finite_and_non_negative(cli):
         with pytest.raises(ValueError, match="scene time"):
             sc.poses(bad)
     r = cli("show", "default", "--time", "nan")
-    assert r.returncode == 2 and "scene time" in r.stderr and "Traceback" not in r.stderr
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert "argument --time: expected a number in [0, inf) s, got 'nan'" in r.stderr

@@ -9,6 +9,7 @@ images", PLoS ONE 2015 (the tolerant match |D & G| / max(|D|, |G|) >= T, T = 2/3
 from __future__ import annotations
 
 import csv
+import io
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,6 +18,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ompl_social.errors import DataError
+from ompl_social.inputs import read_text
+from ompl_social.scene.scenario import MAX_PEOPLE
 
 __all__ = ["Frame", "read_frames", "write_predictions", "GroupScore", "score_frames",
            "match_groups", "SizeScore", "score_by_size", "SIZE_BINS", "estimate_velocities",
@@ -38,28 +41,22 @@ class Frame:
 _REQUIRED = ("frame", "person", "x", "y", "theta")
 
 
+#: Largest labelled CSV read (bytes): every row becomes a dict of strings (~1 kB), so
+#: 16 MiB (~300 000 rows) is a few hundred MB; the labelled sets of data/ are < 1 MiB.
+MAX_CSV_BYTES = 16 * 2**20
+
+
 def _read_rows(path: Path) -> tuple[list[str], list[dict[str, str]]]:
     """Header and rows of a CSV file (UTF-8, with or without a byte-order mark)."""
+    text = read_text(path, lambda why: DataError(f"{path}: {why}"), max_bytes=MAX_CSV_BYTES)
+    reader = csv.DictReader(io.StringIO(text, newline=""))
     try:
-        # utf-8-sig: spreadsheet exports start with a byte-order mark
-        fh = path.open(newline="", encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise DataError(f"{path}: file not found") from None
-    except IsADirectoryError:
-        raise DataError(f"{path}: is a folder; expected a CSV file") from None
-    except OSError as exc:
-        raise DataError(f"{path}: cannot read ({exc.strerror})") from None
-    reader = csv.DictReader(fh)
-    try:
-        with fh:
-            columns = list(reader.fieldnames or [])
-            missing = [c for c in _REQUIRED if c not in columns]
-            if missing:
-                raise DataError(f"{path}:1: missing column(s) {', '.join(missing)}; expected "
-                                "frame, person, x, y, theta[, vx, vy][, group]")
-            rows = list(reader)
-    except UnicodeDecodeError as exc:
-        raise DataError(f"{path}: not UTF-8 text (byte {exc.start})") from None
+        columns = list(reader.fieldnames or [])
+        missing = [c for c in _REQUIRED if c not in columns]
+        if missing:
+            raise DataError(f"{path}:1: missing column(s) {', '.join(missing)}; expected "
+                            "frame, person, x, y, theta[, vx, vy][, group]")
+        rows = list(reader)
     except csv.Error as exc:  # e.g. a field longer than the csv module's limit
         raise DataError(f"{path}:{reader.line_num}: not a valid CSV row ({exc})") from None
     return columns, rows
@@ -92,6 +89,10 @@ def read_frames(path: str | Path) -> tuple[list[Frame], list[dict[str, str]], li
     num_cols = ["x", "y", "theta"] + (["vx", "vy"] if has_v else [])
     frames = []
     for fid, idx in order.items():
+        if len(idx) > MAX_PEOPLE:  # refused before anything of its size is allocated
+            raise DataError(f"{path}:{idx[0] + 2}: frame {fid!r} has {len(idx)} people; at "
+                            f"most {MAX_PEOPLE} are accepted (grouping pairs everyone with "
+                            "everyone)")
         vals = np.empty((len(idx), len(num_cols)))
         groups = np.empty(len(idx), dtype=np.int64) if has_g else None
         for k, i in enumerate(idx):

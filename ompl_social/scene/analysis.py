@@ -13,12 +13,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ompl_social.errors import ScenarioError
 from ompl_social.model.group_tracking import GroupTracker
 from ompl_social.model.grouping import ClusterKind, canonical_labels, cluster_groups, cluster_kinds
 from ompl_social.model.observation import OOP, group_roots, observation_positions
 from ompl_social.model.params import SocialParams
 from ompl_social.model.proxemics import DEFAULT_TAIL, ProxemicsField
-from ompl_social.scene.scenario import Scenario
+from ompl_social.scene.scenario import MAX_PEOPLE, Scenario
 
 __all__ = ["SceneAnalysis", "GazeSpace", "analyse_scene", "reused_roots"]
 
@@ -109,6 +110,9 @@ def analyse_scene(
     stay stable and a group does not flicker in and out as people shift.
     """
     params = params or scenario.params
+    if poses is not None and len(poses) > MAX_PEOPLE:  # the scenario's own are bounded
+        raise ScenarioError(f"{len(poses)} poses to analyse; at most {MAX_PEOPLE} are accepted "
+                            "(perception pairs everyone with everyone)", source=scenario.source)
     p = scenario.poses(t) if poses is None else np.asarray(poses, dtype=float)
     v = scenario.velocities(t) if velocities is None else np.asarray(velocities, dtype=float)
     if tracker is not None:

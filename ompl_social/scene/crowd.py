@@ -58,9 +58,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ompl_social.errors import DataError
+from ompl_social.inputs import read_text
 from ompl_social.model.geometry import Obstacle
 from ompl_social.model.params import SocialParams
-from ompl_social.scene.scenario import Person, Robot, Scenario, Waypoint
+from ompl_social.scene.scenario import MAX_PEOPLE, Person, Robot, Scenario, Waypoint
 
 __all__ = ["FORMATS", "SLOW", "Track", "Recording", "read_recording", "parse_lines",
            "guess_format", "parse_crowd_scenario"]
@@ -82,6 +83,9 @@ MAX_COORD = 1e5
 #: Largest side (m) of the recorded area: pedestrian recordings span tens of metres, and the
 #: planners' grids cover the whole map.
 MAX_EXTENT = 200.0
+
+#: Largest recording read (bytes): 64 MiB, a few times TrajNet++'s largest scene files.
+MAX_RECORDING_BYTES = 64 * 2**20
 
 #: Margin (m) added around the recorded positions for the map bounds.
 BOUNDS_MARGIN = 1.0
@@ -282,12 +286,7 @@ def read_recording(path: str | Path, fmt: str | None = None, *,
         One line naming the file, the line, the field and what is accepted.
     """
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise DataError(f"{p}: file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DataError(f"{p}: cannot read the file ({exc})") from None
+    text = read_text(p, lambda why: DataError(f"{p}: {why}"), max_bytes=MAX_RECORDING_BYTES)
     return parse_lines(text.splitlines(), fmt or guess_format(p), str(p), fps=fps)
 
 
@@ -433,6 +432,10 @@ def _frame_step(frames: Iterable[float]) -> float:
 
 def _build(rows: list[_Row], name: str, source: str, fps: float) -> Recording:
     """Group the samples per person, sort by time, check duplicates, derive v and heading."""
+    frame, count = Counter(r[1] for r in rows).most_common(1)[0]
+    if count > MAX_PEOPLE:
+        raise DataError(f"{source}: frame {frame:g} has {count} people; at most {MAX_PEOPLE} "
+                        "are accepted (perception pairs everyone with everyone)")
     step = _frame_step(r[1] for r in rows)
     f0 = min(r[1] for r in rows)
     dt = 1.0 / fps

@@ -28,9 +28,11 @@ from typing import Any
 import yaml
 
 from ompl_social.errors import ScenarioError
+from ompl_social.inputs import read_text
 
 __all__ = ["Ctx", "read_yaml", "line_of", "as_mapping", "as_list", "as_number", "as_angle",
-           "as_pair", "quote", "MAX_EXPANDED"]
+           "as_pair", "quote", "MAX_EXPANDED", "MAX_YAML_BYTES",
+           "MAX_MAGNITUDE"]
 
 
 class _Map(dict[Any, Any]):
@@ -50,6 +52,12 @@ class _Seq(list[Any]):
 #: Most values a document may expand to through anchors and aliases (a "billion laughs"
 #: document expands exponentially); a scenario has a few thousand.
 MAX_EXPANDED = 1_000_000
+#: Largest magnitude of any number of a scenario: far beyond any map (200 m), time (30
+#: years) or parameter, and small enough that squares and products stay finite.
+MAX_MAGNITUDE = 1e9
+#: Largest YAML file read (bytes): 4 MiB, parsed in a few seconds; a scenario is a few
+#: kB, one of a thousand people about 60 kB (recorded crowds come in by ``crowd:``).
+MAX_YAML_BYTES = 4 * 2**20
 
 _QUOTE = reprlib.Repr()
 _QUOTE.maxstring = _QUOTE.maxother = _QUOTE.maxlong = 60
@@ -69,9 +77,15 @@ def quote(value: Any) -> str:
     return _QUOTE.repr(value)
 
 
-class _LineLoader(yaml.SafeLoader):  # type: ignore[misc]  # PyYAML ships no type stubs
-    """``yaml.SafeLoader`` building :class:`_Map` and :class:`_Seq` for mappings and lists,
-    and refusing documents that expand to more than :data:`MAX_EXPANDED` values."""
+#: libyaml's parser when PyYAML has it: 6x faster, and it refuses nesting deeper than 1000
+#: levels itself; the pure-Python parser otherwise (its recursion limit is caught).
+_BASE = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+class _LineLoader(_BASE):  # type: ignore[misc, valid-type]  # PyYAML ships no type stubs
+    """``yaml.SafeLoader`` (libyaml's when available) building :class:`_Map` and
+    :class:`_Seq` for mappings and lists, refusing documents that expand to more than
+    :data:`MAX_EXPANDED` values and integers too long to convert."""
 
     def __init__(self, stream: str) -> None:
         super().__init__(stream)
@@ -114,26 +128,31 @@ def _construct_seq(loader: _LineLoader, node: yaml.SequenceNode) -> _Seq:
     return out
 
 
+def _construct_int(loader: _LineLoader, node: yaml.ScalarNode) -> Any:
+    """YAML 1.1 integers; one of thousands of digits (Python refuses to convert more than
+    4300) is a located error, not a ValueError."""
+    try:
+        return yaml.SafeLoader.construct_yaml_int(loader, node)
+    except ValueError:
+        raise ScenarioError(f"a number of {len(node.value)} characters; expected a number of "
+                            "reasonable size", line=node.start_mark.line + 1) from None
+
+
+_LineLoader.add_constructor("tag:yaml.org,2002:int", _construct_int)
 _LineLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_map)
 _LineLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_SEQUENCE_TAG, _construct_seq)
 
 
 def read_yaml(path: Path) -> Any:
     """Parse the YAML file at ``path``; every failure is a located :class:`ScenarioError`."""
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ScenarioError("file not found", source=str(path)) from None
-    except UnicodeDecodeError as exc:
-        raise ScenarioError(f"not UTF-8 text (byte {exc.start})", source=str(path)) from None
-    except IsADirectoryError:
-        raise ScenarioError("is a folder, not a YAML file", source=str(path)) from None
-    except OSError as exc:
-        raise ScenarioError(f"cannot read file ({exc.strerror})", source=str(path)) from None
+    text = read_text(path, lambda why: ScenarioError(why, source=str(path)),
+                     max_bytes=MAX_YAML_BYTES)
     try:
         return yaml.load(text, Loader=_LineLoader)  # a SafeLoader: builds no arbitrary objects
     except ScenarioError as exc:
         raise ScenarioError(exc.detail, source=str(path), field=exc.field, line=exc.line) from None
+    except RecursionError:
+        raise ScenarioError("not valid YAML: nested too deeply", source=str(path)) from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         line = mark.line + 1 if mark is not None else None
@@ -204,7 +223,8 @@ _FLOAT = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
 
 def as_number(ctx: Ctx, container: Any, key: Any, path: str, *, positive: bool = False,
               nonneg: bool = False) -> float:
-    """``container[key]`` as a finite float (> 0 with ``positive``, >= 0 with ``nonneg``)."""
+    """``container[key]`` as a finite float of magnitude <= :data:`MAX_MAGNITUDE` (> 0 with
+    ``positive``, >= 0 with ``nonneg``)."""
     value = container[key]
     line = line_of(container, key)
     if isinstance(value, str) and _FLOAT.match(value.strip()):
@@ -217,6 +237,9 @@ def as_number(ctx: Ctx, container: Any, key: Any, path: str, *, positive: bool =
         v = math.inf
     if not math.isfinite(v):
         raise ctx.fail(f"expected a finite number, got {quote(value)}", path, line)
+    if abs(v) > MAX_MAGNITUDE:
+        raise ctx.fail(f"expected a number of magnitude at most {MAX_MAGNITUDE:g}, got "
+                       f"{quote(value)}", path, line)
     if positive and v <= 0:
         raise ctx.fail(f"expected a number > 0, got {quote(value)}", path, line)
     if nonneg and v < 0:

@@ -40,9 +40,17 @@ from ompl_social.scene.fields import (
     quote,
     read_yaml,
 )
-from ompl_social.scene.scenario import Person, Robot, Scenario, Waypoint
+from ompl_social.scene.scenario import (
+    MAX_MAP_SIDE,
+    MAX_PEOPLE,
+    Person,
+    Robot,
+    Scenario,
+    Waypoint,
+    check_bounds,
+)
 
-__all__ = ["load_scenario", "builtin_scenarios", "parse_scenario"]
+__all__ = ["load_scenario", "builtin_scenarios", "parse_scenario", "MAX_MAP_SIDE"]
 
 _BUILTIN = "ompl_social.scene.builtin"
 
@@ -82,6 +90,8 @@ def parse_scenario(data: Any, source: str = "<scenario>", base_dir: Path | None 
     obstacles: list[Obstacle] = []
     if top.get("obstacles") is not None:
         olist = as_list(ctx, top, "obstacles", "obstacles")
+        _check_count(ctx, olist, MAX_OBSTACLES, "obstacles", "obstacles",
+                     line_of(top, "obstacles"))
         obstacles = [_parse_obstacle(ctx, item, f"obstacles[{i}]", line_of(olist, i))
                      for i, item in enumerate(olist)]
     robot = _parse_robot(ctx, top)
@@ -107,8 +117,16 @@ def _parse_header(ctx: Ctx, top: dict[Any, Any]) -> str:
     return name
 
 
-#: Largest map side (m) a scenario may have: 10 km, a campus or a town centre.
-MAX_MAP_SIDE = 10_000.0
+#: Most obstacles, vertices of one polygon and waypoints of one person a file may give:
+#: every person is checked against every obstacle edge, and every pose query walks the
+#: waypoints.
+MAX_OBSTACLES, MAX_VERTICES, MAX_WAYPOINTS = 1000, 1000, 10_000
+
+
+def _check_count(ctx: Ctx, items: list[Any], most: int, what: str, path: str,
+                 line: int | None) -> None:
+    if len(items) > most:
+        raise ctx.fail(f"{len(items)} {what}; at most {most} are accepted", path, line)
 
 
 def _parse_bounds(ctx: Ctx, top: dict[Any, Any]) -> tuple[float, float, float, float]:
@@ -117,12 +135,10 @@ def _parse_bounds(ctx: Ctx, top: dict[Any, Any]) -> tuple[float, float, float, f
     if len(bl) != 4:
         raise ctx.fail("expected [xmin, ymin, xmax, ymax]", "map.bounds", line_of(m, "bounds"))
     xmin, ymin, xmax, ymax = (as_number(ctx, bl, i, f"map.bounds[{i}]") for i in range(4))
-    side = max(xmax - xmin, ymax - ymin)
-    if not side <= MAX_MAP_SIDE:
-        raise ctx.fail(f"the map's sides must be at most {MAX_MAP_SIDE:g} m, got "
-                       f"{quote(side)} m", "map.bounds", line_of(m, "bounds"))
-    if not (xmax > xmin and ymax > ymin):
-        raise ctx.fail("expected xmax > xmin and ymax > ymin", "map.bounds", line_of(m, "bounds"))
+    try:
+        check_bounds((xmin, ymin, xmax, ymax))
+    except ScenarioError as exc:
+        raise ctx.fail(exc.detail, "map.bounds", line_of(m, "bounds")) from None
     return (xmin, ymin, xmax, ymax)
 
 
@@ -155,6 +171,7 @@ def _parse_polygon(ctx: Ctx, om: dict[Any, Any], kpath: str, margin: float) -> P
     line = line_of(om, "polygon")
     if len(verts) < 3:
         raise ctx.fail("a polygon needs at least 3 vertices [[x, y], ...]", kpath, line)
+    _check_count(ctx, verts, MAX_VERTICES, "vertices", kpath, line)
     pts = tuple(as_pair(ctx, verts, i, f"{kpath}[{i}]") for i in range(len(verts)))
     arr = np.asarray(pts)
     area = 0.5 * np.sum(arr[:, 0] * np.roll(arr[:, 1], -1) - np.roll(arr[:, 0], -1) * arr[:, 1])
@@ -177,6 +194,7 @@ def _parse_people(ctx: Ctx, top: dict[Any, Any]) -> list[Person]:
     people: list[Person] = []
     seen: dict[str, str] = {}
     plist = as_list(ctx, top, "people", "people")
+    _check_count(ctx, plist, MAX_PEOPLE, "people", "people", line_of(top, "people"))
     for i, item in enumerate(plist):
         path = f"people[{i}]"
         person = _parse_person(ctx, item, path, line_of(plist, i))
@@ -224,6 +242,7 @@ def _parse_waypoints(ctx: Ctx, pm: dict[Any, Any], path: str) -> list[Waypoint]:
     """The person's timed waypoints, times strictly increasing."""
     waypoints: list[Waypoint] = []
     wl = as_list(ctx, pm, "waypoints", path)
+    _check_count(ctx, wl, MAX_WAYPOINTS, "waypoints", path, line_of(pm, "waypoints"))
     for j, w in enumerate(wl):
         wpath = f"{path}[{j}]"
         wm = as_mapping(ctx, w, wpath, line_of(wl, j),
@@ -265,11 +284,14 @@ def _parse_params(ctx: Ctx, top: dict[Any, Any], base_dir: Path | None) -> Socia
             raise ctx.fail(f"expected a file path, got {quote(pf)}", "params_file",
                            line_of(top, "params_file"))
         ppath = (base_dir / pf) if base_dir is not None else Path(pf)
-        if not ppath.is_file():
-            what = "a folder" if ppath.is_dir() else "not found"
-            raise ctx.fail(f"{quote(pf)} is not a file ({what}"
-                           f" at {ppath})", "params_file", line_of(top, "params_file"))
-        params = _apply_params(Ctx(str(ppath)), params, read_yaml(ppath), "")
+        try:
+            doc = read_yaml(ppath)
+        except ScenarioError as exc:
+            if exc.line is not None:  # inside the params file: its own file and line
+                raise
+            raise ctx.fail(f"{quote(pf)}: {exc.detail} (at {ppath})", "params_file",
+                           line_of(top, "params_file")) from None
+        params = _apply_params(Ctx(str(ppath)), params, doc, "")
     if top.get("params") is not None:
         params = _apply_params(ctx, params, top["params"], "params")
     return params

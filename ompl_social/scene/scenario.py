@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ompl_social.errors import ScenarioError
 from ompl_social.model.geometry import Obstacle
 from ompl_social.model.params import SocialParams
 
@@ -35,7 +36,20 @@ __all__ = [
     "load_scenario",
     "builtin_scenarios",
     "parse_scenario",
+    "MAX_MAP_SIDE",
+    "MAX_PEOPLE",
 ]
+
+#: Largest map side (m). The planner's grids are dense over the whole map (0.05 m field
+#: cells, 0.1 m clearance cells): one ``plan`` on a 200 m map peaked at 1.07 GB resident
+#: and took 16 s for a 0.5 s budget (load ~10); recordings are held to the same 200 m
+#: (:data:`ompl_social.scene.crowd.MAX_EXTENT`).
+MAX_MAP_SIDE = 200.0
+
+#: Most people a scene may hold: perception pairs everyone with everyone (eqs 1-6), so its
+#: memory grows with the square of the count; 5x the largest plaza measured (1000 people,
+#: ``analyse_scene`` 0.25 s, docs/scale.md).
+MAX_PEOPLE = 5000
 
 #: A pose (x, y, heading) and a velocity (vx, vy) of one person.
 _State = tuple[tuple[float, float, float], tuple[float, float]]
@@ -124,6 +138,14 @@ class Scenario:
     params: SocialParams = field(default_factory=SocialParams)
     source: str = "<memory>"
 
+    def __post_init__(self) -> None:
+        """Refuse a map or a crowd the pipeline cannot hold (also for scenes built in code)."""
+        check_bounds(self.bounds, self.source)
+        if len(self.people) > MAX_PEOPLE:
+            raise ScenarioError(f"{len(self.people)} people; at most {MAX_PEOPLE} are accepted "
+                                "(perception pairs everyone with everyone)",
+                                source=self.source, field="people")
+
     @property
     def ids(self) -> tuple[str, ...]:
         """Person ids, in file order (the row order of :meth:`poses`)."""
@@ -161,6 +183,24 @@ class Scenario:
             & (p[:, 1] <= ymax - pad)
         )
         return inside
+
+
+def check_bounds(bounds: tuple[float, ...], source: str = "<memory>") -> None:
+    """Map bounds (xmin, ymin, xmax, ymax): finite, ordered, sides <= :data:`MAX_MAP_SIDE`."""
+    if len(bounds) != 4:
+        raise ScenarioError(f"expected (xmin, ymin, xmax, ymax), got {len(bounds)} numbers",
+                            source=source, field="map.bounds")
+    xmin, ymin, xmax, ymax = (float(b) for b in bounds)
+    if not all(math.isfinite(b) for b in (xmin, ymin, xmax, ymax)):
+        raise ScenarioError("expected finite numbers", source=source, field="map.bounds")
+    if not (xmax > xmin and ymax > ymin):
+        raise ScenarioError("expected xmax > xmin and ymax > ymin", source=source,
+                            field="map.bounds")
+    side = max(xmax - xmin, ymax - ymin)
+    if side > MAX_MAP_SIDE:
+        raise ScenarioError(f"the map's sides must be at most {MAX_MAP_SIDE:g} m, got "
+                            f"{side:.3g} m (the planner's grids cover the whole map)",
+                            source=source, field="map.bounds")
 
 
 def _check_time(t: float) -> None:
