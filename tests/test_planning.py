@@ -477,3 +477,37 @@ def test_non_finite_or_absurd_query_points_are_plan_failures(start, goal, status
         plan_path(scene, start, goal, time=0.1)
     assert exc.value.status is PlanStatus[status]
     assert len(str(exc.value)) < 200 and "\n" not in str(exc.value)
+
+
+@pytest.mark.parametrize("backend", ["native", "python"])
+def test_vmd_simplification_keeps_paths_valid_and_never_dearer(default, backend):
+    sc, an = default
+    for group, seed in ((5, 1), (2, 4), (3, 2)):
+        raw, simple = (plan(sc, group, time=30.0, seed=seed, iterations=800, analysis=an,
+                            simplify=s, backend=backend) for s in (False, True))
+        check_result(sc, an, simple, sc.robot_pose[:2], an.oops[group][0].position, group)
+        assert simple.cost <= raw.cost + 1e-9
+        assert simple.cost < raw.cost - 0.1  # RRT*'s jagged path leaves something to gain
+
+
+def test_vmd_shortcuts_refuse_invalid_or_dearer_edges():
+    from ompl_social.planning.simplify import vmd_shortcuts, vmd_simplify
+
+    path = np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 0.0], [3.0, 1.0]])
+
+    def length(a, b):
+        return float(np.hypot(*(b - a)))
+
+    def never(*_):
+        return False
+
+    def always(*_):
+        return True
+
+    assert (vmd_shortcuts(path, length, never) == path).all()
+    assert (vmd_shortcuts(path, lambda a, b: 10 * length(a, b) ** 2, always)
+            == path).all()  # a squared cost: long edges dearer than the pieces
+    out = vmd_simplify(path, length, always)
+    assert (out[[0, -1]] == path[[0, -1]]).all()
+    assert sum(length(a, b) for a, b in zip(out[:-1], out[1:], strict=True)) == \
+        pytest.approx(np.hypot(3.0, 1.0))  # straight (collinear vertices may stay)

@@ -15,6 +15,7 @@ A query that has no exact path raises :class:`~ompl_social.planning.status.PlanF
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time as _time
 from collections.abc import Callable
@@ -30,7 +31,7 @@ from ompl import util as ou
 from ompl_social.errors import PlanningError
 from ompl_social.objectives.native import resolve_backend
 from ompl_social.planning.cost import VMDCostModel
-from ompl_social.planning.native import motion_validator, validity_checker
+from ompl_social.planning.native import motion_validator, native_free_space, validity_checker
 from ompl_social.planning.planner import VMDRRTstar
 from ompl_social.planning.registry import (
     VMD_PLANNERS,
@@ -40,6 +41,7 @@ from ompl_social.planning.registry import (
     seed_ompl,
 )
 from ompl_social.planning.scene import PlanningScene
+from ompl_social.planning.simplify import vmd_simplify
 from ompl_social.planning.status import PlanFailure, PlanResult, PlanStatus
 
 if TYPE_CHECKING:
@@ -268,6 +270,16 @@ def _collect(ss: Any, si: Any, planner: Any, with_tree: bool, simplify: bool) ->
     return _Solution(path, int(pd.numVertices()), iters, tree)
 
 
+def _vmd_simplified(sol: _Solution, objective: Any, scene: PlanningScene,
+                    backend: str) -> _Solution:
+    """``sol`` simplified under the VMD cost (:func:`.simplify.vmd_simplify`)."""
+    seg = native_free_space(scene.free).segment_valid if backend == "native" else \
+        scene.free.segment_valid
+    path = vmd_simplify(sol.path, lambda a, b: float(objective.edge_cost(a[0], a[1], b[0], b[1])),
+                        lambda a, b: bool(seg(a[0], a[1], b[0], b[1])))
+    return dataclasses.replace(sol, path=path)
+
+
 def _tree_arrays(pd: Any) -> tuple[FloatArray, FloatArray]:
     n = pd.numVertices()
     verts = np.array([[pd.getVertex(i).getState()[0], pd.getVertex(i).getState()[1]]
@@ -333,7 +345,9 @@ def plan_path(scene: PlanningScene | SceneAnalysis, start: ArrayLike,
         Also return the planner's tree (for BITstar, also what counts its vertices:
         without it BITstar's result reports 0 vertices, see ``_collect``).
     simplify : bool
-        Shortcut the path with OMPL's simplifier (only for path-length planners).
+        Shortcut the returned path: with OMPL's simplifier for path-length planners; for the
+        VMD planners by shortcuts and vertex moves kept only where they are valid and lower
+        the VMD cost (:func:`~ompl_social.planning.simplify.vmd_simplify`).
     backend : str, optional
         ``"native"`` (validity checker, motion validator and VMD objective in C++; the
         default when the native core loads) or ``"python"``; same answers.
@@ -366,6 +380,8 @@ def plan_path(scene: PlanningScene | SceneAnalysis, start: ArrayLike,
             if not ss.haveExactSolutionPath():
                 raise _no_path(name, start_xy, goal_xy, time, run.status)
             sol = _collect(ss, si, p, with_tree, simplify and name not in VMD_PLANNERS)
+            if simplify and isinstance(p, VMDRRTstar):
+                sol = _vmd_simplified(sol, p.objective, scene, backend)
     finally:
         if isinstance(p, VMDRRTstar):
             p.release()
