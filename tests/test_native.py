@@ -329,3 +329,17 @@ def test_informed_sampling_reaches_the_native_objective():
         p.release()
     assert counts == {"VMDRRTstar": 1, "VMDRRTstar-uninformed": 0}
     del ss, si
+
+
+def test_native_clearance_grid_is_the_pythons_bit_for_bit():
+    from ompl_social.planning.validity import GRID_CAP, _disc_clearance_grid
+
+    rng = np.random.default_rng(9)
+    for n, side in ((12, 14.0), (200, 35.0)):
+        d = np.column_stack([rng.uniform(-1, side + 1, (n, 2)), rng.uniform(0.2, 3.0, n)])
+        h = 0.1
+        nx = ny = int(np.ceil(side / h))
+        gx, gy = np.meshgrid(h * (np.arange(nx) + 0.5), h * (np.arange(ny) + 0.5))
+        py = _disc_clearance_grid(tuple(map(tuple, d)), gx, gy, GRID_CAP)
+        nat = native_module().disc_clearance_grid(d.ravel(), 0.0, 0.0, h, nx, ny, GRID_CAP)
+        np.testing.assert_array_equal(np.asarray(nat), py)

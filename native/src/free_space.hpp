@@ -178,4 +178,34 @@ private:
     int64_t nx_, ny_;
 };
 
+// validity._disc_clearance_grid: min(cap, min_j |c - d_j| - R_j) at the cell centres
+// (xmin + h (i + 0.5), ymin + h (j + 0.5)), row-major. Each disc visits only the cells within
+// cap + R of it (the others keep cap, as in the Python); std::hypot is the libm function
+// numpy's hypot calls, so the values are the Python's bit for bit.
+inline std::vector<double> disc_clearance_grid(const double *discs, size_t n, double xmin,
+                                               double ymin, double h, int64_t nx, int64_t ny,
+                                               double cap) {
+    std::vector<double> out(static_cast<size_t>(nx * ny), cap);
+    std::vector<double> cx(static_cast<size_t>(nx)), cy(static_cast<size_t>(ny));
+    for (int64_t i = 0; i < nx; ++i) cx[i] = xmin + h * (static_cast<double>(i) + 0.5);
+    for (int64_t j = 0; j < ny; ++j) cy[j] = ymin + h * (static_cast<double>(j) + 0.5);
+    for (size_t k = 0; k < n; ++k) {
+        const double x = discs[3 * k], y = discs[3 * k + 1], r = discs[3 * k + 2];
+        const double reach = cap + r + h;
+        const int64_t i0 = std::max<int64_t>(0, static_cast<int64_t>(std::floor((x - reach - xmin) / h)));
+        const int64_t i1 = std::min<int64_t>(nx - 1, static_cast<int64_t>(std::ceil((x + reach - xmin) / h)));
+        const int64_t j0 = std::max<int64_t>(0, static_cast<int64_t>(std::floor((y - reach - ymin) / h)));
+        const int64_t j1 = std::min<int64_t>(ny - 1, static_cast<int64_t>(std::ceil((y + reach - ymin) / h)));
+        for (int64_t j = j0; j <= j1; ++j) {
+            double *row = &out[static_cast<size_t>(j * nx)];
+            const double dy = cy[j] - y;
+            for (int64_t i = i0; i <= i1; ++i) {
+                const double d = std::hypot(cx[i] - x, dy) - r;
+                if (d < row[i]) row[i] = d;
+            }
+        }
+    }
+    return out;
+}
+
 }  // namespace osn

@@ -133,6 +133,20 @@ NB_MODULE(_native, m) {
         .def("edge_pair", &osn::VMDObjective::edge_pair, "x1"_a, "y1"_a, "x2"_a, "y2"_a)
         .def("motion_cost", &osn::VMDObjective::motion_cost, "x1"_a, "y1"_a, "x2"_a, "y2"_a);
 
+    m.def(
+        "disc_clearance_grid",
+        [](osn::DArray discs, double xmin, double ymin, double h, int64_t nx, int64_t ny,
+           double cap) {
+            if (discs.shape(0) % 3 || nx < 1 || ny < 1 || !(h > 0))
+                throw std::invalid_argument("disc_clearance_grid: bad sizes");
+            auto *v = new std::vector<double>(osn::disc_clearance_grid(
+                discs.data(), discs.shape(0) / 3, xmin, ymin, h, nx, ny, cap));
+            nb::capsule owner(v, [](void *p) noexcept { delete static_cast<std::vector<double> *>(p); });
+            return nb::ndarray<nb::numpy, double, nb::ndim<1>>(v->data(), {v->size()}, owner);
+        },
+        "discs"_a, "xmin"_a, "ymin"_a, "h"_a, "nx"_a, "ny"_a, "cap"_a,
+        "validity._disc_clearance_grid in C++ (the same values), flat row-major");
+
     m.def("ompl_types_visible", &osn::ompl_types_visible,
           "Whether OMPL's bound classes are visible to this module (same nanobind ABI)");
 }
