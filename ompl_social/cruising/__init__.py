@@ -8,6 +8,7 @@ module             holds
 ``planner``        the cruise's planner protocol and the OMPL planners behind it
 ``tour``           the visit order (OR-Tools open TSP)
 ``paths``          sub-goals on the motion-space circle, sampling along paths
+``blocking``       whether the only way to a target passes through a group's space
 ``tracker``        pure pursuit and setpoint shaping, shared with the hardware bridge
 ``world``          the simulated people and what is measured along the motion
 ``offline``        :func:`cruise`: the policy in the simulated world
