@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from ompl_social.cruising.tracker import TrackerConfig
 from ompl_social.errors import OmplSocialError
 
 __all__ = ["Ros2Error", "NodeConfig", "PARAMETERS"]
@@ -44,6 +45,10 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     "lookahead": (0.6, "pure-pursuit look-ahead distance, m"),
     "reach_tolerance": (0.25, "distance at which a sub-goal or OOP counts as reached, m"),
     "replan_period": (5.0, "re-plan a sub-path not reached after this long, s"),
+    "subgoal_carry": (0.35, "drive on this far past a sub-goal that is not an OOP while "
+                      "the next sub-path is planned, when that stretch is free, m; below "
+                      "reach_tolerance + 0.15 (0: slow to a stop at each sub-goal, as the "
+                      "MAVLink bridge does)"),
     "people_timeout": (1.0, "people older than this stop the base, s"),
     "odom_timeout": (0.5, "odometry older than this stops the base, s"),
     "planner_timeout": (2.0, "a planner silent for this long stops the base, s"),
@@ -82,6 +87,7 @@ class NodeConfig:
     lookahead: float
     reach_tolerance: float
     replan_period: float
+    subgoal_carry: float
     people_timeout: float
     odom_timeout: float
     planner_timeout: float
@@ -113,6 +119,14 @@ number, got -1.0
                 raise Ros2Error(f"parameter {name}: expected a positive finite number, got "
                                 f"{x!r}")
             v[name] = float(x)
+        # a robot stopping at the end of the stretch (the tracker's goal tolerance, 0.15 m,
+        # before it) must still be within reach of the sub-goal, or nothing re-plans
+        x, top = v["subgoal_carry"], v["reach_tolerance"] + TrackerConfig().goal_tolerance
+        if isinstance(x, bool) or not isinstance(x, (int, float)) or not 0 <= x < top:
+            raise Ros2Error(f"parameter subgoal_carry: expected a number in [0, "
+                            f"reach_tolerance + {TrackerConfig().goal_tolerance:g}) = [0, "
+                            f"{top:g}), got {x!r}")
+        v["subgoal_carry"] = float(x)
         for name in _NAMES:
             if not isinstance(v[name], str) or not v[name].strip():
                 raise Ros2Error(f"parameter {name}: expected a non-empty string, got "

@@ -51,9 +51,11 @@ from visualization_msgs.msg import MarkerArray
 from ompl_social.cruising.online import OnlineCruise
 from ompl_social.cruising.options import CruiseOptions
 from ompl_social.cruising.policy import Command, CommandKind
+from ompl_social.cruising.records import FailureKind
 from ompl_social.cruising.tracker import STOP, SetpointShaper, TrackerConfig, pure_pursuit
 from ompl_social.model.geometry import Polygon
 from ompl_social.ros2 import messages as m
+from ompl_social.ros2.carry import carried_path
 from ompl_social.ros2.config import PARAMETERS, NodeConfig, Ros2Error
 from ompl_social.scene.scenario import Scenario, load_scenario
 
@@ -203,6 +205,8 @@ class SocialNavNode(Node):
         self._last_tick: float | None = None
         self._last_publish = -math.inf
         self._goal_key: tuple[float, float] | None = None
+        #: the tracked path of the command issued at [0] when it drives on past its end
+        self._carry: tuple[float, np.ndarray | None] = (-math.inf, None)
         self._cond = threading.Condition()
         self._pending: tuple[np.ndarray, dict[str, np.ndarray], float] | None = None
         self._stop = False
@@ -328,6 +332,9 @@ class SocialNavNode(Node):
                 self.planner_errors += 1
                 self.get_logger().warning(f"planner failed: {type(exc).__name__}: {exc}")
                 continue
+            if cmd.issued != self._carry[0] and self.cruise.scene is not None:
+                self._carry = (cmd.issued, carried_path(cmd, self.cruise.scene,
+                                                        self.config.subgoal_carry))
             self.command, self.answered_at = cmd, self._now()
             try:
                 self._publish_outputs(cmd)
@@ -378,8 +385,13 @@ class SocialNavNode(Node):
                               "oop": list(a.oop), "heading": a.heading,
                               "arrive_rate": round(a.arrive_rate, 4), "visited": a.visited}
                              for a in c.arrivals],
-                "plans": len(c.plans), "planner_errors": self.planner_errors,
-                "rejected": dict(self.rejected)}
+                "plans": len(c.plans), "plans_failed": sum(not r.solved for r in c.plans),
+                "failures": [{"t": round(f.time + self._t0, 3), "kind": str(f.kind),
+                              "group": "+".join(f.group), "message": f.message}
+                             for f in c.failures[-20:]],
+                "given_up": sorted({"+".join(f.group) for f in c.failures
+                                     if f.kind is FailureKind.GIVEN_UP}),
+                "planner_errors": self.planner_errors, "rejected": dict(self.rejected)}
 
     # -- control loop -------------------------------------------------------------------
     def _fault(self, now: float) -> str | None:
@@ -423,8 +435,8 @@ class SocialNavNode(Node):
                 self.state, self.reason = "driving", None
                 assert robot is not None
                 x, y, th = (float(v) for v in robot[1])
-                sp = self.shaper.shape(pure_pursuit(cmd.path, (x, y, th), self.tracker,
-                                                    cmd.heading), max(dt, 1e-3))
+                sp = self.shaper.shape(pure_pursuit(self._tracked(cmd), (x, y, th),
+                                                    self.tracker, cmd.heading), max(dt, 1e-3))
             else:
                 kind = "planning" if cmd is None else str(cmd.kind)
                 self.state = "done" if cmd is not None and cmd.kind is CommandKind.END \
@@ -436,6 +448,15 @@ class SocialNavNode(Node):
             self.pub_cmd.publish(to_ros(Twist, value))
             if self.recorder is not None:
                 self.recorder.write("/cmd_vel", value, now)
+
+    def _tracked(self, cmd: Command) -> np.ndarray:
+        """The path to track: the command's remaining sub-path, carried on past an
+        intermediate sub-goal by ``subgoal_carry`` when that was free (ros2/carry.py)."""
+        assert cmd.path is not None
+        issued, carried = self._carry
+        if carried is None or issued != cmd.issued:
+            return cmd.path
+        return np.vstack([cmd.path, carried[-1:]])
 
     def close(self) -> None:
         """Stop the worker, send a last zero Twist and close the recording."""

@@ -89,9 +89,15 @@ def test_config_checks_each_parameter():
                       ({"odom_in_map": [0.0, 1.0]}, "odom_in_map"),
                       ({"people_ids": "a,a"}, "people_ids"),
                       ({"scenario": " "}, "scenario"),
-                      ({"max_sped": 1.0}, "max_sped")):
+                      ({"max_sped": 1.0}, "max_sped"),
+                      ({"subgoal_carry": -0.1}, "subgoal_carry"),
+                      # stopping at the stretch's end must stay within reach of the sub-goal
+                      ({"subgoal_carry": 0.4}, r"subgoal_carry.*\[0, 0\.4\)"),
+                      ({"subgoal_carry": 0.5, "reach_tolerance": 0.25}, "subgoal_carry")):
         with pytest.raises(Ros2Error, match=what):
             NodeConfig.from_values(bad)
+    assert NodeConfig.from_values({"subgoal_carry": 0.6, "reach_tolerance": 0.5}
+                                  ).subgoal_carry == 0.6
 
 
 def test_definitions_decode_what_they_encode():
@@ -148,3 +154,38 @@ def test_grid_obstacles_merge_runs_and_keep_the_origin():
     assert boxes == [(10.0, 0.0, 10.5, 0.5), (10.5, -1.0, 11.5, -0.5), (11.0, 0.0, 12.0, 0.5)]
     few = grid_obstacles(g, 65, max_cells=1)
     assert 1 <= len(few) <= 2  # rows merged by twos, fours...
+
+
+def _follow(path, target, heading=None):
+    from ompl_social.cruising.policy import Command, CommandKind
+
+    return Command(CommandKind.FOLLOW, 0.0, path=np.array(path, dtype=float),
+                   heading=heading, target=target)
+
+
+def test_a_sub_path_is_carried_on_only_where_that_is_free(scene):
+    from ompl_social.cruising.policy import Command, CommandKind
+    from ompl_social.planning.scene import PlanningScene
+    from ompl_social.ros2.carry import carried_path
+
+    # in the open: one more point straight on along the last segment
+    got = carried_path(_follow([[1.0, 1.0], [1.5, 1.5], [2.0, 1.5]], ("p8",)), scene, 0.35)
+    np.testing.assert_allclose(got, [[1.0, 1.0], [1.5, 1.5], [2.0, 1.5], [2.35, 1.5]])
+    # never at an OOP (the robot stops there and turns), nor with 0 m, nor a WAIT
+    assert carried_path(_follow([[1.0, 1.0], [2.0, 1.0]], ("p8",), 0.5), scene, 0.35) is None
+    assert carried_path(_follow([[1.0, 1.0], [2.0, 1.0]], ("p8",)), scene, 0.0) is None
+    assert carried_path(Command(CommandKind.WAIT, 0.0, duration=1.0), scene, 0.35) is None
+    # towards the wall at x = 6 (grown by its margin and the robot radius): refused
+    assert carried_path(_follow([[4.0, 1.0], [5.3, 1.0]], ("p8",)), scene, 0.35) is None
+    # into p1's personal disc: refused
+    assert carried_path(_follow([[2.4, 1.4], [2.4, 2.9]], ("p8",)), scene, 0.35) is None
+    # the same check as the planner's free space, point for point
+    k = next(k for k in range(scene.n_groups) if 7 in scene.members(k))
+    ps = PlanningScene.from_analysis(scene, k)
+    rng = np.random.default_rng(1)
+    for _ in range(40):
+        a = rng.uniform(0.5, 13.5, 2)
+        b = a + rng.normal(0.0, 0.5, 2)
+        got = carried_path(_follow([a, b], ("p8",)), scene, 0.35)
+        end = b + (b - a) / np.hypot(*(b - a)) * 0.35
+        assert (got is not None) == ps.segment_valid(*b, *end)
