@@ -170,3 +170,54 @@ def test_mutual_gaze_conflict_keeps_every_group_observable():
                 if j != k:
                     assert np.linalg.norm(c.position - other.gaze_centre) >= (
                         other.gaze_radius + sc.robot.radius)
+
+
+_SHAPES = ("point", "near_point", "row", "same_way", "free")
+
+
+@st.composite
+def _groups(draw):
+    """One group of 1-7 people in a degenerate or a free shape (SocialParams.oop_reach)."""
+    n = draw(st.integers(1, 7))
+    shape = draw(st.sampled_from(_SHAPES))
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    c = rng.uniform(-5, 5, 2)
+    if shape == "point":
+        xy = np.repeat(c[None, :], n, axis=0)
+    elif shape == "near_point":
+        xy = c + rng.normal(0, draw(st.sampled_from([1e-9, 1e-4, 0.01, 0.1])), (n, 2))
+    elif shape == "row":
+        xy = c + np.outer(np.arange(n) * draw(st.floats(0.0, 1.5)), [1.0, 0.3])
+    else:
+        xy = c + rng.uniform(-1.5, 1.5, (n, 2))
+    same = shape == "same_way" or draw(st.booleans())
+    heading = np.full(n, rng.uniform(-np.pi, np.pi)) if same else rng.uniform(-np.pi, np.pi, n)
+    return np.column_stack([xy, heading])
+
+
+@pytest.mark.parametrize("reach", [2.0, SocialParams().oop_reach])
+@given(poses=_groups())
+@settings(max_examples=80, deadline=None)
+def test_any_group_has_oops_within_reach_and_a_bounded_gaze_radius(reach, poses):
+    # reach 2 m cuts real roots (pairs face to face: 1.8 m; groups of four: up to 5.5 m)
+    p = SocialParams(oop_reach=reach)
+    (cands,) = observation_positions(poses, np.zeros(len(poses), dtype=int), p)
+    xy = poses[:, :2]
+    diameter = float(np.max(np.hypot(*(xy[:, None, :] - xy[None, :, :]).transpose(2, 0, 1))))
+    for c in cands:
+        gap = float(np.min(np.hypot(*(xy - c.position).T)))
+        assert p.personal_radius < gap <= p.oop_reach + 1e-9
+        assert c.gaze_radius <= diameter + p.gaze_r + p.oop_reach + 1e-9
+        assert np.all(np.isfinite(c.position)) and math.isfinite(c.heading)
+
+
+def test_five_people_at_one_point_have_no_far_oop():
+    for headings in ([0.0] * 5, [0.0, 1.0, 2.0, 3.0, 4.0], [0.3] * 3):
+        poses = np.array([[5.0, 5.0, h] for h in headings])
+        (cands,) = observation_positions(poses, np.zeros(len(poses), dtype=int))
+        assert all(np.hypot(*(c.position - 5.0)) <= SocialParams().oop_reach for c in cands)
+    # a reach shorter than the lone person's root (1.18 m ahead) leaves no OOP at all
+    lone = observation_positions([[0.0, 0.0, 0.0]], [0], SocialParams(oop_reach=1.0))
+    assert lone == [[]]
+    with pytest.raises(ValueError, match="oop_reach must exceed personal_radius"):
+        SocialParams(oop_reach=0.3)

@@ -14,7 +14,13 @@ open (docs/design.md, "Observation positions" and "Gaze spaces"):
   length);
 * the required robot heading is the direction from the OOP towards the group: eq 15's
   angle Arg(xi_k). Because beta < 0, the damping vector itself points the other way
-  (away from the group), so this is also "the direction of xi_k plus pi" of eq 25.
+  (away from the group), so this is also "the direction of xi_k plus pi" of eq 25;
+* degenerate groups (members at one point, all facing one way, in a row): their dipoles
+  add up while the damping shrinks as e^-n / n, so eq 13's roots move far out (five people
+  at one point: 8-13 m). A root farther than ``SocialParams.oop_reach`` (7.6 m, Hall's
+  public distance) from the group's nearest member is not an OOP, so for every group the
+  OOP lies within ``oop_reach`` of a member and the gaze radius is at most the group's
+  diameter + ``gaze_r`` + ``oop_reach`` (a group may then have no OOP).
 """
 
 from __future__ import annotations
@@ -199,12 +205,13 @@ class _Batch:
         distance d from the centroid the group field is at most 2 n |alpha| L^3 /
         (d - spread)^3; beyond ``spread + L (4 n |alpha| / |amp|)^(1/3)`` it is below half
         the damping's constant magnitude |amp| and the residual of eq 13 exceeds |amp| / 2.
+        The disc is cut to ``spread + oop_reach``: no OOP lies farther out (module notes).
         """
         centre = np.stack([self.x.mean(axis=1), self.y.mean(axis=1)], axis=1)
         spread = np.hypot(self.x - centre[:, :1], self.y - centre[:, 1:]).max(axis=1)
         n = self.x.shape[1]
         far = params.length_scale * (4 * n * abs(params.alpha) / abs(self.amp)) ** (1 / 3)
-        return centre, spread + far
+        return centre, spread + min(far, params.oop_reach)
 
     def residuals(self, gi: NDArray[np.intp], o: FloatArray,
                   params: SocialParams) -> FloatArray:
@@ -348,9 +355,10 @@ def _same_size_roots(groups: list[FloatArray],
         xj = x[j]
         if not (np.all(np.isfinite(xj)) and res[j] <= 1e-6 * amp):
             continue
-        # inside the clipped personal disc the field is not the model's; no root there
-        xy = groups[k][:, :2]
-        if np.min(np.hypot(*(xy - xj).T)) <= params.personal_radius:
+        # inside the clipped personal disc the field is not the model's; beyond the reach
+        # the root is an artefact of degenerate geometry (SocialParams.oop_reach)
+        gap = float(np.min(np.hypot(*(groups[k][:, :2] - xj).T)))
+        if not params.personal_radius < gap <= params.oop_reach:
             continue
         if any(math.hypot(xj[0] - r[0], xj[1] - r[1]) < dedup for r, _ in kept):
             continue

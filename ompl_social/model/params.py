@@ -56,6 +56,12 @@ class SocialParams:
     beta: float = -32.0  #: beta, social damping coefficient of eq 14 (Table I)
     gaze_r: float = 0.05  #: r, gaze point distance of eqs 17-18 in metres (Table I "gamma")
     arrive_threshold: float = 0.9  #: A_r above which the robot has arrived (eq 25)
+    #: farthest an OOP may be from the group's nearest member (m): Hall's public distance,
+    #: close phase (3.6-7.6 m), beyond which one no longer takes part. A root of eq 13
+    #: farther out is not an OOP: it comes from degenerate geometry (members at one point
+    #: or all facing one way, whose dipoles add up while eq 14's damping shrinks as
+    #: e^-n / n). The farthest root seen on data/ (every 10th frame) was 5.5 m.
+    oop_reach: float = 7.6
 
     # --- VMD-RRT* cost, eqs 20-24 --------------------------------------------------------
     delta_dis: float = 1.0  #: delta_dis, weight of the length term (Table I)
@@ -88,6 +94,9 @@ class SocialParams:
         for name in nonneg:
             if getattr(self, name) < 0:
                 raise ValueError(f"SocialParams.{name} must be >= 0, got {getattr(self, name)}")
+        if not self.oop_reach > self.personal_radius:
+            raise ValueError(f"SocialParams.oop_reach must exceed personal_radius "
+                             f"({self.personal_radius}), got {self.oop_reach}")
         if not 0.0 < self.a_thres < 1.0:
             raise ValueError(f"SocialParams.a_thres must be in (0, 1), got {self.a_thres}")
         if not 0.0 <= self.motion_heading_weight <= 1.0:

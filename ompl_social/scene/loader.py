@@ -100,6 +100,7 @@ def parse_scenario(data: Any, source: str = "<scenario>", base_dir: Path | None 
     scenario = Scenario(name=name, bounds=bounds, obstacles=tuple(obstacles),
                         people=tuple(people), robot=robot, params=params, source=source)
     _check_placement(ctx, scenario, top)
+    _check_separation(ctx, scenario, top)
     return scenario
 
 
@@ -335,6 +336,30 @@ def _check_placement(ctx: Ctx, sc: Scenario, top: dict[Any, Any]) -> None:
     if sc.obstacles and obstacle_clearance(np.array([[r.x, r.y]]), sc.obstacles)[0] < r.radius:
         raise ctx.fail(f"robot at ({r.x:g}, {r.y:g}) overlaps an obstacle's reactive boundary",
                        "robot", line)
+
+
+#: Closest two people may stand at t = 0 (m, centre to centre): closer, their bodies
+#: overlap (a typo in the file); the social model's roots of eq 13 also run far out for
+#: members at one point (ompl_social.model.observation, "degenerate groups").
+MIN_SEPARATION = 0.2
+
+
+def _check_separation(ctx: Ctx, sc: Scenario, top: dict[Any, Any]) -> None:
+    """No two people of the file closer than :data:`MIN_SEPARATION` at t = 0 (in chunks of
+    rows, so 5000 people need no 5000 x 5000 matrix)."""
+    xy = sc.poses(0.0)[:, :2]
+    index = np.arange(len(xy))
+    for lo in range(0, len(xy), 256):
+        d = np.hypot(xy[lo:lo + 256, None, 0] - xy[None, :, 0],
+                     xy[lo:lo + 256, None, 1] - xy[None, :, 1])
+        later = index[None, :] > index[lo:lo + len(d), None]  # each pair once
+        rows, cols = np.nonzero((d < MIN_SEPARATION) & later)
+        if len(rows):
+            i, j = lo + int(rows[0]), int(cols[0])
+            raise ctx.fail(f"person {sc.people[j].id!r} stands {d[rows[0], cols[0]]:.2g} m from "
+                           f"{sc.people[i].id!r} (people[{i}]) at t = 0; people must be at "
+                           f"least {MIN_SEPARATION:g} m apart", f"people[{j}]",
+                           line_of(top["people"], j))
 
 
 # ---- files and built-ins -------------------------------------------------------------------
