@@ -1,8 +1,9 @@
 """Throughput benchmark: VMDRRTstar's iterations/s over RRTstar's (C++ path-length objective).
 
-Run: ``python benchmarks/throughput.py [TIME_S [ROUNDS]]`` (defaults 2 s, 3 rounds; same as
-``ompl-social bench --throughput``). Each round solves once with each planner (VMDRRTstar,
-RRTstar with OMPL's defaults, RRTstar with VMDRRTstar's settings) in alternating order.
+Run: ``python benchmarks/throughput.py [TIME_S [ROUNDS]] [--backend B]`` (defaults 2 s,
+3 rounds, the native backend; same as ``ompl-social bench --throughput``). Each round
+solves once with each planner (VMDRRTstar, RRTstar with OMPL's defaults, RRTstar and
+InformedRRTstar with VMDRRTstar's settings, VMDRRTstar-uninformed) in alternating order.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("time", nargs="?", type=float, default=2.0, metavar="TIME_S",
                    help="time budget per solve in s (default 2)")
     p.add_argument("rounds", nargs="?", type=int, default=3, metavar="ROUNDS",
-                   help="rounds of the three planners (default 3)")
+                   help="rounds of the five planners (default 3)")
     p.add_argument("--seed", type=int, default=1, help="OMPL seed (default 1)")
     p.add_argument("--first-seeds", type=int, default=21, metavar="N",
                    help="seeds of the time-to-first-solution medians (default 21)")

@@ -7,11 +7,13 @@ the ratio of iterations per second, VMDRRTstar / RRTstar, against two RRT* set-u
 * ``RRTstar, OMPL defaults``: ``og.RRTstar`` as OMPL configures it (k-nearest rewiring,
   range 0.2 x the map's diagonal), the comparison :data:`TARGET` refers to;
 * ``RRTstar, same settings``: ``og.RRTstar`` given VMDRRTstar's own OMPL settings (range
-  1.5 m, r-disc rewiring), the strictest comparison: the two planners then differ only by
-  the objective (a Python callback per edge, twice per neighbour since the VMD cost is
-  asymmetric, against C++ path length).
+  1.5 m, r-disc rewiring), the strictest comparison (VMDRRTstar runs InformedRRTstar inside,
+  whose informed sampling and pruning cost iterations too);
+* ``VMDRRTstar-uninformed`` against that RRTstar: the same algorithm, so the two differ
+  only by the objective (the VMD cost, twice per neighbour since it is asymmetric, against
+  C++ path length), and ``InformedRRTstar, same settings`` against VMDRRTstar.
 
-The three planners are run in ``rounds`` rounds in alternating order (A B C, C B A, ...),
+The five planners are run in ``rounds`` rounds in alternating order (A B C, C B A, ...),
 each solve with the full time budget, so that a change of the machine's load during the
 run hits all of them alike; rates are pooled (all iterations over all solve time) and the
 per-round ratios are reported too. Also the median time to a first solution from the robot
@@ -53,23 +55,28 @@ def measure_throughput(time: float = 2.0, seed: int = 1, first_seeds: int = 21,
     query, scene = bench_query(scenario)
     backend = resolve_backend(backend)
 
-    def rrtstar_same(si: Any, _scene: Any, _opts: dict[str, Any]) -> Any:
-        p = og.RRTstar(si)
-        p.setRange(DEFAULT_RANGE)
-        p.setKNearest(False)
-        return p
+    def same_settings(cls: Any) -> Any:
+        def make(si: Any, _scene: Any, _opts: dict[str, Any]) -> Any:
+            p = cls(si)
+            p.setRange(DEFAULT_RANGE)
+            p.setKNearest(False)
+            return p
+        return make
 
-    names = {"vmd": "VMDRRTstar", "same": "_RRTstar-same-settings", "default": "RRTstar"}
+    names = {"vmd": "VMDRRTstar", "vmd_u": "VMDRRTstar-uninformed",
+             "same": "_RRTstar-same-settings", "same_inf": "_InformedRRTstar-same-settings",
+             "default": "RRTstar"}
     order = list(names)
     runs: dict[str, list[Any]] = {k: [] for k in names}
-    PLANNERS["_RRTstar-same-settings"] = rrtstar_same
+    PLANNERS[names["same"]] = same_settings(og.RRTstar)
+    PLANNERS[names["same_inf"]] = same_settings(og.InformedRRTstar)
     try:
         for r in range(max(1, int(rounds))):
             for k in (order if r % 2 == 0 else order[::-1]):
                 runs[k].append(plan_path(scene, query.start, query.goal, planner=names[k],
                                          time=time, seed=seed, backend=backend))
     finally:
-        del PLANNERS["_RRTstar-same-settings"]
+        del PLANNERS[names["same"]], PLANNERS[names["same_inf"]]
     from ompl_social.scene.analysis import analyse_scene
 
     sc = load_scenario(scenario)
@@ -86,12 +93,16 @@ def measure_throughput(time: float = 2.0, seed: int = 1, first_seeds: int = 21,
     rate = {k: sum(x.iterations for x in v) / sum(x.solve_time for x in v)
             for k, v in runs.items()}
     per_round = {k: [v.iterations / v.solve_time for v in vs] for k, vs in runs.items()}
-    ratios = {c: [a / b for a, b in zip(per_round["vmd"], per_round[c], strict=True)]
-              for c in ("same", "default")}
+    pairs = {"default": ("vmd", "default"), "same": ("vmd", "same"),
+             "same_inf": ("vmd", "same_inf"), "uninformed": ("vmd_u", "same")}
+    ratios = {c: [a / b for a, b in zip(per_round[x], per_round[y], strict=True)]
+              for c, (x, y) in pairs.items()}
     return {"scenario": scenario, "query": query, "time": time, "seed": seed, "backend": backend,
             "rounds": len(runs["vmd"]), "rate": rate, "per_round": per_round,
             "ratio_same": rate["vmd"] / rate["same"],
             "ratio_default": rate["vmd"] / rate["default"], "round_ratios": ratios,
+            "ratio_same_inf": rate["vmd"] / rate["same_inf"],
+            "ratio_uninformed": rate["vmd_u"] / rate["same"],
             "first": first, "first_seeds": first_seeds,
             "costs": {k: statistics.mean(x.cost for x in v) for k, v in runs.items()}}
 
@@ -118,11 +129,20 @@ def format_throughput(m: dict[str, Any]) -> str:
         f"{c['default']:.1f})",
         f"  RRTstar, same settings  {r['same']:9.0f} iterations/s (VMD cost of its path "
         f"{c['same']:.1f}; range and r-disc rewiring as VMDRRTstar)",
+        f"  VMDRRTstar-uninformed   {r['vmd_u']:9.0f} iterations/s (VMD cost {c['vmd_u']:.1f}; "
+        "RRTstar inside, not InformedRRTstar)",
+        f"  InformedRRTstar, same settings {r['same_inf']:9.0f} iterations/s (VMD cost of its "
+        f"path {c['same_inf']:.1f})",
         f"  ratio VMDRRTstar / RRTstar, OMPL defaults: {m['ratio_default']:.2f} "
         f"({spread('default')}); target >= {TARGET:g} {verdict(m['ratio_default'])}",
         f"  ratio VMDRRTstar / RRTstar, same settings: {m['ratio_same']:.2f} "
         f"({spread('same')}); target >= {TARGET_SAME:g} "
         f"{verdict(m['ratio_same'], TARGET_SAME)}",
+        f"  ratio VMDRRTstar-uninformed / RRTstar, same settings (same algorithm, only the "
+        f"objective differs): {m['ratio_uninformed']:.2f} ({spread('uninformed')}); target >= "
+        f"{TARGET_SAME:g} {verdict(m['ratio_uninformed'], TARGET_SAME)}",
+        f"  ratio VMDRRTstar / InformedRRTstar, same settings: {m['ratio_same_inf']:.2f} "
+        f"({spread('same_inf')})",
     ]
     for label, t in m["first"].items():
         lines.append(f"  median time to a first solution, robot -> {label}'s OOP "
