@@ -43,6 +43,7 @@ from ompl_social.hardware.samples import (
     number_field,
 )
 from ompl_social.hardware.udp import bind_udp
+from ompl_social.inputs import read_text
 
 __all__ = [
     "FrameConvention",
@@ -246,6 +247,10 @@ class UdpPoseSource(PoseSource):
         self._sock.close()
 
 
+#: Largest replay file read (bytes): a day of 30 Hz poses of a few bodies.
+MAX_REPLAY_BYTES = 256 * 2**20
+
+
 class ReplayPoseSource(PoseSource):
     """Replay a CSV or JSON-lines file in real time, re-stamped to the current clock.
 
@@ -264,47 +269,39 @@ class ReplayPoseSource(PoseSource):
                  **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.path = Path(path)
-        if not self.path.is_file():
-            raise BridgeError(f"replay file {self.path}: no such file")
-        if not speed > 0:
-            raise BridgeError("replay speed must be positive")
+        if not (isinstance(speed, (int, float)) and math.isfinite(speed) and speed > 0):
+            raise BridgeError("replay speed must be a positive finite number")
         self.speed, self.loop = speed, loop
         self.finished = threading.Event()
+        # read and checked here, so a bad file is one error before anything runs
+        self._table = self._rows()
+        if not any(t is not None and math.isfinite(t) for t, _ in self._table):
+            raise BridgeError(f"replay file {self.path}: no row with a readable time 't' "
+                              f"({len(self._table)} rows; expected {self._expected()})")
+
+    def _expected(self) -> str:
+        return ("CSV rows t,name,x,y,yaw[,z]" if self.path.suffix.lower() == ".csv" else
+                'JSON lines {"t": ..., "bodies": [...]}')
 
     def _rows(self) -> list[tuple[float | None, Any]]:
         """(relative t or None if unreadable, frame) in file order."""
-        rows: list[tuple[float | None, Any]] = []
-        text = self.path.read_text(encoding="utf-8", errors="replace")
-        if self.path.suffix.lower() == ".csv":
-            reader = csv.DictReader(text.splitlines())
+        text = read_text(self.path, lambda why: BridgeError(f"replay file {self.path}: {why}"),
+                         max_bytes=MAX_REPLAY_BYTES)
+        if self.path.suffix.lower() != ".csv":
+            return [_json_row(line) for line in text.splitlines() if line.strip()]
+        reader = csv.DictReader(text.splitlines())
+        try:
             missing = {"t", "name", "x", "y", "yaw"} - set(reader.fieldnames or ())
             if missing:
                 raise BridgeError(f"replay file {self.path}: CSV header lacks {sorted(missing)}"
                                   " (expected t,name,x,y,yaw[,z])")
-            for row in reader:
-                body: dict[str, Any] = {"name": row.get("name")}
-                try:
-                    t: float | None = float(row["t"])
-                    for k in ("x", "y", "yaw", "z"):
-                        if row.get(k) not in (None, ""):
-                            body[k] = float(row[k])
-                except (TypeError, ValueError):
-                    t, body = None, {}
-                rows.append((t, {"t": t, "bodies": [body]}))
-        else:
-            for line in text.splitlines():
-                if not line.strip():
-                    continue
-                try:
-                    frame = json.loads(line)
-                    t = float(frame["t"])
-                except (ValueError, KeyError, TypeError):
-                    frame, t = line, None
-                rows.append((t, frame))
-        return rows
+            return [_csv_row(row) for row in reader]
+        except csv.Error as exc:  # a NUL byte, a field over the csv module's limit
+            raise BridgeError(f"replay file {self.path}:{reader.line_num + 1}: not a valid CSV "
+                              f"row ({exc})") from None
 
     def _run(self) -> None:
-        rows = self._rows()
+        rows = self._table
         t_first = next((t for t, _ in rows if t is not None and math.isfinite(t)), 0.0)
         while not self._stop.is_set():
             start_wall = time.time()
@@ -321,6 +318,28 @@ class ReplayPoseSource(PoseSource):
             if not self.loop:
                 break
         self.finished.set()
+
+
+def _csv_row(row: dict[str, Any]) -> tuple[float | None, Any]:
+    """One CSV replay row as (t or None if unreadable, frame of one body)."""
+    body: dict[str, Any] = {"name": row.get("name")}
+    try:
+        t: float | None = float(row["t"])
+        for k in ("x", "y", "yaw", "z"):
+            if row.get(k) not in (None, ""):
+                body[k] = float(row[k])
+    except (TypeError, ValueError):
+        t, body = None, {}
+    return t, {"t": t, "bodies": [body]}
+
+
+def _json_row(line: str) -> tuple[float | None, Any]:
+    """One JSON-lines replay row as (t or None if unreadable, frame)."""
+    try:
+        frame = json.loads(line)
+        return float(frame["t"]), frame
+    except (ValueError, KeyError, TypeError, OverflowError, RecursionError):
+        return None, line
 
 
 def open_pose_source(spec: str, *, robot: str = "robot",

@@ -265,8 +265,8 @@ def test_frame_offset_and_yaw_offset_from_the_cli(tmp_path):
     (["--connect", "udpout:127.0.0.1:9", "--mocap", "udp:127.0.0.1:0", "--scenario",
       "default", "--planner", "missing.py:f"], "--planner"),
     (["--connect", "udpout:127.0.0.1:9", "--mocap", "udp:127.0.0.1:0", "--scenario",
-      "default", "--planner", PLUGIN, "--estop-port", "0", "--estop-host", "10.255.255.1"],
-     "cannot listen for e-stop on udp 10.255.255.1:0"),
+      "default", "--planner", PLUGIN, "--estop-port", "5099", "--estop-host", "10.255.255.1"],
+     "cannot listen for e-stop on udp 10.255.255.1:5099"),
 ])
 def test_bad_input_is_one_line(args, needle):
     assert_one_line_error(hw_run("bridge", *args), needle)
@@ -365,3 +365,34 @@ def test_dry_run_records_mcap_and_checks_outputs_first(tmp_path):
         assert len(res.stderr.strip().splitlines()) == 1 and "Traceback" not in res.stderr
         assert sorted(p.name for p in tmp_path.iterdir()) == before
     assert f.read_text().startswith("t,name,x,y,yaw\n") and len(f.read_text().splitlines()) == 61
+
+
+@pytest.mark.parametrize(("content", "needle"), [
+    ("t,name,x,y\n1,robot,2,2\n", "CSV header lacks ['yaw']"),
+    ("t,name,x,y,yaw\nnan?,robot,1,1,0\n", "no row with a readable time"),
+    (None, "is a named pipe (FIFO)"),
+])
+def test_a_bad_replay_file_is_exactly_one_line(tmp_path, content, needle):
+    f = tmp_path / "poses.csv"
+    if content is None:
+        os.mkfifo(f)  # no writer: reading it would block forever
+    else:
+        f.write_text(content)
+    res = hw_run("bridge", "--dry-run", "--mocap", f"replay:{f}", "--scenario", "default",
+                 "--planner", PLUGIN, "--duration", "1")
+    assert res.returncode == 2 and res.stderr.count("\n") == 1, res.stderr
+    assert needle in res.stderr and "Traceback" not in res.stderr
+
+
+@pytest.mark.parametrize(("option", "value", "needle"), [
+    ("--rate", "inf", "argument --rate: expected a number in (2, 100] Hz, got 'inf'"),
+    ("--duration", "1e300", "argument --duration: expected a number in (0, 3.2e+07] s"),
+    ("--mocap-max-age", "-1", "argument --mocap-max-age: expected a number in [0, 3600] s"),
+    ("--estop-port", "0", "argument --estop-port: expected an integer in [1, 65535]"),
+    ("--max-speed", "nan", "argument --max-speed: expected a number in (0, 20] m/s"),
+])
+def test_numeric_options_name_the_option_and_the_range(option, value, needle):
+    res = hw_run("bridge", "--dry-run", "--mocap", "udp:127.0.0.1:0", "--scenario", "default",
+                 option, value)
+    assert res.returncode == 2 and res.stderr.count("\n") == 1, res.stderr
+    assert needle in res.stderr

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import socket
 import time
 
@@ -153,14 +154,33 @@ def test_replay_jsonl_with_frame_convention(tmp_path):
     assert snap.rejected == {"malformed": 1}
 
 
-def test_replay_csv_with_wrong_header_is_a_clear_error(tmp_path):
-    f = tmp_path / "poses.csv"
-    f.write_text("time,body,x,y\n")
-    src = ReplayPoseSource(f)
-    src.start()
-    assert wait_until(lambda: src.error is not None, 2.0)
-    assert "header lacks" in src.error
-    src.close()
+@pytest.mark.parametrize("name, content, needle", [
+    ("poses.csv", "time,body,x,y\n", "CSV header lacks ['name', 't', 'yaw']"),
+    ("poses.csv", "t,name,x,y,yaw\nbad,robot,0,0,0\n", "no row with a readable time"),
+    ("poses.csv", "t,name,x,y,yaw\n0," + "r" * 200_000 + ",0,0,0\n", ":2: not a valid CSV row"),
+    ("poses.jsonl", "garbage\n[" * 3 + "\n", "no row with a readable time"),
+    ("poses.jsonl", b"\xff\xfe{}\n", "not UTF-8 text (byte 0)"),
+    ("poses.jsonl", "[" * 30_000 + "]" * 30_000 + "\n{\"t\": 1" + "0" * 400 + "}\n",
+     "no row with a readable time"),
+])
+def test_a_bad_replay_file_is_one_error_when_opened(tmp_path, name, content, needle):
+    f = tmp_path / name
+    if isinstance(content, bytes):
+        f.write_bytes(content)
+    else:
+        f.write_text(content)
+    with pytest.raises(BridgeError) as e:
+        ReplayPoseSource(f)
+    assert needle in str(e.value) and str(f) in str(e.value) and "\n" not in str(e.value)
+
+
+def test_a_replay_path_that_is_not_a_regular_file_is_refused(tmp_path):
+    fifo = tmp_path / "poses.jsonl"
+    os.mkfifo(fifo)  # no writer: reading it would block forever
+    for path, needle in ((fifo, "named pipe"), ("/dev/zero", "character device"),
+                         (tmp_path, "folder"), (tmp_path / "none.csv", "file not found")):
+        with pytest.raises(BridgeError, match=needle):
+            ReplayPoseSource(path)
 
 
 def test_motioncapture_mock_backend_through_worker_process():
@@ -204,13 +224,13 @@ def test_open_pose_source_rejects_bad_specs(spec):
 
 def test_open_pose_source_builds_each_kind(tmp_path):
     f = tmp_path / "a.csv"
-    f.write_text("t,name,x,y,yaw\n")
+    f.write_text("t,name,x,y,yaw\n0,robot,0,0,0\n")
     src = open_pose_source("udp:127.0.0.1:0")
     assert isinstance(src, UdpPoseSource)
     src.close()
     assert isinstance(open_pose_source(f"replay:{f}"), ReplayPoseSource)
     assert isinstance(open_pose_source("mock:robot(0,0,0,1,0,0,0)"), MotionCapturePoseSource)
-    with pytest.raises(BridgeError, match="no such file"):
+    with pytest.raises(BridgeError, match="missing.csv: file not found"):
         open_pose_source(f"replay:{tmp_path / 'missing.csv'}")
 
 
