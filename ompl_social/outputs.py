@@ -77,7 +77,7 @@ class Outputs:
         target = Path(path)
         if target.exists() and not target.is_dir():
             raise OutputError(f"{option} {path}: exists and is not a folder")
-        self._check_parent(option, target / "x")
+        self._check_parent(option, target / "x", shown=target)
         return target
 
     def _check_location(self, option: str, target: Path) -> None:
@@ -91,13 +91,14 @@ class Outputs:
         self._check_parent(option, target)
 
     @staticmethod
-    def _check_parent(option: str, target: Path) -> None:
+    def _check_parent(option: str, target: Path, shown: Path | None = None) -> None:
         anchor = _nearest_existing(target.parent)
+        name = shown or target
         if not anchor.is_dir():
-            raise OutputError(f"{option} {target}: cannot write under {anchor}: it is not a "
+            raise OutputError(f"{option} {name}: cannot write under {anchor}: it is not a "
                               "folder")
         if not os.access(anchor, os.W_OK | os.X_OK):
-            raise OutputError(f"{option} {target}: cannot write in {anchor}: the folder is not "
+            raise OutputError(f"{option} {name}: cannot write in {anchor}: the folder is not "
                               "writable")
 
     @staticmethod

@@ -130,3 +130,19 @@ def test_outputs_check_names_the_option(tmp_path):
         Outputs().file("--gif", str(tmp_path / "a.png"), kind="gif")
     assert Outputs().file("--json", "-", stdout_ok=True) == "-"
     assert dumps({"d": float("inf")}, indent=None) == '{"d": null}'
+
+
+@pytest.mark.parametrize("bad, needle", [
+    (["--out", "{d}/out", "--png", "{d}/f.xyz"], "--png"),
+    (["--out", "{d}/plain/out"], "cannot write under"),
+    (["--out", "{d}/plain"], "exists and is not a folder"),
+    (["--out", "{d}/out", "--png", "{d}/crowd.txt"], "input"),
+])
+def test_crowd_checks_every_output_before_running(tmp_path, bad, needle):
+    rec = tmp_path / "crowd.txt"
+    rec.write_text("0 1 0 0\n10 1 1 0\n")
+    (tmp_path / "plain").write_text("x")
+    before = _tree(tmp_path)
+    p = _cli("crowd", str(rec), "--episodes", "1", *[b.format(d=tmp_path) for b in bad])
+    _one_line_exit_2(p, needle)
+    assert _tree(tmp_path) == before

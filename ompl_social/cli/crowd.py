@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import io
 import math
 import os
 import sys
@@ -72,8 +73,6 @@ def _check(args: argparse.Namespace) -> None:
         v = getattr(args, name)
         if not (math.isfinite(v) and 0 < v <= 100):
             raise OmplSocialError(f"--{name.replace('_', '-')} must be in (0, 100], got {v:g}")
-    if os.path.exists(args.out) and not os.path.isdir(args.out):
-        raise OmplSocialError(f"--out {args.out} exists and is not a directory")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -83,9 +82,16 @@ def run(args: argparse.Namespace) -> int:
         run_jobs,
         sample_tasks,
     )
+    from ompl_social.outputs import Outputs
     from ompl_social.planning import resolve_planner_name
 
     _check(args)
+    # every output checked before anything runs: never the input, never under a file
+    outputs = Outputs([args.file])
+    out = outputs.folder("--out", args.out)
+    for name in ("episodes.csv", "steps.csv", "summary.md"):
+        outputs.file("--out", str(out / name))
+    png = outputs.file("--png", args.png, kind="figure")
     planners = [resolve_planner_name(p) for p in (args.planner or ["VMDRRTstar"])]
     rec, obstacles, window, extra = _load(args)
     cfg = EpisodeConfig(dt=args.dt, replan_period=args.replan,
@@ -103,9 +109,9 @@ def run(args: argparse.Namespace) -> int:
     print(format_summary(rows))
     print(f"wrote {os.path.join(args.out, 'episodes.csv')}, "
           f"{os.path.join(args.out, 'steps.csv')} and {os.path.join(args.out, 'summary.md')}")
-    if args.png:
-        _figure(args.png, rec, tasks[0], planners, args.seed, cfg, obstacles)
-        print(f"wrote {args.png}")
+    if png:
+        _figure(png, rec, tasks[0], planners, args.seed, cfg, obstacles)
+        print(f"wrote {png}")
     return 0
 
 
@@ -140,21 +146,19 @@ def _progress(total: int) -> Any:
 
 
 def _write(out: str, rows: Sequence[dict[str, Any]], steps: Sequence[dict[str, Any]]) -> None:
+    """The three files of ``--out``, each written whole (:func:`ompl_social.outputs.write_text`)."""
     from ompl_social.experiments.episodes import EPISODE_COLUMNS, STEP_COLUMNS, summary_markdown
+    from ompl_social.outputs import write_text
 
-    try:
-        os.makedirs(out, exist_ok=True)
-        for name, cols, data in (("episodes.csv", EPISODE_COLUMNS, rows),
-                                 ("steps.csv", STEP_COLUMNS, steps)):
-            with open(os.path.join(out, name), "w", newline="", encoding="utf-8") as f:
-                w = csv.DictWriter(f, fieldnames=list(cols), extrasaction="ignore")
-                w.writeheader()
-                w.writerows({k: round(v, 6) if isinstance(v, float) else v
-                             for k, v in r.items()} for r in data)
-        with open(os.path.join(out, "summary.md"), "w", encoding="utf-8") as f:
-            f.write(summary_markdown(rows) + "\n")
-    except OSError as exc:
-        raise OmplSocialError(f"cannot write to {out}: {exc.strerror}") from None
+    for name, cols, data in (("episodes.csv", EPISODE_COLUMNS, rows),
+                             ("steps.csv", STEP_COLUMNS, steps)):
+        buf = io.StringIO(newline="")
+        w = csv.DictWriter(buf, fieldnames=list(cols), extrasaction="ignore")
+        w.writeheader()
+        w.writerows({k: round(v, 6) if isinstance(v, float) else v for k, v in r.items()}
+                    for r in data)
+        write_text(os.path.join(out, name), buf.getvalue())
+    write_text(os.path.join(out, "summary.md"), summary_markdown(rows))
 
 
 #: Metrics the printed summary shows.
@@ -229,7 +233,6 @@ def _figure(path: str, rec: Any, task: Any, planners: Sequence[str], seed: int,
                  "(grey: recorded people, who do not react)", fontsize=9)
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=2, fontsize=7)
     fig.tight_layout()
-    try:
-        plotting.save(fig, path)
-    except OSError as exc:
-        raise OmplSocialError(f"cannot write {path}: {exc.strerror}") from None
+    from ompl_social.outputs import save_figure
+
+    save_figure(fig, path)
