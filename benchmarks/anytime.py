@@ -5,7 +5,8 @@ Run: ``python benchmarks/anytime.py [--budgets 0.05 0.1 0.25 0.5 1 2] [--seeds 5
 plans once from the robot to the group's OOP with each row's planner (``plan_path``, a
 fresh OMPL set-up each time, the planning scene shared) and prints the mean VMD cost of
 the returned paths (0.1 m integrals, the cost every planner is reported in), then the
-mean wall time of one call (set-up, solve, simplification and cost report included).
+mean wall time of one call (set-up, solve, simplification and cost report included). A run
+without a path within its budget is left out of the mean and counted ("4/5 solved").
 
 Rows: VMDRRTstar as returned; VMDRRTstar with ``simplify=True`` (VMD shortcuts and vertex
 moves, ``ompl_social.planning.simplify``: its time is inside the wall time, not the
@@ -19,7 +20,7 @@ import statistics
 import sys
 import time
 
-from ompl_social.planning import PlanningScene, parse_goal, plan_path
+from ompl_social.planning import PlanFailure, PlanningScene, parse_goal, plan_path
 from ompl_social.scene.analysis import analyse_scene
 from ompl_social.scene.scenario import load_scenario
 
@@ -29,31 +30,41 @@ ROWS = (("VMDRRTstar", "VMDRRTstar", False),
 
 
 def measure(scenario: str, to: str, budgets: list[float], seeds: int,
-            backend: str | None) -> dict[str, dict[float, tuple[float, float]]]:
-    """{row: {budget: (mean VMD cost, mean wall time of one call)}}."""
+            backend: str | None) -> dict[str, dict[float, tuple[float, float, int, int]]]:
+    """{row: {budget: (mean VMD cost of the solved runs, mean wall time of one call,
+    runs solved, runs)}}."""
     sc = load_scenario(scenario)
     an = analyse_scene(sc)
     group, point = parse_goal(to, an.n_groups)
     scene = PlanningScene.from_analysis(an, target=group)
-    out: dict[str, dict[float, tuple[float, float]]] = {r[0]: {} for r in ROWS}
+    out: dict[str, dict[float, tuple[float, float, int, int]]] = {r[0]: {} for r in ROWS}
     for t in budgets:
         for label, planner, simplify in ROWS:
             costs, walls = [], []
             for s in range(1, seeds + 1):
                 t0 = time.perf_counter()
-                r = plan_path(scene, sc.robot_pose[:2], point, planner=planner, time=t,
-                              seed=s, simplify=simplify, backend=backend)
+                try:
+                    r = plan_path(scene, sc.robot_pose[:2], point, planner=planner, time=t,
+                                  seed=s, simplify=simplify, backend=backend)
+                    costs.append(r.cost)
+                except PlanFailure:  # no path within the budget: left out of the mean
+                    pass
                 walls.append(time.perf_counter() - t0)
-                costs.append(r.cost)
-            out[label][t] = (statistics.mean(costs), statistics.mean(walls))
+            out[label][t] = (statistics.mean(costs) if costs else float("nan"),
+                             statistics.mean(walls), len(costs), seeds)
     return out
 
 
-def table(res: dict[str, dict[float, tuple[float, float]]], budgets: list[float]) -> str:
+def _cell(v: tuple[float, float, int, int]) -> str:
+    return f"{v[0]:.1f}" + ("" if v[2] == v[3] else f" ({v[2]}/{v[3]} solved)")
+
+
+def table(res: dict[str, dict[float, tuple[float, float, int, int]]],
+          budgets: list[float]) -> str:
     head = "| planner | " + " | ".join(f"{t:g} s" for t in budgets) + " |"
     lines = [head, "|---|" + "---|" * len(budgets)]
     for label, row in res.items():
-        lines.append(f"| {label} | " + " | ".join(f"{row[t][0]:.1f}" for t in budgets) + " |")
+        lines.append(f"| {label} | " + " | ".join(_cell(row[t]) for t in budgets) + " |")
     for label, row in res.items():
         lines.append(f"| wall time of one call, {label} | "
                      + " | ".join(f"{row[t][1]:.3f} s" for t in budgets) + " |")
