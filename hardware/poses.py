@@ -61,6 +61,11 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
+#: Most bodies a source keeps (the robot and the people; perception accepts 5000 people),
+#: the longest body name accepted, and after how many seconds unheard a body is forgotten
+#: when a new one needs room.
+MAX_BODIES, MAX_NAME, FORGET_AFTER = 1000, 256, 10.0
+
 
 class PoseSource:
     """Base of all pose sources: validation, latest-pose store, counters, lifetime.
@@ -165,6 +170,9 @@ class PoseSource:
             return
         with self._lock:
             prev = self._latest.get(sample.name)
+            if prev is None and len(self._latest) >= MAX_BODIES and not self._make_room():
+                self._rejected["too_many_bodies"] += 1
+                return
             if prev is not None and sample.t <= prev.t:
                 self._rejected["out_of_order"] += 1
                 return
@@ -173,6 +181,15 @@ class PoseSource:
                 return
             self._latest[sample.name] = sample
             self._accepted += 1
+
+    def _make_room(self) -> bool:
+        """Forget bodies not heard of for :data:`FORGET_AFTER` s (lock held); whether there
+        is now room for a new one (a sender inventing names cannot grow the store)."""
+        horizon = time.monotonic() - FORGET_AFTER
+        for name in [k for k, p in self._latest.items()
+                     if p.received < horizon and k != self.robot_name]:
+            del self._latest[name]
+        return len(self._latest) < MAX_BODIES
 
     def _jumped(self, prev: PoseSample, sample: PoseSample) -> bool:
         """Faster than ``max_speed`` since a recent previous sample of the same body."""
@@ -183,7 +200,7 @@ class PoseSource:
 
     def _validate(self, t: float, body: Any, now_wall: float) -> PoseSample:
         if not isinstance(body, dict) or not isinstance(body.get("name"), str) \
-                or not body["name"]:
+                or not 0 < len(body["name"]) <= MAX_NAME:
             raise RejectedSample("malformed")
         v = self.validator
         if v.max_age is not None and now_wall - t > v.max_age:

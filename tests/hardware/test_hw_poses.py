@@ -17,6 +17,8 @@ from hypothesis import strategies as st
 from ompl_social.errors import OmplSocialError
 from ompl_social.hardware.errors import BridgeError
 from ompl_social.hardware.poses import (
+    MAX_BODIES,
+    MAX_NAME,
     FrameConvention,
     MotionCapturePoseSource,
     ReplayPoseSource,
@@ -121,6 +123,25 @@ def test_hostile_datagrams_are_counted_and_the_receiver_lives_on():
         snap = src.snapshot()
         assert snap.rejected == {"out_of_range": 1, "malformed": 1, "jump": 1}
         assert snap.robot.x == pytest.approx(1.05) and src.error is None
+
+
+def test_a_sender_inventing_names_cannot_grow_the_store():
+    src = UdpPoseSource("127.0.0.1", 0, validator=SampleValidator(max_age=None))
+    try:
+        now = time.time()
+        src._ingest_bytes(json.dumps(_frame(now, [{"name": "robot", "x": 0, "y": 0, "yaw": 0}]))
+                          .encode())
+        for k in range(3):  # 1500 new names in three datagrams, never a real crowd
+            bodies = [{"name": f"p{k}-{i}", "x": 1, "y": 1, "yaw": 0} for i in range(500)]
+            src._ingest_bytes(json.dumps(_frame(now + 0.01 * k, bodies)).encode())
+        src._ingest_bytes(json.dumps(_frame(now, [{"name": "n" * (MAX_NAME + 1), "x": 0,
+                                                   "y": 0, "yaw": 0}])).encode())
+        src._ingest_bytes(b"\xff\xfe\x00{" * 100)  # not UTF-8, not JSON
+        snap = src.snapshot()
+        assert len(snap.people) == MAX_BODIES - 1 and snap.robot is not None
+        assert snap.rejected == {"too_many_bodies": 1500 - (MAX_BODIES - 1), "malformed": 2}
+    finally:
+        src.close()
 
 
 def test_replay_csv_in_real_time_with_bad_rows(tmp_path):
