@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 
 from ompl_social.errors import DataError
 from ompl_social.inputs import read_text
+from ompl_social.scene.fields import quote
 from ompl_social.scene.scenario import MAX_PEOPLE
 
 __all__ = ["Frame", "read_frames", "write_predictions", "GroupScore", "score_frames",
@@ -85,6 +86,10 @@ def read_frames(path: str | Path) -> tuple[list[Frame], list[dict[str, str]], li
     has_g = "group" in columns
     order: dict[str, list[int]] = {}
     for i, r in enumerate(rows):
+        for col in ("frame", "person"):
+            if not (r[col] or "").strip():
+                raise DataError(f"{path}:{i + 2}: column {col!r}: expected a value, got an "
+                                "empty field")
         order.setdefault(r["frame"], []).append(i)
     num_cols = ["x", "y", "theta"] + (["vx", "vy"] if has_v else [])
     frames = []
@@ -96,26 +101,45 @@ def read_frames(path: str | Path) -> tuple[list[Frame], list[dict[str, str]], li
         vals = np.empty((len(idx), len(num_cols)))
         groups = np.empty(len(idx), dtype=np.int64) if has_g else None
         for k, i in enumerate(idx):
-            for c, col in enumerate(num_cols):
-                try:
-                    vals[k, c] = float(rows[i][col])
-                except (TypeError, ValueError):
-                    raise DataError(f"{path}:{i + 2}: column {col!r}: expected a number, got "
-                                    f"{rows[i][col]!r}") from None
-                if not np.isfinite(vals[k, c]):
-                    raise DataError(f"{path}:{i + 2}: column {col!r}: value is not finite")
+            vals[k] = [_number(path, i, col, rows[i][col]) for col in num_cols]
             if groups is not None:
-                try:
-                    groups[k] = int(rows[i]["group"])
-                except (TypeError, ValueError):
-                    raise DataError(f"{path}:{i + 2}: column 'group': expected an integer, got "
-                                    f"{rows[i]['group']!r}") from None
+                groups[k] = _label(path, i, rows[i]["group"])
         ids = tuple(rows[i]["person"] for i in idx)
         if len(set(ids)) != len(ids):
             raise DataError(f"{path}: frame {fid}: duplicate person id")
         frames.append(Frame(fid, ids, vals[:, :3], vals[:, 3:5] if has_v else None, groups,
                             tuple(idx)))
     return frames, rows, columns
+
+
+#: Largest magnitude of a number in a labelled CSV (m, rad, m/s): beyond it the file's
+#: unit or parsing is wrong (the recordings' readers use the same bound).
+MAX_VALUE = 1e5
+
+
+def _number(path: Path, i: int, col: str, text: str | None) -> float:
+    """The float in row ``i`` (0-based data row), column ``col``."""
+    try:
+        v = float(text)  # type: ignore[arg-type]  # None (a short row) is a TypeError
+    except (TypeError, ValueError):
+        raise DataError(f"{path}:{i + 2}: column {col!r}: expected a number, got "
+                        f"{quote(text)}") from None
+    if not abs(v) <= MAX_VALUE:
+        raise DataError(f"{path}:{i + 2}: column {col!r}: expected a finite number of "
+                        f"magnitude <= {MAX_VALUE:g}, got {quote(text)}")
+    return v
+
+
+def _label(path: Path, i: int, text: str | None) -> int:
+    """The group label in row ``i``: an integer that fits 64 bits."""
+    try:
+        v = int(text)  # type: ignore[arg-type]
+        if abs(v) >= 2**63:
+            raise OverflowError
+    except (TypeError, ValueError, OverflowError):
+        raise DataError(f"{path}:{i + 2}: column 'group': expected an integer, got "
+                        f"{quote(text)}") from None
+    return v
 
 
 def write_predictions(path: str | Path, rows: list[dict[str, str]], columns: list[str],

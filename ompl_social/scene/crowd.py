@@ -61,6 +61,7 @@ from ompl_social.errors import DataError
 from ompl_social.inputs import read_text
 from ompl_social.model.geometry import Obstacle
 from ompl_social.model.params import SocialParams
+from ompl_social.scene.fields import quote
 from ompl_social.scene.scenario import MAX_PEOPLE, Person, Robot, Scenario, Waypoint
 
 __all__ = ["FORMATS", "SLOW", "Track", "Recording", "read_recording", "parse_lines",
@@ -317,10 +318,10 @@ def _number(tok: str, source: str, line: int, what: str) -> float:
     try:
         v = float(tok)
     except ValueError:
-        raise DataError(f"{source}:{line}: {what}: expected a number, got {tok!r}") from None
+        raise DataError(f"{source}:{line}: {what}: expected a number, got {quote(tok)}") from None
     if not math.isfinite(v) or abs(v) > MAX_COORD:
         raise DataError(f"{source}:{line}: {what}: expected a finite number of magnitude "
-                        f"<= {MAX_COORD:g}, got {tok!r}")
+                        f"<= {MAX_COORD:g}, got {quote(tok)}")
     return v
 
 
@@ -417,7 +418,7 @@ def _trajnet_rows(lines: Sequence[str], source: str) -> tuple[list[_Row], float 
 
 def _json_number(v: object, source: str, line: int, what: str) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise DataError(f"{source}:{line}: {what}: expected a number, got {v!r}")
+        raise DataError(f"{source}:{line}: {what}: expected a number, got {quote(v)}")
     return _number(repr(v), source, line, what)
 
 
