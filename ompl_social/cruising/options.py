@@ -89,9 +89,12 @@ class CruiseOptions:
         (live loops; the simulated loop always finishes a sub-path first).
     track_groups : bool
         Take groups from a :class:`~ompl_social.model.group_tracking.GroupTracker` fed every
-        perception (hysteresis on joining and leaving) instead of each frame's clustering.
-        Off by default: on ``fig14`` (seed 2, 400 iterations) the delayed regrouping makes
-        the robot approach a person walking between groups (0.30 m < D_thres).
+        perception (hysteresis on joining and leaving, stable identities) instead of each
+        frame's clustering; on by default (issue 10). False clusters every perception
+        afresh. The 0.30 m of ``fig14`` (seed 2, 400 iterations) once seen with it on came
+        from the simulated world, not from the tracker: a walker paused by Assumption 2
+        walked on into the robot standing at its OOP
+        (:class:`~ompl_social.cruising.world.SimWorld`).
     """
 
     planner: str = "VMDRRTstar"
@@ -120,7 +123,7 @@ class CruiseOptions:
     reach_tolerance: float = 0.25
     heading_tolerance: float = 0.1
     replan_period: float = 5.0
-    track_groups: bool = False
+    track_groups: bool = True
 
     def __post_init__(self) -> None:
         _check_numbers(self, ("plan_time", "speed", "turn_rate", "max_time", "wait_distance",

@@ -80,6 +80,17 @@ class TrackingParams:
             raise ValueError(f"TrackingParams needs 0 < leave <= join < 1, got leave "
                              f"{self.leave}, join {self.join}")
 
+    @property
+    def settle_time(self) -> float:
+        """Time (s) after which a pair detected together (or apart) in every update is
+        linked (or unlinked): tau ln(1 / (1 - join)) or tau ln(1 / leave), the longer.
+        1.81 s with the defaults.
+
+        >>> round(TrackingParams().settle_time, 3)
+        1.806
+        """
+        return self.tau * max(math.log(1.0 / (1.0 - self.join)), math.log(1.0 / self.leave))
+
 
 class GroupTracker:
     """Stable group labels over a stream of frames (module docstring).

@@ -1,0 +1,105 @@
+"""Tracked groups in the cruise (issue 10): on by default, and the simulated world's
+Assumption 2 that made fig14 unsafe with them (a walker paused for the robot walked on
+into it after the visit)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ompl_social.cruising import CruiseOptions, CruisePolicy, cruise
+from ompl_social.cruising.world import SimWorld
+from ompl_social.scene.scenario import load_scenario, parse_scenario
+
+#: deterministic budgets for the real planner (same seed, same cruise on any machine)
+REPRO = CruiseOptions(plan_iterations=400, plan_time=5.0)
+
+
+def corridor(waypoints):
+    """One walker on ``waypoints`` (t, x, y) in an empty 12 m room, robot at (1, 1)."""
+    return parse_scenario({
+        "name": "corridor", "angle_unit": "deg", "map": {"bounds": [0, 0, 12, 12]},
+        "robot": {"x": 1.0, "y": 1.0, "heading": 0, "radius": 0.25},
+        "people": [{"id": "w", "x": waypoints[0][1], "y": waypoints[0][2], "heading": 0,
+                    "waypoints": [{"t": t, "x": x, "y": y} for t, x, y in waypoints]}],
+    })
+
+
+def test_tracking_is_the_default_of_cruise_and_online_loops():
+    sc = load_scenario("fig14")
+    assert CruiseOptions().track_groups is True
+    assert CruisePolicy(sc).tracker is not None
+    assert CruisePolicy(sc, options=CruiseOptions(track_groups=False)).tracker is None
+
+
+def test_a_waiting_walker_pauses_and_keeps_its_walking_velocity():
+    sc = corridor([(0, 2.0, 6.0), (10, 10.0, 6.0)])  # 0.8 m/s along +x
+    world = SimWorld(sc, CruiseOptions(), np.random.default_rng(0))
+    world.advance(1.0, np.array([11.0, 11.0]), None)  # robot far: walks
+    _, v = world.state()
+    assert v[0] == pytest.approx([0.8, 0.0])
+    world.advance(1.0, np.array([4.5, 6.0]), ("w",))  # targeted, robot 1.9 m ahead
+    p_paused, v = world.state()
+    assert world.paused.tolist() == [True]
+    assert v[0] == pytest.approx([0.8, 0.0])  # perceived as the walker it is
+    world.advance(1.0, np.array([4.5, 6.0]), ("w",))
+    assert world.state()[0][0] == pytest.approx(p_paused[0])
+
+
+def test_a_walker_who_waited_goes_on_once_the_robot_is_out_of_the_way():
+    sc = corridor([(0, 2.0, 6.0), (10, 10.0, 6.0)])
+    world = SimWorld(sc, CruiseOptions(), np.random.default_rng(0))
+    world.advance(1.0, np.array([4.0, 6.0]), ("w",))  # paused at x = 2, robot 2 m ahead
+    x0 = world.state()[0][0, 0]
+    # visited: no longer the target, but the robot stands on its line 2 m ahead
+    world.advance(1.0, np.array([4.0, 6.0]), None)
+    assert world.paused[0] and world.state()[0][0, 0] == x0
+    # the robot moves 1 m to the side of the line (more than D_thres + its radius): free
+    world.advance(1.0, np.array([4.0, 7.0]), None)
+    assert not world.paused[0]
+    assert world.state()[0][0, 0] == pytest.approx(x0 + 0.8)
+    # a robot behind the walker never holds it
+    w2 = SimWorld(sc, CruiseOptions(), np.random.default_rng(0))
+    w2.advance(1.0, np.array([1.0, 6.0]), ("w",))
+    assert w2.paused[0]
+    w2.advance(1.0, np.array([1.0, 6.0]), None)
+    assert not w2.paused[0]
+
+
+def test_someone_who_only_turns_goes_on_when_the_visit_ends():
+    sc = corridor([(0, 5.0, 6.0), (5, 5.0, 6.0)])  # stands (no velocity) until t = 5
+    world = SimWorld(sc, CruiseOptions(), np.random.default_rng(0))
+    world.advance(1.0, np.array([6.0, 6.0]), ("w",))
+    assert world.paused[0]
+    world.advance(1.0, np.array([6.0, 6.0]), None)
+    assert not world.paused[0]
+
+
+def test_without_assumption_2_nobody_waits():
+    sc = corridor([(0, 2.0, 6.0), (10, 10.0, 6.0)])
+    world = SimWorld(sc, CruiseOptions(wait_for_robot=False), np.random.default_rng(0))
+    world.advance(1.0, np.array([3.0, 6.0]), ("w",))
+    assert not world.paused[0]
+    assert world.state()[0][0, 0] == pytest.approx(2.8)
+
+
+def test_fig14_seed_2_is_safe_with_tracked_groups():
+    """The run that kept tracking off: the robot visits q3 while it walks from G1 to G2
+    (q3 waits for it), and q3 used to walk on into the robot standing at its OOP (0.30 m)."""
+    sc = load_scenario("fig14")
+    res = cruise(sc, options=CruiseOptions(plan_iterations=400, plan_time=5.0, seed=2))
+    assert res.options.track_groups
+    assert ("q3",) in res.visited  # the walker was visited: the case under test
+    assert res.min_distance >= sc.params.d_thres
+    assert res.success
+
+
+@pytest.mark.parametrize("name", ["default", "fig14", "sta6_dyn0", "sta6_dyn1", "sta6_dyn2",
+                                  "sta10_dyn0"])
+def test_built_in_cruises_succeed_with_tracked_groups(name):
+    sc = load_scenario(name)
+    res = cruise(sc, options=REPRO)
+    assert res.options.track_groups
+    assert res.success, res.summary()
+    assert res.min_distance >= sc.params.d_thres
+    assert not res.gaze_entries
