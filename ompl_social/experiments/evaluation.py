@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -124,9 +125,12 @@ def _number(path: Path, i: int, col: str, text: str | None) -> float:
     except (TypeError, ValueError):
         raise DataError(f"{path}:{i + 2}: column {col!r}: expected a number, got "
                         f"{quote(text)}") from None
-    if not abs(v) <= MAX_VALUE:
-        raise DataError(f"{path}:{i + 2}: column {col!r}: expected a finite number of "
-                        f"magnitude <= {MAX_VALUE:g}, got {quote(text)}")
+    if not math.isfinite(v):
+        raise DataError(f"{path}:{i + 2}: column {col!r}: value is not finite "
+                        f"({quote(text)}); expected a number")
+    if abs(v) > MAX_VALUE:
+        raise DataError(f"{path}:{i + 2}: column {col!r}: expected a number of magnitude "
+                        f"<= {MAX_VALUE:g}, got {quote(text)}")
     return v
 
 
