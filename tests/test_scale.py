@@ -149,11 +149,27 @@ def test_lazy_grid_plans_the_same_path():
     assert lazy.cost_grid.tiles_built < 1.0 or lazy.cost_grid.complete
 
 
-def test_builtin_scenes_keep_a_whole_grid_of_the_analysis_field():
+def test_builtin_scenes_get_a_lazy_grid_of_the_analysis_field_itself():
     an = analyse_scene(load_scenario("default"))
     grid = PlanningScene.from_analysis(an).cost_grid
-    assert type(grid) is CostGrid
+    assert isinstance(grid, LazyCostGrid) and grid.vfield is an.field  # not truncated more
+    grid.ensure(*an.scenario.bounds)
+    assert grid.complete
     assert grid.g == CostGrid.build(ProxemicsField(an.poses), an.scenario.bounds).g
+
+
+@pytest.mark.parametrize(("name", "group", "backend"), [
+    ("default", 5, "native"), ("default", 2, "python"), ("fig14", 1, "native")])
+def test_builtin_scenes_plan_the_same_path_on_the_lazy_grid(name, group, backend):
+    sc = load_scenario(name)
+    an = analyse_scene(sc)
+    eager = PlanningScene.from_analysis(an, target=group,
+                                        cost_grid=CostGrid.build(an.field, sc.bounds))
+    lazy = PlanningScene.from_analysis(an, target=group)
+    a, b = (plan_path(s, sc.robot_pose[:2], None, time=30.0, seed=3, iterations=800,
+                      backend=backend) for s in (eager, lazy))
+    np.testing.assert_array_equal(a.path, b.path)
+    assert a.cost == b.cost and a.vertices == b.vertices
 
 
 def test_clearance_grid_is_a_lower_bound_exact_below_its_cap():

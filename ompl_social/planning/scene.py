@@ -36,8 +36,11 @@ if TYPE_CHECKING:
 
 __all__ = ["PlanningScene", "LAZY_AREA", "LAZY_TAIL"]
 
-#: Maps larger than this (m^2) get a cost grid built lazily, tile by tile, as the planner
-#: reaches it; smaller ones (every built-in scene) are sampled whole up front (~35 ms).
+#: Maps larger than this (m^2) get a cost grid of the field truncated at :data:`LAZY_TAIL`;
+#: smaller ones (every built-in scene) of the analysis's own field. Either is a
+#: :class:`~ompl_social.planning.tiles.LazyCostGrid` filled tile by tile as the planner
+#: reaches it (on the built-in maps the same values as a whole grid, which took ~35 ms up
+#: front: a cruise rebuilds it whenever people move, and its short re-plans reach a part).
 LAZY_AREA = 400.0
 #: The field truncation of a lazily built cost grid (at least): a person's field is left
 #: out beyond 4.5 m, where it is below 1e-3 of its largest value on the personal circle.
@@ -106,8 +109,8 @@ class PlanningScene:
         field grid of another scene of the same analysis; ``clear_res`` is the clearance
         grid's cell size (m). Without ``cost_grid``, a map over :data:`LAZY_AREA` gets a
         :class:`~ompl_social.planning.tiles.LazyCostGrid` of the field truncated at
-        :data:`LAZY_TAIL` (docs/scale.md); a smaller map the whole grid of the analysis's
-        field.
+        :data:`LAZY_TAIL` (docs/scale.md); a smaller map one of the analysis's field (the
+        values of its whole grid, filled where the planner goes).
         """
         sc = analysis.scenario
         _check_target(target, analysis.n_groups)
@@ -117,8 +120,8 @@ class PlanningScene:
                      for g in analysis.gaze_spaces)
         if cost_grid is None:
             w, h = sc.size
-            cost_grid = (LazyCostGrid.build(_lazy_field(analysis.field), sc.bounds)
-                         if w * h > LAZY_AREA else CostGrid.build(analysis.field, sc.bounds))
+            cost_grid = LazyCostGrid.build(
+                _lazy_field(analysis.field) if w * h > LAZY_AREA else analysis.field, sc.bounds)
         bounds = (float(sc.bounds[0]), float(sc.bounds[1]), float(sc.bounds[2]),
                   float(sc.bounds[3]))
         people = np.asarray(analysis.poses[:, :2], dtype=float)
