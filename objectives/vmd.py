@@ -145,6 +145,9 @@ class CostGrid:
     def ensure(self, x1: float, y1: float, x2: float, y2: float) -> None:
         """Make the cells of the box spanned by (x1, y1) and (x2, y2) known (all are)."""
 
+    def ensure_segment(self, x1: float, y1: float, x2: float, y2: float) -> None:
+        """Make every cell an edge's sums can read known (all are)."""
+
     def scaled_tables(self, params: SocialParams) -> tuple[list[float], list[float], list[float]]:
         """Per-cell tables of :meth:`VMDObjective.edge_cost`, cached per weights.
 
@@ -237,7 +240,7 @@ def edge_terms(grid: CostGrid, params: SocialParams, x1: float, y1: float, x2: f
         return (0.0, 0.0, 0.0)
     n = 1 + int(length / spacing)
     if grid._todo:
-        grid.ensure(x1, y1, x2, y2)
+        grid.ensure_segment(x1, y1, x2, y2)
     sux, suy, sg = _sums(grid, x1, y1, dx, dy, n)
     dis = params.delta_dis * length
     dirr = params.delta_dir * (params.w * length - params.l * (dx * sux + dy * suy) / n)
@@ -314,7 +317,7 @@ def _edge_pair(grid: CostGrid, a_: list[float], bx_: list[float], by_: list[floa
     if length == 0.0:
         return (0.0, 0.0)
     if grid._todo:
-        grid.ensure(x1, y1, x2, y2)
+        grid.ensure_segment(x1, y1, x2, y2)
     x0, y0, xm, ym = grid.bounds
     n = int(length * inv_spacing) + 1
     inv = 1.0 / grid.resolution

@@ -15,8 +15,8 @@ No OMPL callback enters Python: the tables are the numpy arrays of
 :meth:`~ompl_social.objectives.vmd.CostGrid.native_tables`, handed over once and read in
 place. The one Python entry left is a lazy grid's tile fill
 (:class:`~ompl_social.planning.tiles.LazyCostGrid`): when a sum meets an unfilled (NaN)
-cell, the C++ acquires the GIL, calls ``grid.ensure`` once for the edge's box, and sums
-again.
+cell, the C++ acquires the GIL, calls ``grid.ensure_segment`` once for the edge (the
+tiles along it), and sums again.
 
 Findings (OMPL 2.0.1 wheel): with a C++ objective every virtual of
 ``OptimizationObjective`` reaches OMPL (``isSymmetric``, ``motionCostHeuristic``,
@@ -66,7 +66,7 @@ class NativeVMDObjective(_Base):  # type: ignore[misc]
             raise ValueError(f"spacing must be > 0, got {spacing}")
         a, bx, by = grid.native_tables(params)
         x0, y0, xm, ym = grid.bounds
-        fill = grid.ensure if grid._todo else None
+        fill = grid.ensure_segment if grid._todo else None
         super().__init__(si, x0, y0, xm, ym, grid.resolution, grid.nx, grid.ny, a, bx, by,
                          float(spacing), kappa(params), fill)
         self.params = params

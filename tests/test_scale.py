@@ -239,3 +239,31 @@ def test_scale_benchmark_prints_its_table():
     rows = [line for line in run.stdout.splitlines() if line.startswith("| plaza10 |")]
     assert rows and "ms" in rows[-1]
     assert "nanobind" not in run.stdout + run.stderr
+
+
+def test_a_segment_fills_the_tiles_its_sums_read_and_fewer_than_its_box():
+    from ompl_social.objectives.vmd import _edge_pair
+
+    sc = plaza(100, seed=3)
+    an = analyse_scene(sc)
+    params = an.params
+    rng = np.random.default_rng(11)
+    x0, y0, x1, y1 = sc.bounds
+    fewer = 0
+    for _ in range(30):
+        grid = LazyCostGrid.build(an.field.with_tail(LAZY_TAIL), sc.bounds)
+        p = rng.uniform([x0 - 2, y0 - 2], [x1 + 2, y1 + 2], size=(2, 2))
+        grid.ensure_segment(*p[0], *p[1])
+        built = grid.tiles_built
+        a, bx, by = grid.scaled_tables(params)
+        stride, pa, pz = grid.padded_tables(params)
+        todo = set(grid._todo)
+        grid._todo.clear()  # sum without filling anything more
+        fwd, bwd = _edge_pair(grid, a, bx, by, stride, pa, pz, 10.0, *p[0], *p[1])
+        grid._todo.update(todo)
+        assert math.isfinite(fwd) and math.isfinite(bwd)
+        box = LazyCostGrid.build(an.field.with_tail(LAZY_TAIL), sc.bounds)
+        box.ensure(*p[0], *p[1])
+        assert built <= box.tiles_built + 4 / 121  # a cell's margin can reach a next tile
+        fewer += built < box.tiles_built
+    assert fewer > 10

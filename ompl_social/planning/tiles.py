@@ -103,6 +103,38 @@ class LazyCostGrid(CostGrid):  # type: ignore[misc]
                     self._todo.discard((tx, ty))
                     self._fill(*self._cells(tx, ty))
 
+    def ensure_segment(self, x1: float, y1: float, x2: float, y2: float) -> None:
+        """Fill the tiles an edge's midpoint sums can read: those within two cells of the
+        segment (x1, y1) -> (x2, y2) and one of its box, clamped to the grid as the sums
+        clamp them.
+
+        Cheaper than :meth:`ensure` for a long diagonal edge, whose box holds many tiles
+        the edge never crosses (OMPL asks for such edges, e.g. start to goal).
+        """
+        if not self._todo:
+            return
+        inv = 1.0 / self.resolution
+        fx1, fy1 = (x1 - self.bounds[0]) * inv, (y1 - self.bounds[1]) * inv
+        fx2, fy2 = (x2 - self.bounds[0]) * inv, (y2 - self.bounds[1]) * inv
+        span = max(abs(fx2 - fx1), abs(fy2 - fy1))
+        if not span < 4 * (self.nx + self.ny):  # absurdly long (or not finite): the box
+            self.ensure(x1, y1, x2, y2)
+            return
+        m = int(span) + 2
+        t = np.linspace(0.0, 1.0, m)
+        fx = fx1 + t * (fx2 - fx1)
+        fy = fy1 + t * (fy2 - fy1)
+        off = np.array([-2.0, 0.0, 2.0])  # cells of the box (+ 1) around the segment
+        lo_x, hi_x = max(min(fx1, fx2) - 1, 0), min(max(fx1, fx2) + 1, self.nx - 1)
+        lo_y, hi_y = max(min(fy1, fy2) - 1, 0), min(max(fy1, fy2) + 1, self.ny - 1)
+        ix = np.clip(fx[:, None] + off, lo_x, hi_x).astype(int) // TILE
+        iy = np.clip(fy[:, None] + off, lo_y, hi_y).astype(int) // TILE
+        tiles = {(int(a), int(b)) for a, b in zip(np.repeat(ix, 3, axis=1).ravel(),
+                                                   np.tile(iy, (1, 3)).ravel(), strict=True)}
+        for tile in sorted(tiles & self._todo):
+            self._todo.discard(tile)
+            self._fill(*self._cells(*tile))
+
     def _cells(self, tx: int, ty: int) -> tuple[int, int, int, int]:
         return (tx * TILE, min((tx + 1) * TILE, self.nx), ty * TILE,
                 min((ty + 1) * TILE, self.ny))
@@ -126,7 +158,7 @@ class LazyCostGrid(CostGrid):  # type: ignore[misc]
         with np.errstate(invalid="ignore", divide="ignore"):
             u = np.where(mag[..., None] > 0, v / mag[..., None], 0.0)
         g = np.log1p(mag / self.vfield.params.field_ref)
-        vals = [_bilinear(a, fx, fy, jx0, jy0) for a in (u[..., 0], u[..., 1], g)]
+        vals = list(_bilinear(np.stack([u[..., 0], u[..., 1], g]), fx, fy, jx0, jy0))
         for lst, arr in zip((self.ux, self.uy, self.g), vals, strict=True):
             _write(lst, self.nx, ix0, iy0, arr)
         for key, tables in self._tables.items():
@@ -234,17 +266,16 @@ def _write(lst: list[Any], stride: int, ix0: int, iy0: int, arr: NDArray[Any]) -
 
 def _bilinear(values: NDArray[Any], fx: NDArray[Any], fy: NDArray[Any], jx0: int,
               jy0: int) -> FloatArray:
-    """Bilinear interpolation of node ``values`` (the nodes from column jx0, row jy0 on) at
-    the fractional node coordinates ``fy`` x ``fx`` of the whole grid."""
+    """Bilinear interpolation of node ``values`` (..., ky, kx: the nodes from column jx0,
+    row jy0 on) at the fractional node coordinates ``fy`` x ``fx`` of the whole grid."""
     ix = fx.astype(int)
     iy = fy.astype(int)
     tx = (fx - ix)[None, :]
     ty = (fy - iy)[:, None]
     ix = ix - jx0
     iy = iy - jy0
-    v00 = values[np.ix_(iy, ix)]
-    v01 = values[np.ix_(iy, ix + 1)]
-    v10 = values[np.ix_(iy + 1, ix)]
-    v11 = values[np.ix_(iy + 1, ix + 1)]
+    rows0, rows1 = values[..., iy, :], values[..., iy + 1, :]
+    v00, v01 = rows0[..., ix], rows0[..., ix + 1]
+    v10, v11 = rows1[..., ix], rows1[..., ix + 1]
     out: FloatArray = (1 - ty) * ((1 - tx) * v00 + tx * v01) + ty * ((1 - tx) * v10 + tx * v11)
     return out
