@@ -27,12 +27,14 @@ from ompl_social.ros2.mcap import TOPIC_TYPES, read_messages, read_topics
 #: six groups of ``default`` fits in the episode.
 LIMITS = {"max_speed": 1.2, "max_yaw_rate": 2.5, "max_accel": 1.5, "max_yaw_accel": 6.0,
           "odom_timeout": 0.5, "people_timeout": 1.0, "planner_timeout": 2.0}
-#: Bound of the whole episode (s): the tour of all six groups took 90-95 s here (2 cores)
-#: when it ended; the first two visits come within 40 s.
-EPISODE = 110.0
-#: Bound (s) for the first two visits.
-TWO_VISITS = 60.0
+#: Bound (s) from the node's first status to the last of the six visits of ``default``
+#: (the node's start-up, 3 to 15 s on 2 loaded cores, comes before it). See docs/ros2.md
+#: for the tours measured: TOUR_MEASURED.
+TOUR = 95.0
+#: Bound (s) for the first two visits, from the node's first status.
+TWO_VISITS = 50.0
 STATIC_GROUPS = {"p1+p2", "p3+p4+p5", "p6+p7", "p8"}
+ALL_GROUPS = STATIC_GROUPS | {"m1", "m2"}
 
 
 @dataclass
@@ -54,7 +56,22 @@ class Episode:
     stderr: str = ""
     mcap: str = ""
     duration: float = 0.0
+    started: float = 0.0
     two_visits_at: float | None = None
+
+    def timeline(self) -> str:
+        """The node's states and visits as they changed, and its failures (for a failing
+        assertion's message)."""
+        out, prev = [], None
+        for t, s in self.world.statuses:
+            key = (s["state"], s["reason"], s["target"], len(s["visited"]))
+            if key != prev:
+                out.append(f"{t:.1f} {s['state']} {s['reason'] or ''} -> {s['target']} "
+                           f"visited {s['visited']}")
+                prev = key
+        st = self.status or {}
+        out.append(f"failures {st.get('failures')} given up {st.get('given_up')}")
+        return "\n".join(out)
 
 
 def _moving(world: World, within: float = 0.3) -> bool:
@@ -89,14 +106,19 @@ def episode(tmp_path_factory):
     ep = Episode(world, mcap=mcap)
     try:
         assert wait_for(lambda: world.statuses, 60.0), "no status from the node"
+        ep.started = world.statuses[0][0]
         assert wait_for(lambda: len(_visited(world)) >= 1, 60.0), "no group visited"
         ep.cuts.append(_cut(world, "odom"))
         ep.cuts.append(_cut(world, "people"))
-        if wait_for(lambda: len(_visited(world)) >= 2, max(0.0, TWO_VISITS - world.now)):
-            ep.two_visits_at = world.now
-        wait_for(lambda: len(_visited(world)) >= 6 or proc.poll() is not None,
-                 max(1.0, EPISODE - world.now))
+        left = ep.started + TWO_VISITS - world.now
+        if wait_for(lambda: len(_visited(world)) >= 2, max(0.0, left)):
+            ep.two_visits_at = world.now - ep.started
+        wait_for(lambda: len(_visited(world)) >= len(ALL_GROUPS) or proc.poll() is not None,
+                 max(1.0, ep.started + TOUR - world.now))
         ep.duration = world.now
+        # shown with pytest -s: how long the tour took (docs/ros2.md quotes these)
+        print(f"\nros2 episode: first status {ep.started:.1f} s, {len(_visited(world))} "
+              f"visits, the last {ep.duration - ep.started:.1f} s after it")
         time.sleep(0.5)
     finally:
         proc.send_signal(signal.SIGINT)
@@ -196,19 +218,25 @@ def test_plans_are_valid_paths(episode):
         assert np.hypot(*(pts - pts[0]).T).max() <= sc.params.r_rob + 0.6
 
 
-def test_robot_reaches_the_oops(episode):
+def test_robot_reaches_every_oop(episode):
     w = episode.world
     st = episode.status
     assert st is not None
-    assert episode.two_visits_at is not None and episode.two_visits_at <= TWO_VISITS
-    # most of the tour of the six groups of ``default`` within the episode (all six in
-    # most runs; which groups, and in which order, depends on the timing of the plans)
-    assert len(st["visited"]) >= 4, (episode.duration, st["visited"])
-    assert set(st["visited"]) <= {"p1+p2", "p3+p4+p5", "p6+p7", "p8", "m1", "m2"}
-    # each visit is real: the simulated robot was at the OOP (reach tolerance 0.25 m)
+    assert episode.two_visits_at is not None and episode.two_visits_at <= TWO_VISITS, \
+        episode.timeline()
+    # the whole tour: every group of ``default`` (four standing, two that walked and then
+    # stood) visited within TOUR s of the node's first status, none given up
+    assert sorted(st["visited"]) == sorted(ALL_GROUPS), episode.timeline()
+    assert st["given_up"] == [], episode.timeline()
+    assert episode.duration - episode.started <= TOUR
+    # each visit is real: the simulated robot was at the OOP (reach tolerance 0.25 m),
+    # and A_r (eq 25) at least the threshold 0.9 there
     assert len(st["oops_visited"]) == len(st["visited"])
     for oop in st["oops_visited"]:
         assert nearest_approach(w.trajectory, tuple(oop)) <= 0.3
+    counted = [a for a in st["arrivals"] if a["visited"]]
+    assert sorted(a["group"] for a in counted) == sorted(ALL_GROUPS)
+    assert all(a["arrive_rate"] >= 0.9 for a in counted)
     goals = {(round(g.pose.position.x, 2), round(g.pose.position.y, 2)) for _, g in w.goals}
     assert len(goals) >= len(st["visited"])
 
@@ -237,7 +265,7 @@ def test_the_run_is_recorded_as_mcap(episode):
         assert topics[topic][1] > 0, topic
     w = episode.world
     # cmd_vel at the control rate (10 Hz), odometry at the world's 20 Hz while it was sent
-    assert topics["/cmd_vel"][1] >= 0.8 * 10 * episode.duration * 0.9
+    assert topics["/cmd_vel"][1] >= 0.8 * 10 * (episode.duration - episode.started)
     assert topics["/odom"][1] >= 0.5 * len(w.trajectory)
     last = None
     for _topic, _t, msg in read_messages(episode.mcap, ["/social_status"]):
