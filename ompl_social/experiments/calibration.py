@@ -31,9 +31,9 @@ from ompl_social.model.group_tracking import GroupTracker
 from ompl_social.model.grouping import (
     METHODS,
     PAIR_METHODS,
-    _components,
+    candidate_pairs,
     cluster_groups,
-    pair_confidence,
+    components_of,
 )
 from ompl_social.model.params import SocialParams
 
@@ -276,14 +276,17 @@ def _fit_threshold(train: list[Frame], params: SocialParams, method: str, object
     """Fit ``a_thres`` alone: a grid of 19 values, then a bounded scalar search around the
     best. Pair confidences do not depend on the threshold, so they are computed once."""
     truth = [f.groups for f in train]
-    etas = [pair_confidence(f.poses, params, velocities=f.velocities, method=method)
-            for f in train]
+    lo, hi = FIT_BOUNDS["a_thres"]
+    # the pairs that can reach the lowest threshold searched, scored once (sparse)
+    edges = [candidate_pairs(f.poses, params, velocities=f.velocities, method=method,
+                             threshold=lo) for f in train]
+    sizes = [len(f.poses) for f in train]
 
     def loss_thr(thr: float) -> float:
-        s = score_frames(truth, [_components(e >= thr) for e in etas], t)
+        s = score_frames(truth, [components_of(pr[sc >= thr], n)
+                                 for (pr, sc), n in zip(edges, sizes, strict=True)], t)
         return -_objective_value(s, objective)
 
-    lo, hi = FIT_BOUNDS["a_thres"]
     grid = np.linspace(lo, hi, 19)
     losses = [loss_thr(g) for g in grid]
     k = int(np.argmin(losses))

@@ -42,6 +42,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
+from ompl_social.model.neighbours import pairs_within
+
 __all__ = ["FFormationParams", "ospace_votes", "detect_fformations", "fformation_energy"]
 
 
@@ -186,14 +188,16 @@ class _Merger:
 
     def candidate_pairs(self) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
         """Pairs within ``reach`` whose merge as two lone people lowers E, with their merged
-        cost (vectorised)."""
-        found = self.tree.query_pairs(self.prm.reach, output_type="ndarray")
-        pairs: NDArray[np.int64] = np.asarray(found, dtype=np.int64).reshape(-1, 2)
-        centre = 0.5 * (self.votes[pairs[:, 0]] + self.votes[pairs[:, 1]])
-        cost = (member_costs(self.p[pairs[:, 0]], centre, self.prm)
-                + member_costs(self.p[pairs[:, 1]], centre, self.prm))
-        keep = cost < self.prm.group_cost
-        return pairs[keep], cost[keep]
+        cost (vectorised, over chunks of bounded size: no n x n array)."""
+        kept_pairs, kept_costs = [np.zeros((0, 2), dtype=np.int64)], [np.zeros(0)]
+        for pairs in pairs_within(self.p[:, :2], self.prm.reach, what="standing people"):
+            centre = 0.5 * (self.votes[pairs[:, 0]] + self.votes[pairs[:, 1]])
+            cost = (member_costs(self.p[pairs[:, 0]], centre, self.prm)
+                    + member_costs(self.p[pairs[:, 1]], centre, self.prm))
+            keep = cost < self.prm.group_cost
+            kept_pairs.append(pairs[keep])
+            kept_costs.append(cost[keep])
+        return np.concatenate(kept_pairs), np.concatenate(kept_costs)
 
     def cost_at(self, members: list[int], cx: float, cy: float) -> float:
         total = 0.0

@@ -26,11 +26,9 @@ from enum import Enum
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
 
 from ompl_social.model.fformation import FFormationParams, detect_fformations
+from ompl_social.model.neighbours import Components, pairs_within
 from ompl_social.model.params import SocialParams
 
 __all__ = [
@@ -38,13 +36,30 @@ __all__ = [
     "spatial_confidence",
     "motion_coherence",
     "pair_confidence",
+    "candidate_pairs",
+    "components_of",
     "cluster_groups",
+    "DENSE_MAX",
     "METHODS",
     "PAIR_METHODS",
     "ClusterKind",
     "cluster_kinds",
     "canonical_labels",
 ]
+
+
+#: Most people the dense n x n pair matrices (:func:`social_relevance`,
+#: :func:`spatial_confidence`, :func:`motion_coherence`, :func:`pair_confidence`) accept:
+#: their (n, n, 2) offsets take 16 n^2 bytes, 400 MB at 5 000 people (149 GiB at 10^5).
+#: :func:`cluster_groups` and :func:`candidate_pairs` never build them.
+DENSE_MAX = 5000
+
+
+def _dense_ok(n: int, what: str) -> None:
+    if n > DENSE_MAX:
+        raise ValueError(f"{what} builds n x n matrices ({16 * n * n / 2**30:.3g} GiB for "
+                         f"{n} people); it accepts at most {DENSE_MAX} people: use "
+                         "cluster_groups or candidate_pairs, which list nearby pairs only")
 
 
 def _as_poses(poses: ArrayLike) -> NDArray[np.float64]:
@@ -92,6 +107,7 @@ def social_relevance(poses: ArrayLike, params: SocialParams | None = None) -> ND
     """
     params = params or SocialParams()
     p = _as_poses(poses)
+    _dense_ok(len(p), "social_relevance")
     delta = p[None, :, :2] - p[:, None, :2]  # delta[i, j] = p_j - p_i
     dist2 = np.einsum("ijk,ijk->ij", delta, delta)
     heading = np.stack([np.cos(p[:, 2]), np.sin(p[:, 2])], axis=1)
@@ -175,6 +191,7 @@ def motion_coherence(
     params = params or SocialParams()
     p = _as_poses(poses)
     v = _as_velocities(velocities, len(p))
+    _dense_ok(len(p), "motion_coherence")
     dp = p[None, :, :2] - p[:, None, :2]
     dv = v[None, :, :] - v[:, None, :]
     r2 = (np.einsum("ijk,ijk->ij", dp, dp) / (2 * params.motion_distance**2)
@@ -239,20 +256,54 @@ def pair_confidence(
     return np.where(_moving(v, params), combined, eta)
 
 
+def candidate_pairs(
+    poses: ArrayLike,
+    params: SocialParams | None = None,
+    *,
+    velocities: ArrayLike | None = None,
+    method: str | None = None,
+    threshold: float | None = None,
+) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """The pairs whose :func:`pair_confidence` can reach ``threshold``, with their scores.
+
+    Sparse counterpart of :func:`pair_confidence`: only the pairs a k-d tree finds within
+    the distance beyond which no score reaches the threshold (default ``params.a_thres``),
+    so thresholding the scores at any value >= ``threshold`` gives exactly the edges of
+    the dense matrix. Memory O(n + pairs); more than
+    :data:`~ompl_social.model.neighbours.MAX_PAIRS` pairs raise ValueError.
+
+    Returns
+    -------
+    pairs : ndarray of shape (k, 2)
+        Row indices, i < j.
+    scores : ndarray of shape (k,)
+    """
+    params = params or SocialParams()
+    method = _resolve_method(method, velocities, PAIR_METHODS)
+    thr = params.a_thres if threshold is None else float(threshold)
+    p = _as_poses(poses)
+    v = None if velocities is None else _as_velocities(velocities, len(p))
+    radius = np.inf if thr <= 0 else _pair_radius(params, thr, method)
+    out_p, out_s = [np.zeros((0, 2), dtype=np.int64)], [np.zeros(0)]
+    for pairs in pairs_within(p[:, :2], radius):
+        out_p.append(pairs)
+        out_s.append(_pair_scores(p, v, params, method, pairs))
+    return np.concatenate(out_p), np.concatenate(out_s)
+
+
+def components_of(pairs: NDArray[np.int64], n: int) -> NDArray[np.int64]:
+    """Connected components (canonical labels) of n people joined by ``pairs``."""
+    comps = Components(n)
+    comps.add(pairs)
+    return comps.labels()
+
+
 def canonical_labels(labels: ArrayLike) -> NDArray[np.int64]:
     """Relabel so groups are numbered 0, 1, ... in order of their first member."""
     lab = np.asarray(labels)
     _, first, inverse = np.unique(lab, return_index=True, return_inverse=True)
     order = np.argsort(np.argsort(first))
     return order[inverse].astype(np.int64)
-
-
-def _components(adjacency: NDArray[np.bool_]) -> NDArray[np.int64]:
-    n = adjacency.shape[0]
-    if n == 0:
-        return np.zeros(0, dtype=np.int64)
-    _, labels = connected_components(csr_matrix(adjacency), directed=False)
-    return canonical_labels(labels)
 
 
 def _pair_radius(params: SocialParams, thr: float, method: str) -> float:
@@ -310,17 +361,18 @@ def _pair_scores(p: NDArray[np.float64], v: NDArray[np.float64] | None,
 def _threshold_components(p: NDArray[np.float64], v: NDArray[np.float64] | None,
                           params: SocialParams, method: str, thr: float) -> NDArray[np.int64]:
     """Connected components of the pairs with confidence >= thr, found through a k-d tree
-    of the people within :func:`_pair_radius` (O(n k) instead of the n x n matrix)."""
+    of the people within :func:`_pair_radius` (O(n k) instead of the n x n matrix), listed
+    and scored in bounded chunks (:func:`~ompl_social.model.neighbours.pairs_within`)."""
     n = len(p)
     if n == 0:
         return np.zeros(0, dtype=np.int64)
-    pairs = cKDTree(p[:, :2]).query_pairs(_pair_radius(params, thr, method),
-                                          output_type="ndarray").astype(np.int64)
-    keep = pairs[_pair_scores(p, v, params, method, pairs) >= thr] if len(pairs) else pairs
-    adj = csr_matrix((np.ones(len(keep), dtype=bool), (keep[:, 0], keep[:, 1])),
-                     shape=(n, n)) if len(keep) else csr_matrix((n, n), dtype=bool)
-    _, labels = connected_components(adj, directed=False)
-    return canonical_labels(labels)
+    if thr <= 0.0:  # every score is >= 0: one group, no pair needs listing
+        return np.zeros(n, dtype=np.int64)
+    comps = Components(n)
+    for pairs in pairs_within(p[:, :2], _pair_radius(params, thr, method)):
+        if len(pairs):
+            comps.add(pairs[_pair_scores(p, v, params, method, pairs) >= thr])
+    return comps.labels()
 
 
 def _auto_labels(p: NDArray[np.float64], v: NDArray[np.float64] | None,

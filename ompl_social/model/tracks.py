@@ -32,9 +32,9 @@ from collections.abc import Hashable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial import cKDTree
 
 from ompl_social.model.grouping import _pair_radius, _pair_scores
+from ompl_social.model.neighbours import pairs_within
 from ompl_social.model.params import SocialParams
 
 __all__ = ["TrackWindow"]
@@ -109,16 +109,16 @@ class TrackWindow:
         # candidates: walkers now closer than twice the distance at which a one-frame
         # score can still reach a_thres (a pair drifting apart keeps its window mean)
         radius = 2.0 * _pair_radius(params, params.a_thres, "motion")
-        local = cKDTree(poses[walking, :2]).query_pairs(radius, output_type="ndarray")
-        if len(local) == 0:
-            return np.zeros((0, 2), dtype=np.int64)
-        pairs = walking[np.asarray(local, dtype=np.int64)]
-        eta = _pair_scores(poses, None, params, "paper", pairs)
-        d2, dv2 = self._window_means(idx[pairs[:, 0]], idx[pairs[:, 1]])
-        m = np.exp(-d2 / (2 * params.motion_distance**2)
-                   - dv2 / (2 * params.motion_speed**2))
-        score = 1.0 - (1.0 - params.motion_heading_weight * eta) * (1.0 - m)
-        keep: NDArray[np.int64] = np.sort(pairs[score >= params.a_thres], axis=1)
+        kept = [np.zeros((0, 2), dtype=np.int64)]
+        for local in pairs_within(poses[walking, :2], radius, what="walkers"):
+            pairs = walking[local]
+            eta = _pair_scores(poses, None, params, "paper", pairs)
+            d2, dv2 = self._window_means(idx[pairs[:, 0]], idx[pairs[:, 1]])
+            m = np.exp(-d2 / (2 * params.motion_distance**2)
+                       - dv2 / (2 * params.motion_speed**2))
+            score = 1.0 - (1.0 - params.motion_heading_weight * eta) * (1.0 - m)
+            kept.append(np.sort(pairs[score >= params.a_thres], axis=1))
+        keep: NDArray[np.int64] = np.concatenate(kept)
         return keep
 
     def _window_means(self, a: NDArray[np.int64], b: NDArray[np.int64]
