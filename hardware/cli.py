@@ -9,6 +9,7 @@ raise :class:`~ompl_social.hardware.errors.BridgeError` (an ``OmplSocialError``)
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib.util
 import logging
 import math
@@ -358,13 +359,40 @@ def _recording(show: Any, mcap_path: str | None, planner: Any) -> tuple[Any, Any
 
 def _run_recorded(bridge: Any, duration: float | None, recorder: Any,
                   mcap_path: str | None) -> Any:
-    """``bridge.run``, closing the MCAP recording (if any) whatever happens."""
+    """``bridge.run``, closing the MCAP recording (if any) whatever happens; a failed
+    write (a full disk, ``/dev/full``) is an error unless the run already failed."""
     try:
-        return bridge.run(duration=duration)
-    finally:
+        final = bridge.run(duration=duration)
+    except BaseException:
         if recorder is not None:
-            recorder.close(bridge.status)
-            print(f"wrote {mcap_path}", file=sys.stderr)
+            with contextlib.suppress(OSError):  # the run's own error is the one to report
+                recorder.close(bridge.status)
+        raise
+    if recorder is not None:
+        _close_output(lambda: recorder.close(bridge.status), "--mcap", mcap_path)
+        print(f"wrote {mcap_path}", file=sys.stderr)
+    return final
+
+
+def _close_output(close: Any, option: str, path: Any) -> None:
+    """Call ``close`` (it flushes an output file); an OSError becomes one BridgeError."""
+    try:
+        close()
+    except OSError as exc:
+        raise BridgeError(f"{option} {path}: cannot write ({exc.strerror or exc})") from None
+
+
+def _close_all(closers: list[Any], link: Any, tlog: Path | None, failed: bool) -> None:
+    """Close every resource, the last opened first. The link flushes the tlog: its failed
+    write is reported (once every other resource is closed) unless the run already failed."""
+    error: BridgeError | None = None
+    for c in reversed(closers):
+        try:
+            _close_output(c.close, "--tlog", tlog) if c is link else c.close()
+        except BridgeError as exc:
+            error = error or exc
+    if error is not None and not failed:
+        raise error
 
 
 def run_bridge(args: argparse.Namespace) -> int:
@@ -381,6 +409,8 @@ def run_bridge(args: argparse.Namespace) -> int:
     tracker, safety, config, frame = _configs(args)
     estop = EStop()
     closers: list[Any] = []
+    link: Any = None
+    ok = False
     stop_now = threading.Event()
     bridge_box: list[Bridge] = []
 
@@ -410,11 +440,9 @@ def run_bridge(args: argparse.Namespace) -> int:
         source = _open_source(args, frame)
         closers.append(source)
         source.start()
-        link = None
         if tlog is not None:
             link = MavlinkLink(args.connect, tlog=tlog)
             closers.append(link)
-            print(f"tlog: {tlog}", file=sys.stderr)
         if args.estop_port is not None:
             closers.append(UdpEStopListener(estop, args.estop_host, args.estop_port))
         if sys.stdin is not None and sys.stdin.isatty():
@@ -433,12 +461,16 @@ def run_bridge(args: argparse.Namespace) -> int:
         if tty and not args.quiet:
             print(file=sys.stderr)
         _report(final)
+        ok = True
         return _exit_status(final, estop.tripped)
     finally:
-        for c in reversed(closers):
-            c.close()
-        for signum, handler in old:
-            signal.signal(signum, handler)
+        try:
+            _close_all(closers, link, tlog, failed=not ok)
+            if ok and tlog is not None:
+                print(f"bridge: tlog {tlog}", file=sys.stderr)
+        finally:
+            for signum, handler in old:
+                signal.signal(signum, handler)
 
 
 def run_sim_vehicle(args: argparse.Namespace) -> int:

@@ -100,6 +100,11 @@ class Outputs:
         if not os.access(anchor, os.W_OK | os.X_OK):
             raise OutputError(f"{option} {name}: cannot write in {anchor}: the folder is not "
                               "writable")
+        if _special(target):  # written in place (/dev/null, /dev/full): no file is created
+            return
+        why = _probe(anchor)
+        if why:
+            raise OutputError(f"{option} {name}: cannot write in {anchor}: {why}")
 
     @staticmethod
     def _check_format(option: str, target: Path, kind: str) -> None:
@@ -142,22 +147,35 @@ def replacing(path: str | os.PathLike[str], suffix: str = ".part") -> Iterator[P
     by extension needs it). An OSError becomes one line naming the file.
     """
     target = Path(path)
+    special = _special(target)  # a device or a pipe: written in place, never replaced
+    folder = Path(tempfile.gettempdir()) if special else target.parent
     try:
-        target.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=suffix,
-                                   dir=target.parent)
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=suffix, dir=folder)
         os.close(fd)
     except OSError as exc:
         raise OutputError(f"cannot write {target}: {exc.strerror}") from None
     try:
         yield Path(tmp)
-        os.chmod(tmp, _mode_for(target))  # mkstemp makes 0600 files; give the usual mode
-        os.replace(tmp, target)
+        if special:
+            _copy_into(Path(tmp), target)
+        else:
+            os.chmod(tmp, _mode_for(target))  # mkstemp makes 0600 files; the usual mode
+            os.replace(tmp, target)
     except OSError as exc:
         raise OutputError(f"cannot write {target}: {exc.strerror}") from None
     finally:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
+
+
+def _copy_into(src: Path, target: Path) -> None:
+    """Write ``src``'s bytes into the existing special file ``target`` (``/dev/null``,
+    ``/dev/full``: ENOSPC, a FIFO): the node itself is never replaced."""
+    with open(src, "rb") as fin, open(target, "wb") as fout:
+        while chunk := fin.read(1 << 20):
+            fout.write(chunk)
+        fout.flush()
 
 
 def write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
@@ -173,6 +191,19 @@ def write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
         return
     with replacing(target) as tmp:
         tmp.write_bytes(data)
+
+
+def _probe(folder: Path) -> str | None:
+    """Why a file cannot be created in the existing ``folder`` (None: it can). Creating
+    one is the only true test: ``os.access`` says yes to root on a read-only file system
+    or in ``/proc``."""
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".probe.", dir=folder)
+    except OSError as exc:
+        return exc.strerror or str(exc)
+    os.close(fd)
+    os.unlink(tmp)
+    return None
 
 
 def write_text(path: str, text: str) -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import stat
 import subprocess
 import sys
 from pathlib import Path
@@ -146,3 +147,27 @@ def test_crowd_checks_every_output_before_running(tmp_path, bad, needle):
     p = _cli("crowd", str(rec), "--episodes", "1", *[b.format(d=tmp_path) for b in bad])
     _one_line_exit_2(p, needle)
     assert _tree(tmp_path) == before
+
+
+@pytest.mark.parametrize("device", ["/dev/null", "/dev/full"])
+def test_a_device_is_written_in_place_never_replaced(device):
+    from ompl_social.outputs import replacing
+
+    before = os.stat(device)
+    try:
+        with replacing(device, suffix=".part.mcap") as tmp:
+            tmp.write_bytes(b"x" * 100)
+    except OutputError as exc:
+        assert device == "/dev/full" and "No space left" in str(exc)
+    else:
+        assert device == "/dev/null"
+    after = os.stat(device)  # still the same character device, not a regular file
+    assert stat.S_ISCHR(after.st_mode) and after.st_rdev == before.st_rdev
+
+
+def test_a_folder_that_cannot_hold_a_file_is_refused_before_anything_is_written(tmp_path):
+    # root may "access" /proc, but no file can be created there: every output is probed
+    p = _cli("cruise", "sta6_dyn0", "--iterations", "50", "--max-cycles", "1", "--json",
+             str(tmp_path / "k.json"), "--out", "/proc/x.png")
+    _one_line_exit_2(p, "--out /proc/x.png: cannot write in /proc")
+    assert list(tmp_path.iterdir()) == []

@@ -396,3 +396,15 @@ def test_numeric_options_name_the_option_and_the_range(option, value, needle):
                  option, value)
     assert res.returncode == 2 and res.stderr.count("\n") == 1, res.stderr
     assert needle in res.stderr
+
+
+def test_a_recording_that_cannot_be_written_is_one_error(tmp_path):
+    f = tmp_path / "poses.csv"
+    f.write_text("t,name,x,y,yaw\n" + "".join(f"{0.05 * i:.2f},robot,1.0,1.0,0.0\n"
+                                            for i in range(20)))
+    res = hw_run("bridge", "--dry-run", "--mocap", f"replay:{f}", "--scenario", "default",
+                 "--planner", PLUGIN, "--duration", "0.5", "--quiet", "--mcap", "/dev/full")
+    assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
+    assert res.stderr.strip().splitlines()[-1] == (
+        "ompl-social: error: --mcap /dev/full: cannot write (No space left on device)")
+    assert os.path.exists("/dev/full") and not os.path.isfile("/dev/full")  # not replaced
