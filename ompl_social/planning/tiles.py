@@ -129,9 +129,8 @@ class LazyCostGrid(CostGrid):  # type: ignore[misc]
         lo_y, hi_y = max(min(fy1, fy2) - 1, 0), min(max(fy1, fy2) + 1, self.ny - 1)
         ix = np.clip(fx[:, None] + off, lo_x, hi_x).astype(int) // TILE
         iy = np.clip(fy[:, None] + off, lo_y, hi_y).astype(int) // TILE
-        tiles = {(int(a), int(b)) for a, b in zip(np.repeat(ix, 3, axis=1).ravel(),
-                                                   np.tile(iy, (1, 3)).ravel(), strict=True)}
-        for tile in sorted(tiles & self._todo):
+        ids = np.unique(np.repeat(ix, 3, axis=1) * 1_000_003 + np.tile(iy, (1, 3)))
+        for tile in sorted({divmod(int(k), 1_000_003) for k in ids} & self._todo):
             self._todo.discard(tile)
             self._fill(*self._cells(*tile))
 
