@@ -67,7 +67,8 @@ def test_energy_is_lower_for_the_detected_labels():
         assert e <= fformation_energy(f.poses, np.arange(len(lab))) + 1e-9
         assert e == pytest.approx(len(np.unique(lab)) * FP.group_cost + sum(
             float(np.sum(member_costs(f.poses[lab == g], ospace_votes(
-                f.poses[lab == g], FP.stride).mean(axis=0), FP))) for g in np.unique(lab)))
+                f.poses[lab == g], FP.stride).mean(axis=0), FP, int(np.sum(lab == g)))))
+            for g in np.unique(lab)))
 
 
 def test_rotation_and_translation_leave_labels_on_real_frames():
@@ -130,3 +131,35 @@ def test_default_keeps_the_groups_of_every_builtin_scenario(name, t):
     p, v = sc.poses(t), sc.velocities(t)
     before = cluster_groups(p, sc.params, velocities=v, method="motion")  # previous default
     assert np.array_equal(cluster_groups(p, sc.params, velocities=v), before)
+
+
+# ---------------------------------------------------------------------------------------
+# o-space radius growing with the group, and the iterated-assignment solver
+# ---------------------------------------------------------------------------------------
+
+
+def test_ospace_radius_is_the_stride_up_to_four_then_grows_with_the_circle():
+    assert [FP.ospace_radius(k) for k in (1, 2, 3, 4)] == [0.6] * 4
+    # k people 0.84 m apart round a circle stand 0.84 / (2 sin(pi / k)) from its centre
+    assert FP.ospace_radius(5) == pytest.approx(0.84 / (2 * math.sin(math.pi / 5)))
+    assert FP.ospace_radius(6) == pytest.approx(0.84)
+    assert FP.ospace_radius(8) == pytest.approx(1.0976, abs=1e-4)
+    assert FFormationParams(spacing=0).ospace_radius(8) == 0.6
+
+
+def test_a_circle_of_eight_is_one_group_only_with_the_growing_radius():
+    ring = _circle(8, 1.1)  # neighbours 0.84 m apart
+    assert detect_fformations(ring).tolist() == [0] * 8
+    assert len(set(detect_fformations(ring, FFormationParams(spacing=0)).tolist())) == 2
+
+
+def test_refine_never_raises_the_energy_and_unknown_solvers_are_refused():
+    frames, _, _ = read_frames(DATA / "cocktail_party.csv")
+    rng = np.random.default_rng(0)
+    for f in frames[::20]:
+        p = f.poses.copy()
+        p[:, 2] += rng.normal(0, math.radians(30), len(p))  # give the moves something to do
+        greedy = fformation_energy(p, detect_fformations(p))
+        assert fformation_energy(p, detect_fformations(p, solver="refine")) <= greedy + 1e-9
+    with pytest.raises(ValueError, match="unknown F-formation solver 'ilp'; accepted: greedy"):
+        detect_fformations(frames[0].poses, solver="ilp")

@@ -3,22 +3,24 @@
 Each standing person votes for the centre of the o-space they attend to, a ``stride`` D
 ahead along their heading. People are then assigned to o-space centres by minimising
 
-    E = sum over groups g of [ join_distance^2 / 2 + sum_{i in g} |v_i - c_g|^2 ]
+    E = sum over groups g of [ G + sum_{i in g} ((r_i - R_|g|) / s_r)^2 + (phi_i / s_phi)^2 ]
 
-(m^2), where v_i is i's vote and c_g the mean vote of g: the second term is the squared
-distance of every member's vote from its group's centre (the Gaussian assignment cost of
-GCFF with the variance folded into the constant), the first a constant cost per group (the
-minimum-description-length prior of GCFF), so a group is only worth keeping when it
-explains its members' votes well enough. Two lone people join when their votes lie less
-than ``join_distance`` apart. Every group must also satisfy a visibility rule: nobody
-stands within ``body_radius`` of the segment from a member to the group's centre (no one
-blocks a member's access to the o-space, Kendon's "equal, direct and exclusive access").
+where c_g is the mean vote of g, r_i = |c_g - p_i|, phi_i the angle between i's heading
+and the direction of c_g, and R_k (:meth:`FFormationParams.ospace_radius`) the distance
+at which members of a group of k stand from its centre: the stride, or more for five or
+more people round a circle. The sum is each member's deviation from the o-space in
+units of its uncertainties (GCFF's Gaussian assignment cost, in polar coordinates, since
+head orientation is the dominant noise), G a cost per group (GCFF's minimum-description-
+length prior): a lone person costs G, so a person joins a group when their deviation is
+below G. Every group must also satisfy a visibility rule: nobody stands within
+``body_radius`` of the segment from a member to the group's centre (no one blocks a
+member's access to the o-space, Kendon's "equal, direct and exclusive access").
 
-The minimiser is our own: agglomerative merging in order of the smallest increase of the
-sum of squares (Ward's criterion, which is exactly the change of E when two groups merge,
-minus the per-group cost saved), skipping merges that break visibility, then single-person
-moves that lower E. Candidate merges come from a k-d tree over the votes
-(``scipy.spatial.cKDTree``), so a frame costs O(n k) for k neighbours instead of O(n^2).
+The minimiser is our own: agglomerative merging, best first (the merge that lowers E
+most), skipping merges that break visibility, until no merge lowers E; with
+``solver="refine"`` single-person moves to another group or to being alone follow
+(iterated assignment). Candidate pairs come from a k-d tree (``scipy.spatial.cKDTree``)
+in bounded chunks, so a frame costs O(n k) for k neighbours instead of O(n^2).
 
 References
 ----------
@@ -27,7 +29,7 @@ University Press, 1990 (F-formation, o-space). Setti, Russell, Bassetti & Crista
 "F-formation detection: individuating free-standing conversational groups in images",
 PLoS ONE 10(5), 2015 (GCFF: votes at a stride along the heading, assignment cost with an
 MDL prior per group, a visibility term). Hall, "The Hidden Dimension", 1966 (personal
-distance, far phase 0.76-1.22 m). Pheasant & Haslegrave, "Bodyspace", 3rd ed., 2006
+distance 0.46-1.22 m, far phase 0.76-1.22 m). Pheasant & Haslegrave, "Bodyspace", 3rd ed., 2006
 (shoulder breadth of adults, 0.40-0.50 m). Ward, "Hierarchical grouping to optimize an
 objective function", JASA 58, 1963.
 """
@@ -44,7 +46,8 @@ from scipy.spatial import cKDTree
 
 from ompl_social.model.neighbours import pairs_within
 
-__all__ = ["FFormationParams", "ospace_votes", "detect_fformations", "fformation_energy"]
+__all__ = ["FFormationParams", "ospace_votes", "detect_fformations", "fformation_energy",
+           "SOLVERS"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -54,6 +57,12 @@ class FFormationParams:
     ``stride`` D (m): distance from a person to the o-space centre they vote for. Two
     people in conversation stand about 1.0-1.2 m apart (Hall's personal distance, far
     phase 0.76-1.22 m), so the centre lies about 0.6 m in front of each.
+
+    ``spacing`` (m): distance between neighbours round a larger circle, 0.84 m, the middle
+    of Hall's personal distance (0.46-1.22 m). k people evenly round a circle stand
+    ``spacing / (2 sin(pi / k))`` from its centre, so a member's expected distance from the
+    centre is :meth:`ospace_radius` (k): the stride for k <= 4, 0.71 m for five, 0.84 m for
+    six, 1.10 m for eight (0: always the stride, the earlier model).
 
     ``radius_sd`` (m): spread of a member's distance to the o-space centre around D. The
     o-space of a pair at Hall's personal distance has a radius of 0.38-0.61 m and that of
@@ -77,19 +86,29 @@ class FFormationParams:
     """
 
     stride: float = 0.6
+    spacing: float = 0.84
     radius_sd: float = 0.4
     angle_sd: float = math.pi / 4
     group_cost: float = 5.99
     body_radius: float = 0.2
 
     def __post_init__(self) -> None:
-        for name in ("stride", "radius_sd", "angle_sd", "group_cost", "body_radius"):
+        for name in ("stride", "spacing", "radius_sd", "angle_sd", "group_cost",
+                     "body_radius"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ValueError(f"FFormationParams.{name} must be a finite number, got {v!r}")
-            if v < 0 or (name != "body_radius" and v == 0):
+            if v < 0 or (name not in ("body_radius", "spacing") and v == 0):
                 raise ValueError(f"FFormationParams.{name} must be > 0, got {v!r}")
             object.__setattr__(self, name, float(v))
+
+    def ospace_radius(self, k: int) -> float:
+        """Expected distance (m) of the members of a group of k from its o-space centre:
+        ``max(stride, spacing / (2 sin(pi / k)))``, k people evenly round a circle with
+        neighbours ``spacing`` apart (``spacing`` 0: always the stride)."""
+        if k < 2 or self.spacing <= 0:
+            return self.stride
+        return max(self.stride, self.spacing / (2.0 * math.sin(math.pi / k)))
 
     @property
     def reach(self) -> float:
@@ -111,7 +130,7 @@ def ospace_votes(poses: ArrayLike, stride: float) -> NDArray[np.float64]:
 
 
 def member_costs(poses: NDArray[np.float64], centre: NDArray[np.float64],
-                 prm: FFormationParams) -> NDArray[np.float64]:
+                 prm: FFormationParams, size: int = 2) -> NDArray[np.float64]:
     """Each person's deviation from an o-space centre, in units of the variances.
 
     ``((r - D) / radius_sd)^2 + (phi / angle_sd)^2`` with r the distance to the centre and
@@ -121,7 +140,8 @@ def member_costs(poses: NDArray[np.float64], centre: NDArray[np.float64],
     r = np.hypot(d[..., 0], d[..., 1])
     phi = np.arctan2(d[..., 1], d[..., 0]) - poses[..., 2]
     phi = (phi + np.pi) % (2 * np.pi) - np.pi
-    out: NDArray[np.float64] = ((r - prm.stride) / prm.radius_sd) ** 2 + (phi / prm.angle_sd) ** 2
+    out: NDArray[np.float64] = (((r - prm.ospace_radius(size)) / prm.radius_sd) ** 2
+                                + (phi / prm.angle_sd) ** 2)
     return out
 
 
@@ -201,7 +221,7 @@ class _Merger:
 
     def cost_at(self, members: list[int], cx: float, cy: float) -> float:
         total = 0.0
-        d0, two_pi = self.prm.stride, 2.0 * math.pi
+        d0, two_pi = self.prm.ospace_radius(len(members)), 2.0 * math.pi
         for i in members:
             dx, dy = cx - self.xy[i][0], cy - self.xy[i][1]
             phi = (math.atan2(dy, dx) - self.heading[i] + math.pi) % two_pi - math.pi
@@ -263,6 +283,62 @@ class _Merger:
         return self.groups
 
 
+def _refine(merger: _Merger, groups: list[_Group | None], passes: int = 10
+            ) -> list[_Group | None]:
+    """Iterated assignment after the merging: each person in turn moves to the
+    neighbouring group, or to being alone, that lowers E most (centres re-estimated,
+    visibility kept), until a pass moves nobody. E never rises, so this ends at a local
+    minimum of E at least as low as the merging's, one that single moves cannot improve
+    (an early merge that took a person from the group they fit better is undone)."""
+    live = [g for g in groups if g is not None]
+    of = {i: k for k, g in enumerate(live) for i in g.members}
+    big_g = merger.prm.group_cost
+    near = merger.tree.query_ball_point(merger.p[:, :2], merger.prm.reach)
+
+    def energy(members: list[int]) -> float:
+        if not members:
+            return 0.0
+        sx = sum(merger.votes[i, 0] for i in members) / len(members)
+        sy = sum(merger.votes[i, 1] for i in members) / len(members)
+        return big_g + merger.cost_at(members, float(sx), float(sy))
+
+    def group_of(members: list[int]) -> _Group:
+        sx = float(sum(merger.votes[i, 0] for i in members))
+        sy = float(sum(merger.votes[i, 1] for i in members))
+        n = len(members)
+        return _Group(members, sx, sy, merger.cost_at(members, sx / n, sy / n))
+
+    for _ in range(passes):
+        moved = False
+        for i in range(len(merger.p)):
+            k = of[i]
+            src = live[k].members
+            rest = [j for j in src if j != i]
+            leave = energy(rest) - energy(src)
+            best, best_k = big_g + leave if rest else 0.0, -1
+            for h in {of[j] for j in near[i]} - {k}:
+                dst = live[h].members
+                gain = leave + energy(dst + [i]) - energy(dst)
+                if gain < best - 1e-9 and merger.visible(group_of(dst + [i])):
+                    best, best_k = gain, h
+            if best < -1e-9 and (best_k >= 0 or rest):
+                if rest and not merger.visible(group_of(rest)):
+                    continue
+                live[k] = group_of(rest) if rest else live[k]
+                if best_k >= 0:
+                    live[best_k] = group_of(live[best_k].members + [i])
+                    of[i] = best_k
+                else:
+                    live.append(group_of([i]))
+                    of[i] = len(live) - 1
+                if not rest:
+                    live[k] = _Group([], 0.0, 0.0, 0.0)
+                moved = True
+        if not moved:
+            break
+    return [g for g in live if g.members]
+
+
 def _labels(groups: list[_Group | None], n: int) -> NDArray[np.int64]:
     labels = np.empty(n, dtype=np.int64)
     live = sorted((g for g in groups if g is not None), key=lambda g: min(g.members))
@@ -294,12 +370,17 @@ def fformation_energy(poses: ArrayLike, labels: ArrayLike,
     for g in np.unique(lab):
         members = lab == g
         e += prm.group_cost + float(np.sum(member_costs(p[members], votes[members].mean(axis=0),
-                                                        prm)))
+                                                        prm, int(members.sum()))))
     return e
 
 
-def detect_fformations(poses: ArrayLike, params: FFormationParams | None = None
-                       ) -> NDArray[np.int64]:
+#: Minimisers of E: "greedy" (agglomerative merging alone), "refine" (merging, then
+#: iterated single-person reassignment).
+SOLVERS = ("greedy", "refine")
+
+
+def detect_fformations(poses: ArrayLike, params: FFormationParams | None = None, *,
+                       solver: str = "greedy") -> NDArray[np.int64]:
     """Group standing people into F-formations by minimising E (module docstring).
 
     Parameters
@@ -331,5 +412,11 @@ def detect_fformations(poses: ArrayLike, params: FFormationParams | None = None
     p = np.asarray(poses, dtype=float).reshape(-1, 3)
     if len(p) == 0:
         return np.zeros(0, dtype=np.int64)
+    if solver not in SOLVERS:
+        raise ValueError(f"unknown F-formation solver {solver!r}; accepted: "
+                         f"{', '.join(SOLVERS)}")
     merger = _Merger(p, prm)
-    return _labels(merger.run(*merger.candidate_pairs()), len(p))
+    groups = merger.run(*merger.candidate_pairs())
+    if solver == "refine":
+        groups = _refine(merger, groups)
+    return _labels(groups, len(p))
