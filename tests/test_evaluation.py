@@ -10,7 +10,9 @@ from support import DATA
 
 from ompl_social.errors import DataError
 from ompl_social.experiments.evaluation import (
+    Frame,
     estimate_velocities,
+    frame_times,
     match_groups,
     read_frames,
     score_by_size,
@@ -165,7 +167,7 @@ def test_frame_times_inferred_from_velocities_and_given():
     party, _, _ = read_frames(DATA / "cocktail_party.csv")
     with pytest.raises(DataError, match="--frame-time"):
         frame_times(party[:5])
-    with pytest.raises(DataError, match="> 0"):
+    with pytest.raises(DataError, match=r"must be a number in \(0, 3600\] s"):
         frame_times(party[:5], -1.0)
 
 
@@ -212,3 +214,17 @@ def test_unreadable_csv_is_one_data_error(tmp_path, make, needle):
     with pytest.raises(DataError, match=needle) as exc:
         read_frames(f)
     assert str(exc.value).startswith(str(f)) and "\n" not in str(exc.value)
+
+
+@pytest.mark.parametrize("unit", [float("inf"), float("nan"), 1e300, 0.0, -1.0])
+def test_a_bad_frame_time_names_the_option_and_the_range(unit):
+    f = Frame("1", ("a",), np.zeros((1, 3)), None, None, (0,))
+    for fn in (estimate_velocities, frame_times):
+        with pytest.raises(DataError, match=r"\(--frame-time\) must be a number in \(0, 3600\] s"):
+            fn([f], unit)
+
+
+def test_frame_ids_that_overflow_in_seconds_are_refused():
+    f = Frame("1e306", ("a",), np.zeros((1, 3)), None, None, (0,))
+    with pytest.raises(DataError, match="overflow: a frame id of 1e"):
+        frame_times([f], 3600.0)

@@ -349,6 +349,25 @@ def score_by_size(
             for k, (label, _, _) in enumerate(bins)]
 
 
+#: Largest seconds per frame-id unit (``--frame-time``): an hour per unit; recordings
+#: use 1e-6 (microsecond stamps) to 0.4 (2.5 fps frame numbers).
+MAX_FRAME_TIME = 3600.0
+
+
+def _times(stamps: NDArray[np.float64], seconds_per_unit: float) -> NDArray[np.float64]:
+    """Frame-id stamps in seconds; the unit in (0, :data:`MAX_FRAME_TIME`], the times finite."""
+    if not (isinstance(seconds_per_unit, (int, float, np.floating))
+            and 0 < seconds_per_unit <= MAX_FRAME_TIME):
+        raise DataError("the seconds per frame-id unit (--frame-time) must be a number in "
+                        f"(0, {MAX_FRAME_TIME:g}] s, got {quote(seconds_per_unit)}")
+    with np.errstate(over="ignore", invalid="ignore"):
+        times: NDArray[np.float64] = stamps * seconds_per_unit
+    if not np.all(np.isfinite(times)):
+        raise DataError("frame ids times the seconds per frame-id unit (--frame-time) "
+                        f"overflow: a frame id of {quote(float(np.max(np.abs(stamps))))}")
+    return times
+
+
 def estimate_velocities(frames: Sequence[Frame], seconds_per_unit: float) -> list[Frame]:
     """Frames with velocities estimated by finite differences of consecutive frames.
 
@@ -363,13 +382,11 @@ def estimate_velocities(frames: Sequence[Frame], seconds_per_unit: float) -> lis
     DataError
         When a frame id is not a number or two frames share a time stamp.
     """
-    if not (seconds_per_unit > 0 and np.isfinite(seconds_per_unit)):
-        raise ValueError(f"seconds_per_unit must be > 0, got {seconds_per_unit}")
     try:
         stamps = np.array([float(f.frame) for f in frames])
     except ValueError:
         raise DataError("frame ids must be numbers to estimate velocities") from None
-    times = stamps * seconds_per_unit
+    times = _times(stamps, seconds_per_unit)
     track: dict[str, list[tuple[float, int, int]]] = {}
     for fi in np.argsort(stamps, kind="stable"):
         for k, pid in enumerate(frames[fi].ids):
@@ -407,9 +424,7 @@ def frame_times(frames: Sequence[Frame],
     except ValueError:
         raise DataError("frame ids must be numbers to give frames a time") from None
     if seconds_per_unit is not None:
-        if not (seconds_per_unit > 0 and np.isfinite(seconds_per_unit)):
-            raise DataError(f"seconds per frame-id unit must be > 0, got {seconds_per_unit}")
-        return stamps * seconds_per_unit
+        return _times(stamps, seconds_per_unit)
     ratios = []
     last: dict[str, tuple[float, NDArray[np.float64], NDArray[np.float64]]] = {}
     for fi in np.argsort(stamps, kind="stable"):
