@@ -460,14 +460,14 @@ def run_bridge(args: argparse.Namespace) -> int:
         final = _run_recorded(bridge, args.duration, recorder, mcap_path)
         if tty and not args.quiet:
             print(file=sys.stderr)
+        if tlog is not None:
+            print(f"bridge: tlog {tlog}", file=sys.stderr)
         _report(final)
         ok = True
         return _exit_status(final, estop.tripped)
     finally:
         try:
             _close_all(closers, link, tlog, failed=not ok)
-            if ok and tlog is not None:
-                print(f"bridge: tlog {tlog}", file=sys.stderr)
         finally:
             for signum, handler in old:
                 signal.signal(signum, handler)
