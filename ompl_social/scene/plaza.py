@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 
 from ompl_social.errors import OmplSocialError
 from ompl_social.model.params import SocialParams
-from ompl_social.scene.scenario import Person, Robot, Scenario
+from ompl_social.scene.scenario import MAX_MAP_SIDE, MAX_PEOPLE, Person, Robot, Scenario
 
 __all__ = ["plaza", "plaza_groups", "PlazaError"]
 
@@ -101,14 +101,19 @@ def plaza(n: int, seed: int = 0, *, area_per_person: float = 12.0, gap: float = 
     PlazaError
         ``n`` or ``area_per_person`` out of range, or the groups do not fit.
     """
-    if isinstance(n, bool) or not isinstance(n, int | np.integer) or not 1 <= n <= 100_000:
-        raise PlazaError(f"plaza: number of people must be an integer in 1..100000, got {n!r}")
+    if isinstance(n, bool) or not isinstance(n, int | np.integer) or not 1 <= n <= MAX_PEOPLE:
+        raise PlazaError(f"plaza: number of people must be an integer in 1..{MAX_PEOPLE}, "
+                         f"got {n!r}")
     if not (math.isfinite(area_per_person) and area_per_person >= 4.0):
         raise PlazaError(f"plaza: area_per_person must be a number >= 4 m^2, "
                          f"got {area_per_person!r}")
     if not (math.isfinite(gap) and gap >= 0.0):
         raise PlazaError(f"plaza: gap must be a number >= 0 m, got {gap!r}")
     side = round(math.sqrt(area_per_person * n), 6)
+    if side > MAX_MAP_SIDE or n > MAX_PEOPLE:
+        raise PlazaError(f"plaza: {n} people at {area_per_person:g} m^2 each need a "
+                         f"{side:.0f} m map; a scene holds at most {MAX_PEOPLE} people on a "
+                         f"{MAX_MAP_SIDE:g} m map")
     sizes = sorted(plaza_groups(int(n), seed), reverse=True)
     rng = np.random.default_rng([seed, 1])
     radii = [_o_space_radius(s) + (0.0 if s == 1 else 0.3) for s in sizes]
