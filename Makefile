@@ -6,7 +6,8 @@ OUT ?= out
 
 .PHONY: demo test lint bench clean
 
-$(VENV)/.installed: pyproject.toml
+# the native core (setup.py, native/) is compiled by the editable install: rebuild on change
+$(VENV)/.installed: pyproject.toml setup.py $(wildcard native/src/*.cpp native/src/*.hpp)
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test]'
