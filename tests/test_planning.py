@@ -511,3 +511,15 @@ def test_vmd_shortcuts_refuse_invalid_or_dearer_edges():
     assert (out[[0, -1]] == path[[0, -1]]).all()
     assert sum(length(a, b) for a, b in zip(out[:-1], out[1:], strict=True)) == \
         pytest.approx(np.hypot(3.0, 1.0))  # straight (collinear vertices may stay)
+
+
+@pytest.mark.parametrize("backend", ["native", "python"])
+def test_every_registry_planner_plans_through_plan_path(default, backend):
+    from ompl_social.planning import planner_names
+
+    sc, an = default
+    scene = PlanningScene.from_analysis(an, target=0)
+    for name in planner_names():
+        res = plan_path(scene, sc.robot_pose[:2], None, planner=name, time=0.5, seed=2,
+                        improve_time=0.0, backend=backend)
+        assert res.status.exact and res.planner == name

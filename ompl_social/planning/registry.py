@@ -60,8 +60,7 @@ def _proxemics_gauss(si: Any, scene: PlanningScene, opts: dict[str, Any]) -> Any
 
     return ProxemicsGaussRRTstar(si, scene.field.poses, scene.bounds,
                                  range=opts.get("range") or DEFAULT_RANGE,
-                                 spacing=opts.get("spacing") or DEFAULT_PLAN_SPACING,
-                          backend=opts.get("backend"))
+                                 spacing=opts.get("spacing") or DEFAULT_PLAN_SPACING)
 
 
 def _bitstar(si: Any) -> Any:
