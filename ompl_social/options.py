@@ -33,8 +33,8 @@ SEED_MAX = 2**63 - 1
 
 
 def _range(lo: float | None, hi: float | None, lo_open: bool, hi_open: bool) -> str:
-    left = "-inf" if lo is None else f"{lo:g}"
-    right = "inf" if hi is None else f"{hi:g}"
+    left = "-inf" if lo is None else (str(lo) if isinstance(lo, int) else f"{lo:g}")
+    right = "inf" if hi is None else (str(hi) if isinstance(hi, int) else f"{hi:g}")
     opening = "(" if lo_open or lo is None else "["
     closing = ")" if hi_open or hi is None else "]"
     return f"{opening}{left}, {right}{closing}"
