@@ -19,6 +19,12 @@ Modules, in the order a query uses them:
     exception :class:`PlanFailure`.
 ``cost``
     :class:`VMDCostModel`, the VMD cost of polylines without OMPL objects.
+``native``
+    The checker and validator in C++ (``ompl_social._native``) and the factories that pick
+    a backend (``"native"``, the default when it loads, or ``"python"``).
+``simplify``
+    Shortcuts and vertex moves of a returned path, kept only where valid and cheaper under
+    the VMD cost (``plan_path(simplify=True)``).
 """
 
 from ompl_social.planning.cost import VMDCostModel
