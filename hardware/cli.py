@@ -328,7 +328,7 @@ def _report(final: Any) -> None:
           file=sys.stderr)
 
 
-def _check_outputs(args: argparse.Namespace) -> tuple[Path | None, str | None]:
+def _check_outputs(args: argparse.Namespace) -> tuple[Any, Path | None, str | None]:
     """The tlog (None in a dry run) and MCAP paths, checked before anything runs: never an
     input, never a folder, in a writable place."""
     from ompl_social.outputs import Outputs
@@ -339,7 +339,7 @@ def _check_outputs(args: argparse.Namespace) -> tuple[Path | None, str | None]:
         args.tlog or Path("runs") / time.strftime("bridge-%Y%m%d-%H%M%S.tlog"))
     if tlog is not None:
         outputs.file("--tlog", str(tlog))
-    return tlog, outputs.file("--mcap", args.mcap)
+    return outputs, tlog, outputs.file("--mcap", args.mcap)
 
 
 def _recording(show: Any, mcap_path: str | None, planner: Any) -> tuple[Any, Any]:
@@ -403,8 +403,9 @@ def run_bridge(args: argparse.Namespace) -> int:
 
     if not args.dry_run and not args.connect:
         raise BridgeError("--connect URL is required (or give --dry-run)")
-    tlog, mcap_path = _check_outputs(args)
+    outputs, tlog, mcap_path = _check_outputs(args)
     scenario = _load_scenario(args.scenario)
+    outputs.add_inputs(scenario.inputs)
     planner = _load_planner(args.planner, scenario)
     tracker, safety, config, frame = _configs(args)
     estop = EStop()

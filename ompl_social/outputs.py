@@ -54,6 +54,15 @@ class Outputs:
 
     def __init__(self, inputs: Iterable[str | os.PathLike[str] | None] = ()) -> None:
         self.inputs = [Path(p).resolve() for p in inputs if p and Path(p).is_file()]
+        self._checked: list[tuple[str, Path]] = []
+
+    def add_inputs(self, inputs: Iterable[str | os.PathLike[str] | None]) -> None:
+        """More files the command reads (found once its input is parsed: a scenario's
+        ``params_file``, a crowd file's recording); the outputs checked so far are checked
+        against them again, before anything is written."""
+        self.inputs += [Path(p).resolve() for p in inputs if p and Path(p).is_file()]
+        for option, target in self._checked:
+            self._check_input(option, target)
 
     def file(self, option: str, path: str | None, *, kind: str = "file",
              stdout_ok: bool = False) -> str | None:
@@ -80,12 +89,16 @@ class Outputs:
         self._check_parent(option, target / "x", shown=target)
         return target
 
-    def _check_location(self, option: str, target: Path) -> None:
+    def _check_input(self, option: str, target: Path) -> None:
         resolved = target.resolve()
         for src in self.inputs:
             if resolved == src or (target.exists() and os.path.samefile(target, src)):
                 raise OutputError(f"{option} {target}: is an input of this command; "
                                   "refusing to overwrite it")
+
+    def _check_location(self, option: str, target: Path) -> None:
+        self._check_input(option, target)
+        self._checked.append((option, target))
         if target.is_dir():
             raise OutputError(f"{option} {target}: is a folder; expected a file name")
         self._check_parent(option, target)

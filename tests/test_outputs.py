@@ -171,3 +171,14 @@ def test_a_folder_that_cannot_hold_a_file_is_refused_before_anything_is_written(
              str(tmp_path / "k.json"), "--out", "/proc/x.png")
     _one_line_exit_2(p, "--out /proc/x.png: cannot write in /proc")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_file_the_scenario_reads_is_never_an_output(tmp_path, scenario):
+    (tmp_path / "cal.yaml").write_text("a_thres: 0.6\n")
+    with scenario.open("a") as f:
+        f.write("params_file: cal.yaml\n")
+    before = _tree(tmp_path)
+    p = _cli("cruise", str(scenario), "--iterations", "50", "--max-cycles", "1", "--json",
+             str(tmp_path / "cal.yaml"))
+    _one_line_exit_2(p, "--json", "cal.yaml", "input")
+    assert _tree(tmp_path) == before

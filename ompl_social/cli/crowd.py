@@ -94,6 +94,7 @@ def run(args: argparse.Namespace) -> int:
     png = outputs.file("--png", args.png, kind="figure")
     planners = [resolve_planner_name(p) for p in (args.planner or ["VMDRRTstar"])]
     rec, obstacles, window, extra = _load(args)
+    outputs.add_inputs([rec.source, *extra.pop("inputs", ())])
     cfg = EpisodeConfig(dt=args.dt, replan_period=args.replan,
                         plan_iterations=args.iterations, max_speed=args.max_speed, **extra)
     tasks = sample_tasks(rec, args.episodes, args.seed, cfg, window=window,
@@ -133,7 +134,7 @@ def _load(args: argparse.Namespace) -> tuple[Any, tuple[Any, ...], tuple[float, 
                              if tr.end >= cf.start and tr.start <= cf.end):
         raise OmplSocialError(f"{args.file}: people: episodes take their people from the "
                               "recording only; remove the file's own people")
-    extra = {"params": sc.params, "robot_radius": sc.robot.radius}
+    extra = {"params": sc.params, "robot_radius": sc.robot.radius, "inputs": sc.inputs}
     return cf.recording, tuple(sc.obstacles), (cf.start, cf.end), extra
 
 

@@ -117,6 +117,7 @@ def run(args: argparse.Namespace) -> int:
     gif_path = outputs.file("--gif", args.gif, kind="gif")
     mcap_path = outputs.file("--mcap", args.mcap)
     sc = load_scenario(args.scenario)
+    outputs.add_inputs(sc.inputs)
     params = params_for(sc, args.r_rob)
     opts = options_from_args(args, planner=resolve_planner_name(args.planner))
     res = cruise(sc, params, opts)

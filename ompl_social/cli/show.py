@@ -32,6 +32,7 @@ def run(args: argparse.Namespace) -> int:
     outputs = Outputs([args.scenario])
     fig_path = outputs.file("--out", args.out, kind="figure")
     sc = load_scenario(args.scenario)
+    outputs.add_inputs(sc.inputs)
     scene = analyse_scene(sc, t=args.time)
     print(format_scene(scene))
     if fig_path:

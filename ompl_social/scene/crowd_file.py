@@ -93,7 +93,7 @@ def parse_crowd_file(data: Any, source: str = "<scenario>",
         raise ctx.fail(f"person id {clash[0]!r} is also in the recording; rename it", "people",
                        line_of(top, "people"))
     scenario = Scenario(name, bounds, tuple(obstacles), tuple(own) + sc.people, robot, params,
-                        source=source)
+                        source=source, inputs=(rec.source, *loader.params_inputs(top, base_dir)))
     windowed = Recording(rec.name, rec.source, rec.tracks, rec.dt, bounds)
     return CrowdFile(windowed, start, end, scenario)
 

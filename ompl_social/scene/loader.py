@@ -98,7 +98,8 @@ def parse_scenario(data: Any, source: str = "<scenario>", base_dir: Path | None 
     people = _parse_people(ctx, top)
     params = _parse_params(ctx, top, base_dir)
     scenario = Scenario(name=name, bounds=bounds, obstacles=tuple(obstacles),
-                        people=tuple(people), robot=robot, params=params, source=source)
+                        people=tuple(people), robot=robot, params=params, source=source,
+                        inputs=params_inputs(top, base_dir))
     _check_placement(ctx, scenario, top)
     _check_separation(ctx, scenario, top)
     return scenario
@@ -296,6 +297,14 @@ def _parse_params(ctx: Ctx, top: dict[Any, Any], base_dir: Path | None) -> Socia
     if top.get("params") is not None:
         params = _apply_params(ctx, params, top["params"], "params")
     return params
+
+
+def params_inputs(top: dict[Any, Any], base_dir: Path | None) -> tuple[str, ...]:
+    """The ``params_file`` a (valid) document reads, as a path: () when it has none."""
+    pf = top.get("params_file")
+    if not isinstance(pf, str):
+        return ()
+    return (str((base_dir / pf) if base_dir is not None else Path(pf)),)
 
 
 def _apply_params(ctx: Ctx, params: SocialParams, data: Any, path: str) -> SocialParams:

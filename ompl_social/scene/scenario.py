@@ -128,6 +128,8 @@ class Scenario:
         Table I defaults with the file's overrides applied.
     source : str
         The file (or built-in name) the scenario was read from.
+    inputs : tuple of str
+        Other files it was read from (``params_file``, a recording).
     """
 
     name: str
@@ -137,6 +139,9 @@ class Scenario:
     robot: Robot
     params: SocialParams = field(default_factory=SocialParams)
     source: str = "<memory>"
+    #: Other files the scenario was read from (its ``params_file``, a crowd's recording):
+    #: a command never writes over them.
+    inputs: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         """Refuse a map or a crowd the pipeline cannot hold (also for scenes built in code)."""
