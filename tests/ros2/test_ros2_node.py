@@ -28,10 +28,11 @@ from ompl_social.ros2.mcap import TOPIC_TYPES, read_messages, read_topics
 LIMITS = {"max_speed": 1.2, "max_yaw_rate": 2.5, "max_accel": 1.5, "max_yaw_accel": 6.0,
           "odom_timeout": 0.5, "people_timeout": 1.0, "planner_timeout": 2.0}
 #: Bound (s) from the node's first status to the last of the six visits of ``default``
-#: (the node's start-up, 3 to 15 s on 2 loaded cores, comes before it). See docs/ros2.md
-#: for the tours measured: TOUR_MEASURED.
+#: (the node's start-up, 4 to 19 s on 2 loaded cores, comes before it): the tours
+#: measured took 54-66 s (load 4-9), 62-88 s when the robot stopped at every sub-goal
+#: (docs/ros2.md, "Tests and measurements").
 TOUR = 95.0
-#: Bound (s) for the first two visits, from the node's first status.
+#: Bound (s) for the first two visits, from the node's first status (20-33 s measured).
 TWO_VISITS = 50.0
 STATIC_GROUPS = {"p1+p2", "p3+p4+p5", "p6+p7", "p8"}
 ALL_GROUPS = STATIC_GROUPS | {"m1", "m2"}
