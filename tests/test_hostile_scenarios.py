@@ -105,3 +105,32 @@ def test_any_document_is_a_scene_or_a_scenario_error(tmp_path, doc):
         _load(tmp_path, yaml.safe_dump(doc))
     except ScenarioError as exc:
         assert "\n" not in str(exc) and len(str(exc)) < 600
+
+
+@pytest.mark.parametrize("text, needles", [
+    ("!!python/object/apply:os.system ['echo owned']\n", ["s.yaml:1", "constructor"]),
+    (GOOD.replace("x: 5.0", "x: !!python/name:os.system"), ["s.yaml:5", "constructor"]),
+    (GOOD.replace("x: 5.0", "x: !!binary aGk="), ["people[0].x", "expected a number"]),
+    (GOOD.replace("x: 5.0", "x: 2024-01-01"), ["people[0].x", "expected a number"]),
+    (GOOD.replace("x: 5.0", "x: !!set {a}"), ["people[0].x", "expected a number"]),
+    (GOOD.replace("x: 5.0", "x: !local 5"), ["s.yaml:5", "constructor"]),
+    ("b: &b {x: 5, y: 5}\n" + GOOD.replace("{id: a, x: 5.0, y: 5.0,", "{<<: *b, id: a,"),
+     ["s.yaml:6", "merge"]),
+    (GOOD.replace("x: 5.0", "x: *undefined"), ["s.yaml:5", "undefined alias"]),
+    ("a: &a [*a]\n", ["s.yaml:1", "recursive"]),
+    (GOOD + "---\n" + GOOD, ["s.yaml:6", "another document"]),
+    ("~\n", ["s.yaml:1", "expected a mapping"]),
+    (GOOD.replace("heading: 0", "heading: 1e400"), ["people[0].heading", "finite"]),
+    (GOOD.replace("heading: 0", "heading: -.inf"), ["people[0].heading", "finite"]),
+    (GOOD.replace("id: a", "id: " + "8" * 4400), ["s.yaml:5", "4400 characters"]),
+    (GOOD.replace("radius: 0.25", "radius: [0.25]"), ["robot.radius", "a list"]),
+    (GOOD + "obstacles: [{circle: {x: 1e10, y: 0, radius: 1}}]\n",
+     ["obstacles[0].circle.x", "at most 1e+09"]),
+])
+def test_yaml_oddities_are_located_one_line_errors(tmp_path, text, needles):
+    with pytest.raises(ScenarioError) as exc:
+        _load(tmp_path, text)
+    msg = str(exc.value)
+    assert "\n" not in msg and len(msg) < 400 and msg.startswith(str(tmp_path / "s.yaml"))
+    for n in needles:
+        assert n in msg, msg
