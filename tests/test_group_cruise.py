@@ -103,3 +103,17 @@ def test_built_in_cruises_succeed_with_tracked_groups(name):
     assert res.success, res.summary()
     assert res.min_distance >= sc.params.d_thres
     assert not res.gaze_entries
+
+
+def test_motion_is_pending_until_tracked_groups_have_settled():
+    from ompl_social.model.group_tracking import TrackingParams
+
+    sc = corridor([(0, 2.0, 6.0), (4, 5.2, 6.0)])  # walks until t = 4, then stands
+    settle = TrackingParams().settle_time
+    assert settle == pytest.approx(1.5 * np.log(1 / 0.3))
+    for track, pending_after in ((True, settle), (False, 0.0)):
+        world = SimWorld(sc, CruiseOptions(track_groups=track), np.random.default_rng(0))
+        world.advance(4.0 + pending_after - 0.05, np.array([11.0, 1.0]), None)
+        assert world.motion_pending()
+        world.advance(0.1, np.array([11.0, 1.0]), None)
+        assert not world.motion_pending()
