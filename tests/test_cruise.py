@@ -132,7 +132,9 @@ def test_tracked_groups_make_the_same_visits_on_a_static_scene():
                           planner=straight_line_planner)
     policy.update(sc.robot_pose, sc.poses(0.0), 0.0)
     assert policy.tracker is not None and policy.tracker.time == 0.0
-    assert CruisePolicy(sc, planner=straight_line_planner).tracker is None
+    assert CruisePolicy(sc, options=CruiseOptions(track_groups=False),
+                        planner=straight_line_planner).tracker is None
+    assert CruisePolicy(sc, planner=straight_line_planner).tracker is not None  # the default
 
 
 def test_group_identity_is_membership_not_label():

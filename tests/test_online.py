@@ -7,6 +7,7 @@ import pytest
 
 from ompl_social import CruiseOptions, load_scenario
 from ompl_social.cruising import CommandKind, OnlineCruise
+from ompl_social.model.group_tracking import TrackingParams
 
 #: iteration budgets, with a time cap that never binds: the same plans on a loaded machine
 OPTS = CruiseOptions(plan_time=5.0, plan_iterations=3000, seed=3)
@@ -36,8 +37,10 @@ def drive(name: str, max_steps: int = 400, dt: float = 0.5, speed: float = 0.5):
     pose = sc.robot_pose.astype(float)
     t = 0.0
     nearest = []
-    # people's scheduled motion ends here; before that "nothing to do" means "wait"
+    # people's scheduled motion ends here, and tracked groups settle after it; before that
+    # "nothing to do" means "wait"
     t_end = max((p.waypoints[-1].t for p in sc.people if p.waypoints), default=0.0)
+    t_end += TrackingParams().settle_time + OPTS.wait_step
     for _ in range(max_steps):
         people = {p.id: pose_ for p, pose_ in zip(sc.people, sc.poses(t), strict=True)}
         cmd = oc.step(pose, people, t)
