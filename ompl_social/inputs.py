@@ -28,7 +28,7 @@ import stat
 from collections.abc import Callable
 from pathlib import Path
 
-__all__ = ["read_text", "MAX_INPUT_BYTES"]
+__all__ = ["read_text", "check_regular", "MAX_INPUT_BYTES"]
 
 #: Largest input file read (bytes): 256 MiB, ten times the largest recording of the
 #: ETH / UCY / TrajNet++ sets; a scenario file is a few kB.
@@ -49,6 +49,22 @@ def _refusal(st: os.stat_result, max_bytes: int) -> str | None:
         return (f"is {st.st_size / 2**20:.0f} MiB; at most {max_bytes / 2**20:.0f} MiB is "
                 "read")
     return None
+
+
+def check_regular(path: str | os.PathLike[str], fail: Callable[[str], Exception], *,
+                  max_bytes: int = MAX_INPUT_BYTES) -> Path:
+    """``path`` if it is a regular file of at most ``max_bytes``, else ``fail(reason)``:
+    for readers of binary formats (MCAP, tlog) that open the file themselves."""
+    p = Path(path)
+    try:
+        why = _refusal(p.stat(), max_bytes)
+    except FileNotFoundError:
+        raise fail("file not found") from None
+    except OSError as exc:
+        raise fail(f"cannot read ({exc.strerror or exc})") from None
+    if why:
+        raise fail(why)
+    return p
 
 
 def read_text(path: str | os.PathLike[str], fail: Callable[[str], Exception], *,
