@@ -58,13 +58,24 @@ def check_regular(path: str | os.PathLike[str], fail: Callable[[str], Exception]
     p = Path(path)
     try:
         why = _refusal(p.stat(), max_bytes)
-    except FileNotFoundError:
-        raise fail("file not found") from None
     except OSError as exc:
-        raise fail(f"cannot read ({exc.strerror or exc})") from None
+        raise fail(_os_reason(exc)) from None
     if why:
         raise fail(why)
     return p
+
+
+def _os_reason(exc: OSError) -> str:
+    """The refusal phrase of an OSError raised while opening or reading an input."""
+    if isinstance(exc, FileNotFoundError):
+        return "file not found"
+    if isinstance(exc, NotADirectoryError):
+        return "file not found (a part of the path is a file, not a folder)"
+    if isinstance(exc, IsADirectoryError):
+        return "is a folder, not a file"
+    if exc.errno == errno.ELOOP:
+        return "cannot read (a symbolic link loop)"
+    return f"cannot read ({exc.strerror or exc})"
 
 
 def read_text(path: str | os.PathLike[str], fail: Callable[[str], Exception], *,
@@ -87,16 +98,8 @@ def read_text(path: str | os.PathLike[str], fail: Callable[[str], Exception], *,
             if why:
                 raise fail(why)
             data = fh.read(max_bytes + 1)
-    except FileNotFoundError:
-        raise fail("file not found") from None
-    except NotADirectoryError:
-        raise fail("file not found (a part of the path is a file, not a folder)") from None
-    except IsADirectoryError:
-        raise fail("is a folder, not a file") from None
     except OSError as exc:
-        if exc.errno == errno.ELOOP:
-            raise fail("cannot read (a symbolic link loop)") from None
-        raise fail(f"cannot read ({exc.strerror or exc})") from None
+        raise fail(_os_reason(exc)) from None
     if len(data) > max_bytes:
         raise fail(f"is larger than {max_bytes / 2**20:.0f} MiB, the most that is read")
     try:

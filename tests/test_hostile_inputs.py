@@ -138,3 +138,14 @@ def test_errors_are_omplsocial_errors():
     # the CLI turns exactly these into one line and exit status 2
     assert issubclass(ScenarioError, OmplSocialError) and issubclass(DataError, OmplSocialError)
     assert SocialParams().oop_reach == pytest.approx(7.6)
+
+
+@pytest.mark.parametrize("kind", ["fifo", "zero", "dir", "loop", "under_file"])
+def test_check_regular_refuses_what_read_text_refuses(tmp_path, specials, kind):
+    from ompl_social.inputs import check_regular
+
+    (tmp_path / "plain").write_text("x")
+    path, needle = specials[kind]
+    with pytest.raises(ValueError, match=needle):
+        check_regular(path, ValueError)
+    assert check_regular(tmp_path / "plain", ValueError) == tmp_path / "plain"
