@@ -25,11 +25,15 @@ from ompl_social.objectives.native import resolve_backend
 from ompl_social.objectives.vmd import CostGrid, VMDObjective
 from ompl_social.objectives.vmd_native import make_objective
 
-__all__ = ["VMDRRTstar", "DEFAULT_RANGE", "DEFAULT_PLAN_SPACING"]
+__all__ = ["VMDRRTstar", "DEFAULT_RANGE", "DEFAULT_PLAN_SPACING", "PRUNE_THRESHOLD"]
 
 #: VMD-RRT*'s default steering range (m): short edges keep the edge integrals cheap and
 #: accurate (measured on ``default``: more iterations/s than OMPL's 0.2 x diagonal).
 DEFAULT_RANGE = 1.5
+
+#: Fractional improvement of the best cost at which the informed VMD-RRT* prunes its tree
+#: (InformedRRTstar's own default, 0, prunes at every improvement).
+PRUNE_THRESHOLD = 0.2
 
 #: Piece length (m) of the edge integrals VMD-RRT* optimises (reported costs,
 #: :class:`~ompl_social.planning.query.PlanResult` and the benchmark, use
@@ -173,6 +177,11 @@ class VMDRRTstar(ob.Planner):  # type: ignore[misc]
         if self._range > 0:
             inner.setRange(self._range)
         inner.setKNearest(self._knearest)
+        if self.informed:
+            # InformedRRTstar prunes its tree at every improvement (threshold 0); with the
+            # VMD bound (2.25 per m against ~12 paid) that rarely removes anything but
+            # cost a third of the iterations (docs/planning.md): prune at 20 % gains
+            inner.setPruneThreshold(PRUNE_THRESHOLD)
         self._objective = objective
         self._inner = inner
         return objective
