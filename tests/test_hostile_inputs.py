@@ -17,7 +17,7 @@ from ompl_social.model.params import SocialParams
 from ompl_social.scene.analysis import analyse_scene
 from ompl_social.scene.crowd import read_recording
 from ompl_social.scene.loader import load_scenario
-from ompl_social.scene.scenario import MAX_PEOPLE, Robot, Scenario
+from ompl_social.scene.scenario import MAX_PEOPLE, Person, Robot, Scenario
 
 GOOD = """\
 name: t
@@ -114,6 +114,11 @@ def test_a_scenario_built_in_code_is_held_to_the_same_bounds():
         Scenario("big", (0.0, 0.0, 100_000.0, 10.0), (), (), Robot(1, 1))
     with pytest.raises(ScenarioError, match="map.bounds: expected finite numbers"):
         Scenario("nan", (0.0, 0.0, float("nan"), 10.0), (), (), Robot(1, 1))
+    with pytest.raises(ScenarioError, match="robot: expected finite x, y, heading"):
+        Scenario("r", (0.0, 0.0, 10.0, 10.0), (), (), Robot(float("nan"), 1))
+    twins = (Person("a", 1.0, 1.0, 0.0), Person("a", 5.0, 5.0, 0.0))
+    with pytest.raises(ScenarioError, match=r"people\[1\].id: duplicate person id 'a'"):
+        Scenario("d", (0.0, 0.0, 10.0, 10.0), (), twins, Robot(1, 1))
     sc = load_scenario("sta6_dyn0")
     with pytest.raises(ScenarioError, match=f"at most {MAX_PEOPLE} are accepted"):
         analyse_scene(sc, poses=np.zeros((MAX_PEOPLE + 1, 3)))

@@ -150,6 +150,15 @@ class Scenario:
             raise ScenarioError(f"{len(self.people)} people; at most {MAX_PEOPLE} are accepted "
                                 "(perception pairs everyone with everyone)",
                                 source=self.source, field="people")
+        r = self.robot
+        if not (math.isfinite(r.x) and math.isfinite(r.y) and math.isfinite(r.heading)
+                and math.isfinite(r.radius) and r.radius > 0):
+            raise ScenarioError(f"expected finite x, y, heading and a radius > 0, got {r}",
+                                source=self.source, field="robot")
+        if len(set(self.ids)) != len(self.people):
+            dup = next(i for i, pid in enumerate(self.ids) if pid in self.ids[:i])
+            raise ScenarioError(f"duplicate person id {self.ids[dup]!r}", source=self.source,
+                                field=f"people[{dup}].id")
 
     @property
     def ids(self) -> tuple[str, ...]:
