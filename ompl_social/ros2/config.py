@@ -49,7 +49,7 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
                       "the next sub-path is planned, when that stretch is free, m; below "
                       "reach_tolerance + 0.15 (0: slow to a stop at each sub-goal, as the "
                       "MAVLink bridge does)"),
-    "people_timeout": (1.0, "people older than this stop the base, s"),
+    "people_timeout": (0.8, "people older than this stop the base, s"),
     "odom_timeout": (0.5, "odometry older than this stops the base, s"),
     "planner_timeout": (2.0, "a planner silent for this long stops the base, s"),
     "occupied_threshold": (65, "map cells at or above this value are obstacles (0-100)"),

@@ -26,7 +26,7 @@ from ompl_social.ros2.mcap import TOPIC_TYPES, read_messages, read_topics
 #: Limits of the test robot: faster than the default 0.5 m/s so that the tour of the
 #: six groups of ``default`` fits in the episode.
 LIMITS = {"max_speed": 1.2, "max_yaw_rate": 2.5, "max_accel": 1.5, "max_yaw_accel": 6.0,
-          "odom_timeout": 0.5, "people_timeout": 1.0, "planner_timeout": 2.0}
+          "odom_timeout": 0.5, "people_timeout": 0.8, "planner_timeout": 2.0}
 #: Bound (s) from the node's first status to the last of the six visits of ``default``
 #: (the node's start-up, 4 to 19 s on 2 loaded cores, comes before it): the tours
 #: measured took 54-66 s (load 4-9), 62-88 s when the robot stopped at every sub-goal
@@ -242,7 +242,7 @@ def test_robot_reaches_every_oop(episode):
     assert len(goals) >= len(st["visited"])
 
 
-@pytest.mark.parametrize("what, within", [("odom", 1.0), ("people", 1.0 + 0.5)])
+@pytest.mark.parametrize("what, within", [("odom", 1.0), ("people", 1.0)])
 def test_stale_input_stops_the_base(episode, what, within):
     w = episode.world
     cut = next(c for c in episode.cuts if c.what == what)
