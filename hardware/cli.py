@@ -52,23 +52,22 @@ def _host_port(text: str) -> tuple[str, int]:
 
 
 def _triple(text: str) -> tuple[float, float, float]:
-    try:
-        vals = tuple(float(v) for v in text.split(","))
-    except ValueError:
-        vals = ()
-    if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
-        raise argparse.ArgumentTypeError(f"{text!r}: expected X,Y,HEADING (m, m, rad)")
+    vals = _floats(3, "X,Y,HEADING (m, m, rad) with |X|, |Y| <= 1e4 m and |HEADING| <= 2 pi",
+                   (1e4, 1e4, math.tau))(text)
     return vals  # type: ignore[return-value]
 
 
-def _floats(n: int, what: str) -> Any:
+def _floats(n: int, what: str, most: tuple[float, ...] | None = None) -> Any:
+    """A ``type=`` for ``n`` comma-separated finite numbers, each of magnitude <= ``most``."""
+    limits = most or (1e4,) * n
+
     def parse(text: str) -> tuple[float, ...]:
         try:
             vals = tuple(float(v) for v in text.split(","))
         except ValueError:
             vals = ()
-        if len(vals) != n or not all(math.isfinite(v) for v in vals):
-            raise argparse.ArgumentTypeError(f"{text!r}: expected {what}")
+        if len(vals) != n or not all(abs(v) <= m for v, m in zip(vals, limits, strict=True)):
+            raise argparse.ArgumentTypeError(f"{text[:60]!r}: expected {what}")
         return vals
     return parse
 
@@ -112,7 +111,8 @@ def add_bridge_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--frame", choices=("enu", "flu", "ned", "yup"), default="enu",
                    help="axes of the mocap source (default enu)")
     p.add_argument("--units", choices=("m", "mm"), default="m", help="mocap length unit")
-    p.add_argument("--frame-offset", type=_floats(2, "X,Y (metres)"), default=(0.0, 0.0),
+    p.add_argument("--frame-offset", type=_floats(2, "X,Y (metres, each within +-1e4)"),
+                   default=(0.0, 0.0),
                    metavar="X,Y", help="world position of the mocap origin, m, added after "
                    "the axes are mapped (default 0,0)")
     p.add_argument("--yaw-offset", type=real(-math.tau, math.tau, unit="rad"), default=0.0,
@@ -151,7 +151,9 @@ def add_bridge_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--px4-setpoints", choices=("velocity", "body"), default="velocity",
                    help="PX4: world velocity vector (rovers steer along it; default) or "
                    "body speed + yaw rate")
-    p.add_argument("--ekf-origin", type=_floats(3, "LAT,LON,ALT"), default=None,
+    p.add_argument("--ekf-origin", type=_floats(3, "LAT,LON,ALT (|LAT| <= 90, |LON| <= 180 "
+                                                "degrees, |ALT| <= 1e4 m)", (90, 180, 1e4)),
+                   default=None,
                    metavar="LAT,LON,ALT", help="ArduPilot without GPS: send this EKF origin "
                    "(SET_GPS_GLOBAL_ORIGIN) before GUIDED")
     p.add_argument("--hold-timeout", type=_seconds(), default=5.0,

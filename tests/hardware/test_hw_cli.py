@@ -390,6 +390,8 @@ def test_a_bad_replay_file_is_exactly_one_line(tmp_path, content, needle):
     ("--mocap-max-age", "-1", "argument --mocap-max-age: expected a number in [0, 3600] s"),
     ("--estop-port", "0", "argument --estop-port: expected an integer in [1, 65535]"),
     ("--max-speed", "nan", "argument --max-speed: expected a number in (0, 20] m/s"),
+    ("--frame-offset", "1e300,0", "argument --frame-offset: '1e300,0': expected X,Y"),
+    ("--ekf-origin", "91,0,0", "|LAT| <= 90"),
 ])
 def test_numeric_options_name_the_option_and_the_range(option, value, needle):
     res = hw_run("bridge", "--dry-run", "--mocap", "udp:127.0.0.1:0", "--scenario", "default",
