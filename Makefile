@@ -26,3 +26,4 @@ lint: $(VENV)/.installed
 
 clean:
 	rm -rf $(VENV) $(OUT) build *.egg-info
+	rm -f ompl_social/_native*.so
