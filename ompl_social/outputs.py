@@ -11,6 +11,7 @@ and a failed write (a full disk, ``/dev/full``) is an error, never "wrote ...".
 from __future__ import annotations
 
 import contextlib
+import errno
 import io
 import os
 import stat
@@ -185,10 +186,23 @@ def replacing(path: str | os.PathLike[str], suffix: str = ".part") -> Iterator[P
 def _copy_into(src: Path, target: Path) -> None:
     """Write ``src``'s bytes into the existing special file ``target`` (``/dev/null``,
     ``/dev/full``: ENOSPC, a FIFO): the node itself is never replaced."""
-    with open(src, "rb") as fin, open(target, "wb") as fout:
+    with open(src, "rb") as fin, _open_special(target) as fout:
         while chunk := fin.read(1 << 20):
             fout.write(chunk)
         fout.flush()
+
+
+def _open_special(target: Path) -> io.BufferedWriter:
+    """Open a device or FIFO for writing without waiting: a FIFO nobody reads is an error
+    (ENXIO), not a hang; once open, writes block as usual."""
+    try:
+        fd = os.open(target, os.O_WRONLY | os.O_NONBLOCK)
+    except OSError as exc:
+        if exc.errno == errno.ENXIO:
+            raise OutputError(f"cannot write {target}: no process reads this FIFO") from None
+        raise
+    os.set_blocking(fd, True)
+    return open(fd, "wb")
 
 
 def write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
@@ -196,7 +210,7 @@ def write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
     target = Path(path)
     if _special(target):
         try:
-            with open(target, "wb") as f:
+            with _open_special(target) as f:
                 f.write(data)
                 f.flush()
         except OSError as exc:

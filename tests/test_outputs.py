@@ -182,3 +182,11 @@ def test_a_file_the_scenario_reads_is_never_an_output(tmp_path, scenario):
              str(tmp_path / "cal.yaml"))
     _one_line_exit_2(p, "--json", "cal.yaml", "input")
     assert _tree(tmp_path) == before
+
+
+def test_a_fifo_nobody_reads_is_an_error_not_a_hang(tmp_path):
+    fifo = tmp_path / "out.json"
+    os.mkfifo(fifo)
+    with pytest.raises(OutputError, match="no process reads this FIFO"):
+        write_bytes(fifo, b"{}")
+    assert stat.S_ISFIFO(os.stat(fifo).st_mode)  # still the FIFO, never replaced
