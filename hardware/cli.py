@@ -14,6 +14,7 @@ import importlib.util
 import logging
 import math
 import signal
+import stat
 import sys
 import threading
 import time
@@ -341,7 +342,13 @@ def _check_outputs(args: argparse.Namespace) -> tuple[Any, Path | None, str | No
         args.tlog or Path("runs") / time.strftime("bridge-%Y%m%d-%H%M%S.tlog"))
     if tlog is not None:
         outputs.file("--tlog", str(tlog))
-    return outputs, tlog, outputs.file("--mcap", args.mcap)
+    mcap = outputs.file("--mcap", args.mcap)
+    for option, path in (("--tlog", tlog), ("--mcap", mcap)):
+        if path is not None and Path(path).exists() and stat.S_ISFIFO(Path(path).stat().st_mode):
+            # the logs stream for the whole run; opening a FIFO would wait for a reader
+            raise BridgeError(f"{option} {path}: is a named pipe (FIFO); the bridge writes "
+                              "its logs to regular files")
+    return outputs, tlog, mcap
 
 
 def _recording(show: Any, mcap_path: str | None, planner: Any) -> tuple[Any, Any]:

@@ -410,3 +410,13 @@ def test_a_recording_that_cannot_be_written_is_one_error(tmp_path):
     assert res.stderr.strip().splitlines()[-1] == (
         "ompl-social: error: --mcap /dev/full: cannot write (No space left on device)")
     assert os.path.exists("/dev/full") and not os.path.isfile("/dev/full")  # not replaced
+
+
+@pytest.mark.parametrize("option", ["--tlog", "--mcap"])
+def test_a_fifo_log_is_refused_before_anything_runs(tmp_path, option):
+    fifo = tmp_path / "log.fifo"
+    os.mkfifo(fifo)  # opening it to write would wait for a reader forever
+    res = hw_run("bridge", "--connect", "udpout:127.0.0.1:9", "--mocap", "udp:127.0.0.1:0",
+                 "--scenario", "default", "--planner", PLUGIN, option, str(fifo), timeout=20)
+    assert res.returncode == 2 and res.stderr.count("\n") == 1, res.stderr
+    assert f"{option} {fifo}: is a named pipe (FIFO)" in res.stderr
