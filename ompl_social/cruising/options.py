@@ -32,6 +32,14 @@ class CruiseOptions:
         Stop each plan after this many planner iterations instead (``improve_time`` is then
         not used; ``plan_time`` stays a cap): the same seed then gives the same cruise on
         any machine. Time budgets are machine- and load-dependent.
+    simplify : bool
+        Simplify each VMD plan under the VMD cost (``plan_path(simplify=True)``: shortcuts
+        and vertex moves kept only when valid and cheaper; docs/cruise.md measures it).
+        Other planners (RRT, RRTstar, ... of Table III) are unchanged.
+    warm_start : bool
+        Re-plans of a VMD planner to the same OOP also try the rest of the previous path
+        from the robot, kept when still valid and cheaper under the VMD cost than the new
+        plan (:class:`~ompl_social.cruising.planner.ScenePlanner`).
     seed : int
         Seeds the planner (one derived seed per plan) and the perception noise.
     speed : float
@@ -101,6 +109,8 @@ class CruiseOptions:
     plan_time: float = 0.1
     improve_time: float | None = 0.01
     plan_iterations: int | None = None
+    simplify: bool = True
+    warm_start: bool = True
     seed: int = 0
     speed: float = 0.5
     turn_rate: float = 1.0
@@ -142,6 +152,10 @@ class CruiseOptions:
         if self.improve_time is not None and not _is_number(self.improve_time, lambda v: v >= 0):
             raise ValueError(f"CruiseOptions.improve_time must be None or >= 0, got "
                              f"{self.improve_time!r}")
+        for name in ("simplify", "warm_start"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"CruiseOptions.{name} must be true or false, got "
+                                 f"{getattr(self, name)!r}")
         if self.rank_from not in ("start", "robot"):
             raise ValueError(f"CruiseOptions.rank_from must be 'start' or 'robot', got "
                              f"{self.rank_from!r}")

@@ -6,6 +6,14 @@ with an OMPL planner of :mod:`ompl_social.planning` (VMD-RRT* by default): one p
 scene per target group (the target's gaze space left open), the field's cost grid shared
 while the people stand still, and a short straight step out first when the robot stands in
 a forbidden margin (:func:`escape_point`).
+
+With ``simplify`` a VMD planner's path is post-processed under the VMD objective
+(:func:`~ompl_social.planning.simplify.vmd_simplify`: shortcuts and vertex moves kept only
+when valid and cheaper, issue #11 item 6). With ``warm_start`` the rest of the previous
+path to the same OOP, from the point nearest the robot, is a second candidate
+(:func:`remaining_path`): OMPL 2.0.1's RRT* cannot be seeded with a path, so the candidate
+is compared with the new plan under the VMD cost (eqs 20-24) and kept when it is still
+valid in the current scene and cheaper.
 """
 
 from __future__ import annotations
@@ -22,10 +30,11 @@ from ompl_social.errors import PlanningError
 from ompl_social.scene.analysis import SceneAnalysis
 
 if TYPE_CHECKING:
+    from ompl_social.cruising.options import CruiseOptions
     from ompl_social.planning import PlanningScene
 
 __all__ = ["PlanLike", "PathPlan", "PathPlanner", "ScenePlanner", "escape_point",
-           "relax_gaze"]
+           "planner_from_options", "relax_gaze", "remaining_path"]
 
 FloatArray = NDArray[np.float64]
 
@@ -74,16 +83,26 @@ class ScenePlanner:
         Registry name (case-insensitive); an unknown name raises PlanningError here.
     time : float
         Time budget per query, s.
+    simplify : bool
+        For the VMD planners, ``plan_path(simplify=True)``: the path simplified under the
+        VMD cost (other planners: unchanged).
+    warm_start : bool
+        For the VMD planners, also try the rest of the previous path to the same goal and
+        keep the cheaper valid one (module docstring).
     **plan_kw
         Passed to :func:`~ompl_social.planning.plan_path` (``iterations``,
         ``improve_time``...).
     """
 
-    def __init__(self, name: str = "VMDRRTstar", time: float = 0.1, **plan_kw: Any) -> None:
-        from ompl_social.planning import resolve_planner_name
+    def __init__(self, name: str = "VMDRRTstar", time: float = 0.1, *, simplify: bool = False,
+                 warm_start: bool = False, **plan_kw: Any) -> None:
+        from ompl_social.planning import VMD_PLANNERS, resolve_planner_name
 
-        resolve_planner_name(name)  # PlanningError for an unknown name, up front
+        vmd = resolve_planner_name(name) in VMD_PLANNERS  # PlanningError for an unknown name
         self.name, self.time, self.plan_kw = name, float(time), plan_kw
+        self.simplify, self.warm_start = bool(simplify) and vmd, bool(warm_start) and vmd
+        self.warm_kept = 0  #: plans answered with the previous path's rest (warm start)
+        self._last: tuple[int, FloatArray, FloatArray] | None = None
         self._field_key: bytes | None = None
         self._grid: Any = None
         self._scenes: dict[Any, PlanningScene] = {}
@@ -117,14 +136,78 @@ class ScenePlanner:
                 f"start ({start[0]:.2f}, {start[1]:.2f}) is not in free space and no short "
                 f"step leaves it: {scene.blocked_by(*start)}")
         res = plan_path(scene, free_start, goal_xy, planner=self.name, time=self.time, seed=seed,
-                        **self.plan_kw)
+                        simplify=self.simplify, **self.plan_kw)
         path = res.path
         if not np.allclose(free_start, start):
             path = np.vstack([start, path])
         goal = np.asarray(goal_xy, dtype=float)
         if np.hypot(*(path[-1] - goal)) > 1e-9:
             path = np.vstack([path, goal])  # the goal disc's centre: the OOP itself
-        return dataclasses.replace(res, path=path)
+        out = dataclasses.replace(res, path=path)
+        if self.warm_start:
+            out = self._warm(scene, out, start, goal, target)
+            self._last = (target, goal.copy(), np.array(out.path, dtype=float))
+        return out
+
+    def _warm(self, scene: PlanningScene, res: Any, start: FloatArray, goal: FloatArray,
+              target: int) -> Any:
+        """``res`` or, when valid and cheaper under the VMD cost, the previous path's rest."""
+        from ompl_social.planning import VMDCostModel
+
+        last = self._last
+        if last is None or last[0] != target or np.hypot(*(last[1] - goal)) > 1e-6:
+            return res
+        cand = remaining_path(last[2], start)
+        if cand is None or not all(scene.segment_valid(*a, *b)
+                                   for a, b in zip(cand[:-1], cand[1:], strict=True)):
+            return res
+        model = VMDCostModel.for_scene(scene, float(self.plan_kw.get("spacing", 0.1)))
+        terms = model.path_terms(cand)
+        if sum(terms) >= model.path_cost(res.path):
+            return res
+        self.warm_kept += 1
+        return dataclasses.replace(
+            res, path=cand, cost=float(sum(terms)), terms=terms,
+            length=float(np.sum(np.hypot(*np.diff(cand, axis=0).T))),
+            min_person_distance=scene.min_person_distance(cand),
+            min_other_distance=scene.min_person_distance(cand, others_only=True),
+            gaze_length=scene.length_in_gaze(cand))
+
+
+def remaining_path(path: FloatArray, start: FloatArray, tol: float = 0.3) -> FloatArray | None:
+    """``start`` then the part of polyline ``path`` after its point nearest ``start``.
+
+    None when that point is further than ``tol`` m from ``start`` (the robot left the
+    path) or nothing of the path is left. The robot re-plans from a sub-goal cut on the
+    previous path, so the nearest point is normally the sub-goal itself.
+    """
+    p = np.asarray(path, dtype=float).reshape(-1, 2)
+    if len(p) < 2:
+        return None
+    a, d = p[:-1], np.diff(p, axis=0)
+    dd = np.maximum(np.einsum("ij,ij->i", d, d), 1e-18)
+    t = np.clip(np.einsum("ij,ij->i", start - a, d) / dd, 0.0, 1.0)
+    q = a + t[:, None] * d
+    dist = np.hypot(*(q - start).T)
+    i = int(np.argmin(dist))
+    if dist[i] > tol:
+        return None
+    rest = p[i + 1:]
+    head = [start] if np.hypot(*(q[i] - start)) < 1e-9 else [start, q[i]]
+    out = np.vstack([*head, rest])
+    keep = np.concatenate([[True], np.hypot(*np.diff(out, axis=0).T) > 1e-9])
+    out = out[keep]
+    return out if len(out) >= 2 else None
+
+
+def planner_from_options(opts: CruiseOptions) -> ScenePlanner:
+    """The OMPL planner ``opts.planner`` with the budgets, simplification and warm start of
+    ``opts`` (what :func:`~ompl_social.cruising.policy.default_planner` should return)."""
+    flags = {"simplify": opts.simplify, "warm_start": opts.warm_start}
+    if opts.plan_iterations is not None:
+        return ScenePlanner(opts.planner, opts.plan_time, iterations=opts.plan_iterations,
+                            **flags)
+    return ScenePlanner(opts.planner, opts.plan_time, improve_time=opts.improve_time, **flags)
 
 
 def escape_point(scene: PlanningScene, start: FloatArray, max_step: float = 4.0
