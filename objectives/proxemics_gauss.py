@@ -39,6 +39,8 @@ from numpy.typing import ArrayLike, NDArray
 from ompl import base as ob
 from ompl import geometric as og
 
+from ompl_social.objectives.inner import InnerObjectivePlanner
+
 __all__ = ["GaussProxemics", "GaussGrid", "gauss_cost", "ProxemicsGaussObjective",
            "ProxemicsGaussRRTstar"]
 
@@ -188,12 +190,12 @@ class ProxemicsGaussObjective(ob.OptimizationObjective):  # type: ignore[misc]
         return total
 
 
-class ProxemicsGaussRRTstar(ob.Planner):  # type: ignore[misc]
+class ProxemicsGaussRRTstar(InnerObjectivePlanner):  # type: ignore[misc]
     """RRT* optimising :class:`ProxemicsGaussObjective`, as a drop-in OMPL planner.
 
     Like VMD-RRT*'s planner it runs an inner ``og.RRTstar`` on a clone of its problem
-    definition carrying the objective (Python overrides of an ``ob.Planner`` subclass reach
-    C++, those of a subclass of a built-in planner do not) and hands the solution back.
+    definition carrying the objective and hands the solution back
+    (:class:`~ompl_social.objectives.inner.InnerObjectivePlanner`).
 
     Parameters
     ----------
@@ -213,64 +215,25 @@ class ProxemicsGaussRRTstar(ob.Planner):  # type: ignore[misc]
                  shape: GaussProxemics | None = None, *, range: float = 1.5,
                  spacing: float = 0.1, name: str = "ProxemicsGaussRRTstar") -> None:
         super().__init__(si, name)
-        self._si = si
         self.shape = shape or GaussProxemics()
         self.grid = GaussGrid.build(poses, bounds, self.shape)
         self._range = float(range)
         self._spacing = float(spacing)
-        self._objective: ProxemicsGaussObjective | None = None
-        self._inner: Any = None
-        self._inner_pdef: Any = None
-
-    def setup(self) -> None:
-        super().setup()
-        self._ensure_inner()
-
-    def clear(self) -> None:
-        super().clear()
-        if self._inner is not None:
-            self._inner.clear()
-        self._inner_pdef = None
-
-    def solve(self, ptc: Any) -> Any:
-        objective = self._ensure_inner()
-        pdef = self.getProblemDefinition()
-        if self._inner_pdef is None:
-            self._inner_pdef = pdef.clone()
-            self._inner_pdef.clearSolutionPaths()
-            self._inner_pdef.setOptimizationObjective(objective)
-            self._inner.setProblemDefinition(self._inner_pdef)
-            self._inner.setup()
-        status = self._inner.solve(ptc)
-        ipd = self._inner_pdef
-        if ipd.hasSolution():
-            pdef.addSolutionPath(ipd.getSolutionPath(), ipd.hasApproximateSolution(),
-                                 ipd.getSolutionDifference(), self.getName())
-        return status
 
     @property
     def objective(self) -> ProxemicsGaussObjective:
-        return self._ensure_inner()
+        objective: ProxemicsGaussObjective = self._ensure_inner()
+        return objective
 
-    def numIterations(self) -> int:
-        return int(self._inner.numIterations()) if self._inner is not None else 0
-
-    def bestCost(self) -> Any:
-        if self._inner is None:
-            return ob.Cost(math.inf)
-        return self._inner.bestCost()
-
-    def getPlannerData(self, data: Any) -> None:
+    def getPlannerData(self, data: Any) -> None:  # the tree, for ompl.tools.Benchmark
         if self._inner is not None:
             self._inner.getPlannerData(data)
 
-    def _ensure_inner(self) -> ProxemicsGaussObjective:
-        if self._inner is not None and self._objective is not None:
-            return self._objective
-        self._objective = ProxemicsGaussObjective(self._si, self.grid, self.shape.weight,
-                                                  self._spacing)
-        self._inner = og.RRTstar(self._si)
-        self._inner.setKNearest(False)  # r-disc capped by the range, as VMD-RRT*
+    def _build(self) -> tuple[ProxemicsGaussObjective, Any]:
+        objective = ProxemicsGaussObjective(self._si, self.grid, self.shape.weight,
+                                            self._spacing)
+        inner = og.RRTstar(self._si)
+        inner.setKNearest(False)  # r-disc capped by the range, as VMD-RRT*
         if self._range > 0:
-            self._inner.setRange(self._range)
-        return self._objective
+            inner.setRange(self._range)
+        return objective, inner
