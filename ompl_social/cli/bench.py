@@ -4,7 +4,11 @@ from __future__ import annotations
 
 import argparse
 
-from ompl_social.cli.plan import add_backend_option, apply_backend
+from ompl_social.cli.plan import MAX_TIME, add_backend_option, apply_backend
+from ompl_social.options import SEED_MAX, integer, real
+
+#: Most runs per planner: a million (at the 1 s default, eleven days per planner).
+MAX_RUNS = 10**6
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -19,9 +23,11 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
                    help="scenario files or built-in names (default: every built-in)")
     p.add_argument("--planners", nargs="+", metavar="NAME", default=list(BENCH_PLANNERS),
                    help=f"planners (default: {' '.join(BENCH_PLANNERS)})")
-    p.add_argument("--runs", type=int, default=5, help="runs per planner (default 5)")
-    p.add_argument("--time", type=float, default=1.0, help="time per run in s (default 1)")
-    p.add_argument("--seed", type=int, default=1, help="OMPL seed (default 1)")
+    p.add_argument("--runs", type=integer(1, MAX_RUNS), default=5,
+                   help="runs per planner (default 5)")
+    p.add_argument("--time", type=real(0, MAX_TIME, lo_open=True, unit="s"), default=1.0,
+                   help=f"time per run in s, at most {MAX_TIME:g} (default 1)")
+    p.add_argument("--seed", type=integer(0, SEED_MAX), default=1, help="OMPL seed (default 1)")
     p.add_argument("--out", metavar="DIR", help="output folder (required unless --throughput)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--throughput", action="store_true",

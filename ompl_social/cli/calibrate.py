@@ -8,6 +8,11 @@ from pathlib import Path
 
 from ompl_social.cli.groups import _times, add_data_arguments, load
 from ompl_social.errors import DataError, OmplSocialError
+from ompl_social.options import integer, real
+
+#: Largest --seed: scipy's differential evolution seeds a numpy RandomState, which takes
+#: 0 .. 2**32 - 1. At most 1000 blocks and 10 000 generations (hours of fitting).
+MAX_SEED, MAX_BLOCKS, MAX_MAXITER = 2**32 - 1, 1000, 10_000
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -26,12 +31,13 @@ def register(sub: argparse._SubParsersAction) -> None:
                    + ", ".join(FIT_BOUNDS))
     p.add_argument("--objective", choices=("gcff", "micro"),
                    help="F1 to maximise (default: micro with velocities, else gcff)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the split and the optimiser")
-    p.add_argument("--test-fraction", type=float, default=0.3,
+    p.add_argument("--seed", type=integer(0, MAX_SEED), default=0,
+                   help="seed of the split and the optimiser")
+    p.add_argument("--test-fraction", type=real(0, 1, hi_open=True), default=0.3,
                    help="fraction of the frames held out, in contiguous blocks (default 0.3)")
-    p.add_argument("--blocks", type=int, default=10,
+    p.add_argument("--blocks", type=integer(2, MAX_BLOCKS), default=10,
                    help="number of contiguous blocks the frames are cut into (default 10)")
-    p.add_argument("--maxiter", type=int, default=20,
+    p.add_argument("--maxiter", type=integer(1, MAX_MAXITER), default=20,
                    help="generations of differential evolution when fitting several fields")
     p.set_defaults(func=run)
 
@@ -40,10 +46,6 @@ def run(args: argparse.Namespace) -> int:
     from ompl_social.experiments.calibration import calibrate, write_params_file
 
     out = Path(args.out)
-    if args.blocks < 2:
-        raise OmplSocialError(f"--blocks must be >= 2 (train and test), got {args.blocks}")
-    if args.maxiter < 1:
-        raise OmplSocialError(f"--maxiter must be >= 1, got {args.maxiter}")
     if out.resolve() == Path(args.file).resolve():
         raise OmplSocialError(f"refusing to overwrite the input {args.file}")
     parent = out.resolve().parent

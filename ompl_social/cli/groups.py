@@ -23,6 +23,10 @@ from ompl_social.experiments.evaluation import (
     write_predictions,
 )
 from ompl_social.model.params import SocialParams
+from ompl_social.options import integer, real
+
+#: Upper bounds: an hour per unit of the frame column; 100 frames drawn in one figure.
+MAX_FRAME_TIME, MAX_PNG_FRAMES = 3600.0, 100
 
 
 def add_data_arguments(p: argparse.ArgumentParser) -> None:
@@ -38,7 +42,8 @@ def add_data_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--params", metavar="PARAMS.yaml",
                    help="SocialParams overrides (a mapping of field names to numbers, as "
                    "written by calibrate)")
-    p.add_argument("--frame-time", type=float, metavar="SECONDS",
+    p.add_argument("--frame-time", type=real(0, MAX_FRAME_TIME, lo_open=True, unit="s"),
+                   metavar="SECONDS",
                    help="seconds per unit of the frame column (e.g. 1e-6 for microsecond "
                    "stamps, 0.04 for frame numbers at 25 Hz): velocities are estimated from "
                    "consecutive frames when the file has no vx, vy, and frames get times for "
@@ -50,9 +55,6 @@ def load(args: argparse.Namespace) -> tuple[list[Frame], list[dict[str, str]], l
     """Read the frames (estimating velocities if asked) and the parameters."""
     from ompl_social.experiments.calibration import read_params_file
 
-    if args.frame_time is not None and not args.frame_time > 0:
-        raise OmplSocialError(f"--frame-time must be > 0 (seconds per frame-id unit), got "
-                              f"{args.frame_time:g}")
     params = read_params_file(args.params) if args.params else SocialParams()
     frames, rows, columns = read_frames(args.file)
     if not frames:
@@ -76,7 +78,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "(default: <stem>.predicted.csv in the current directory)")
     p.add_argument("--png", metavar="FIG.png",
                    help="draw a few frames, true and predicted groups side by side")
-    p.add_argument("--png-frames", type=int, default=4, metavar="N",
+    p.add_argument("--png-frames", type=integer(1, MAX_PNG_FRAMES), default=4, metavar="N",
                    help="how many frames to draw (default 4)")
     p.set_defaults(func=run)
 
@@ -92,8 +94,6 @@ def _out_path(args: argparse.Namespace) -> Path:
 def run(args: argparse.Namespace) -> int:
     from ompl_social.experiments.calibration import predict_frames
 
-    if args.png_frames < 1:
-        raise OmplSocialError(f"--png-frames must be >= 1, got {args.png_frames}")
     out = _out_path(args)
     frames, rows, columns, params = load(args)
     method = args.method or "auto"

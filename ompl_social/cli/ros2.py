@@ -11,7 +11,12 @@ import argparse
 import json
 import sys
 
+from ompl_social.cli.cruise import MAX_ITERATIONS
 from ompl_social.errors import OmplSocialError
+from ompl_social.options import integer, real
+
+#: Longest --duration: a day (without --duration the node runs until Ctrl-C).
+MAX_DURATION = 86400.0
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -27,11 +32,12 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--drive", action="store_true", default=None,
                    help="publish cmd_vel (parameter drive)")
     p.add_argument("--planner", default=None, help="planner name (parameter planner)")
-    p.add_argument("--iterations", type=int, default=None, metavar="N",
+    p.add_argument("--iterations", type=integer(1, MAX_ITERATIONS), default=None, metavar="N",
                    help="stop each plan after N iterations (parameter plan_iterations)")
     p.add_argument("--mcap", default=None, metavar="RUN.mcap",
                    help="record inputs and outputs as an MCAP file (parameter mcap)")
-    p.add_argument("--duration", type=float, default=None, metavar="S",
+    p.add_argument("--duration", type=real(0, MAX_DURATION, lo_open=True, unit="s"),
+                   default=None, metavar="S",
                    help="stop after S seconds (default: run until Ctrl-C)")
     p.add_argument("--ros-args", dest="ros_args", nargs=argparse.REMAINDER, default=[],
                    help="the rest of the line goes to ROS 2")
@@ -49,8 +55,11 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 
 def run_figures(args: argparse.Namespace) -> int:
+    from ompl_social.inputs import check_regular
     from ompl_social.ros2.figures import load_run, physical_figures, segments
 
+    # a FIFO would wait for a writer forever, a device never ends: refuse before reading
+    check_regular(args.mcap, lambda why: OmplSocialError(f"{args.mcap}: {why}"))
     segs = segments(load_run(args.mcap))
     files = physical_figures(args.mcap, args.out)
     for s in segs:
@@ -62,8 +71,6 @@ def run_figures(args: argparse.Namespace) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.duration is not None and not args.duration > 0:
-        raise OmplSocialError(f"--duration must be > 0, got {args.duration:g}")
     try:
         from ompl_social.ros2.node import run_node
     except ModuleNotFoundError as exc:

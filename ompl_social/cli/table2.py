@@ -7,9 +7,30 @@ import os
 import sys
 from collections.abc import Callable
 
-from ompl_social.cli.cruise import add_cruise_options, options_from_args
+from ompl_social.cli.cruise import MAX_R_ROB, add_cruise_options, options_from_args
 from ompl_social.cli.plan import add_backend_option, apply_backend
 from ompl_social.errors import OmplSocialError
+from ompl_social.options import SEED_MAX, integer, real
+
+#: Upper bounds of the table options: a million cruises per cell, 256 worker processes
+#: (as ``crowd --workers``). Seeds run SEED..SEED+TRIALS-1, so SEED + TRIALS - 1 must stay
+#: at most ``SEED_MAX`` (checked in :func:`check_common`).
+MAX_TRIALS, MAX_WORKERS = 10**6, 256
+
+
+def add_table_options(p: argparse.ArgumentParser) -> None:
+    """``--trials``, ``--workers`` and ``--seed``, shared by table2 and table3."""
+    p.add_argument("--trials", type=integer(1, MAX_TRIALS), default=10,
+                   help="cruises per cell (default 10)")
+    p.add_argument("--workers", type=integer(1, MAX_WORKERS), default=None,
+                   help="worker processes (default: CPUs, at most 4)")
+    p.add_argument("--seed", type=integer(0, SEED_MAX), default=0,
+                   help="first seed (default 0)")
+
+
+def r_rob_type() -> Callable[[str], float]:
+    """The ``type=`` of ``--r-rob``: a radius in (0, MAX_R_ROB] m, as ``cruise --r-rob``."""
+    return real(0, MAX_R_ROB, lo_open=True, unit="m")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -19,14 +40,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="Cruise every scenario at every motion-space radius "
                        "TRIALS times (seeds SEED..SEED+TRIALS-1) and write DIR/table2.md "
                        "(paper layout) and DIR/table2.csv (every trial).")
-    p.add_argument("--trials", type=int, default=10, help="cruises per cell (default 10)")
-    p.add_argument("--workers", type=int, default=None,
-                   help="worker processes (default: CPUs, at most 4)")
+    add_table_options(p)
     p.add_argument("--scenarios", nargs="+", default=list(TABLE2_SCENARIOS),
                    metavar="SCENARIO", help=f"default: {' '.join(TABLE2_SCENARIOS)}")
-    p.add_argument("--r-rob", nargs="+", type=float, default=list(TABLE2_R_ROB),
+    p.add_argument("--r-rob", nargs="+", type=r_rob_type(), default=list(TABLE2_R_ROB),
                    metavar="R", help=f"radii in m (default: {' '.join(map(str, TABLE2_R_ROB))})")
-    p.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
     add_cruise_options(p)
     p.add_argument("--out", metavar="DIR", required=True, help="output folder")
     add_backend_option(p)
@@ -38,6 +56,9 @@ def check_common(args: argparse.Namespace) -> int:
 
     if args.trials < 1:
         raise OmplSocialError(f"--trials must be >= 1, got {args.trials}")
+    if args.seed + args.trials - 1 > SEED_MAX:
+        raise OmplSocialError(f"--seed {args.seed} with --trials {args.trials}: the last seed, "
+                              f"SEED + TRIALS - 1, must be at most {SEED_MAX}")
     workers = default_workers() if args.workers is None else args.workers
     if workers < 1:
         raise OmplSocialError(f"--workers must be >= 1, got {workers}")

@@ -7,7 +7,13 @@ import os
 
 from ompl_social.cli.cruise import add_cruise_options, options_from_args
 from ompl_social.cli.plan import add_backend_option, apply_backend
-from ompl_social.cli.table2 import check_common, progress_bar, write_outputs
+from ompl_social.cli.table2 import (
+    add_table_options,
+    check_common,
+    progress_bar,
+    r_rob_type,
+    write_outputs,
+)
 from ompl_social.errors import OmplSocialError
 
 
@@ -21,11 +27,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scenario", default="fig14", help="scenario (default fig14)")
     p.add_argument("--planners", nargs="+", default=list(TABLE3_PLANNERS), metavar="NAME",
                    help=f"default: {' '.join(TABLE3_PLANNERS)}")
-    p.add_argument("--trials", type=int, default=10, help="cruises per planner (default 10)")
-    p.add_argument("--workers", type=int, default=None,
-                   help="worker processes (default: CPUs, at most 4)")
-    p.add_argument("--r-rob", type=float, default=1.9, metavar="R", help="default 1.9 m")
-    p.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
+    add_table_options(p)
+    p.add_argument("--r-rob", type=r_rob_type(), default=1.9, metavar="R",
+                   help="radius of the robot motion space in m (default 1.9)")
     add_cruise_options(p)
     p.add_argument("--out", metavar="DIR", required=True, help="output folder")
     add_backend_option(p)

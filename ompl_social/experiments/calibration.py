@@ -25,7 +25,7 @@ import yaml
 from numpy.typing import NDArray
 from scipy.optimize import differential_evolution, minimize_scalar
 
-from ompl_social.errors import DataError
+from ompl_social.errors import DataError, ScenarioError
 from ompl_social.experiments.evaluation import Frame, GroupScore, score_frames
 from ompl_social.model.group_tracking import GroupTracker
 from ompl_social.model.grouping import (
@@ -320,27 +320,25 @@ def read_params_file(path: str | Path, base: SocialParams | None = None) -> Soci
         Naming the file and what is wrong (not found, not YAML, not a mapping, unknown
         field, not a number, out of range).
     """
+    from ompl_social.scene.fields import Ctx, as_number, read_yaml
+
     path = Path(path)
     base = base or SocialParams()
     try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise DataError(f"{path}: file not found") from None
-    except OSError as exc:
-        raise DataError(f"{path}: cannot read ({exc.strerror})") from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"{path}:{mark.line + 1}" if mark is not None else str(path)
-        raise DataError(f"{where}: not valid YAML") from None
-    if data is None:
-        return base
-    if not isinstance(data, dict):
-        raise DataError(f"{path}: expected a mapping of SocialParams field names to numbers")
-    for k, v in data.items():
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise DataError(f"{path}: {k}: expected a number, got {v!r}")
+        # the scenario reader's: a folder, FIFO, device, oversized or non-UTF-8 file, an
+        # alias bomb or a 400-digit number is refused before (or while) it is parsed
+        data = read_yaml(path)
+        if data is None:
+            return base
+        if not isinstance(data, dict):
+            raise DataError(f"{path}: expected a mapping of SocialParams field names to "
+                            "numbers")
+        # finite, of sane magnitude; "1e-1" (a string to YAML 1.1) read as a number
+        values = {str(k): as_number(Ctx(str(path)), data, k, str(k)) for k in data}
+    except ScenarioError as exc:
+        raise DataError(str(exc)) from None
     try:
-        return base.with_overrides({str(k): float(v) for k, v in data.items()})
+        return base.with_overrides(values)
     except ValueError as exc:
         raise DataError(f"{path}: {exc}") from None
 

@@ -1,0 +1,92 @@
+"""Hostile option values, second pass (issue #15): the numeric options of plan, bench,
+table2, table3, groups, calibrate and ros2 refuse a negative, zero, NaN, infinite, huge or
+mistyped value while parsing, through :mod:`ompl_social.options`: exit 2, one line naming
+the option and the range, nothing written. Each refusal happens before any file is read or
+OMPL runs (well under 2 s a case); before these types, ``plan --time 1e300`` and
+``table2 --trials 1e23`` hung and ``bench --runs 1e23`` was a nanobind traceback."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+SEEDS = "[0, 9223372036854775807]"
+HUGE = "9" * 23
+
+#: (subcommand and required arguments, option, values refused, range the message names)
+CASES = [
+    (["plan", "sta6_dyn0"], "--time", ["0", "-1", "nan", "inf", "1e300", "3601"], "(0, 3600] s"),
+    (["plan", "sta6_dyn0"], "--seed", ["-1", "1.5", "x", HUGE], SEEDS),
+    (["plan", "sta6_dyn0"], "--at", ["nan", "-1", "inf", "1e300"], "[0, 1e+09] s"),
+    (["bench", "--out", "b"], "--runs", ["0", "-3", "1e3", HUGE, "1000001"], "[1, 1000000]"),
+    (["bench", "--out", "b"], "--seed", ["-1", HUGE], SEEDS),
+    (["bench", "--out", "b"], "--time", ["0", "nan", "1e300"], "(0, 3600] s"),
+    (["table2", "--out", "t"], "--trials", ["0", HUGE, "2.5"], "[1, 1000000]"),
+    (["table2", "--out", "t"], "--workers", ["0", "257", HUGE], "[1, 256]"),
+    (["table2", "--out", "t"], "--seed", ["-1", HUGE], SEEDS),
+    (["table2", "--out", "t"], "--r-rob", ["0", "-1", "nan", "inf", "1e300"], "(0, 100] m"),
+    (["table3", "--out", "t"], "--trials", ["0", HUGE], "[1, 1000000]"),
+    (["table3", "--out", "t"], "--workers", ["-1"], "[1, 256]"),
+    (["table3", "--out", "t"], "--seed", ["-1"], SEEDS),
+    (["table3", "--out", "t"], "--r-rob", ["inf", "1e300", "0"], "(0, 100] m"),
+    (["groups", "x.csv"], "--frame-time", ["0", "inf", "nan", "3601"], "(0, 3600] s"),
+    (["groups", "x.csv"], "--png-frames", ["0", "101", HUGE], "[1, 100]"),
+    (["calibrate", "x.csv", "--out", "p.yaml"], "--seed", ["-1", "4294967296", HUGE],
+     "[0, 4294967295]"),
+    (["calibrate", "x.csv", "--out", "p.yaml"], "--test-fraction", ["-0.1", "1", "nan"],
+     "[0, 1)"),
+    (["calibrate", "x.csv", "--out", "p.yaml"], "--blocks", ["1", "1001", HUGE], "[2, 1000]"),
+    (["calibrate", "x.csv", "--out", "p.yaml"], "--maxiter", ["0", "10001"], "[1, 10000]"),
+    (["ros2", "sta6_dyn0"], "--duration", ["0", "-1", "inf", "1e300", "nan"], "(0, 86400] s"),
+    (["ros2", "sta6_dyn0"], "--iterations", ["0", HUGE, "1e9"], "[1, 100000000]"),
+]
+
+
+def _run(args: list[str], cwd: object) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "ompl_social", *args], capture_output=True,
+                          text=True, cwd=cwd, timeout=60, stdin=subprocess.DEVNULL)
+
+
+@pytest.mark.parametrize("args, option, values, accepted", CASES,
+                         ids=[f"{c[0][0]}{c[1]}" for c in CASES])
+def test_a_hostile_option_value_is_refused_while_parsing(tmp_path, args, option, values,
+                                                          accepted):
+    for value in values:
+        # OPTION=VALUE: argparse would read a lone "-1" as an option name
+        p = _run([*args, f"{option}={value}"], tmp_path)
+        lines = p.stderr.strip().splitlines()
+        assert p.returncode == 2 and len(lines) == 1, (value, p.stderr)
+        assert f"argument {option}: expected " in lines[0] and accepted in lines[0], lines[0]
+        assert repr(value[:37]) in lines[0] or value[:37] in lines[0], lines[0]
+        assert p.stdout == ""
+        assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("table", ["table2", "table3"])
+def test_a_table_whose_last_seed_passes_the_seed_bound_is_refused(tmp_path, table):
+    """Trials use seeds SEED..SEED+TRIALS-1: the last one must be a seed too."""
+    p = _run([table, "--out", "t", "--seed", "9223372036854775807", "--trials", "2"], tmp_path)
+    lines = p.stderr.strip().splitlines()
+    assert p.returncode == 2 and len(lines) == 1, p.stderr
+    assert "--seed" in lines[0] and "--trials" in lines[0] and "9223372036854775807" in lines[0]
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_upper_bounds_themselves_are_accepted():
+    """The bounds are inclusive where the messages say ``]``: parsing accepts them."""
+    from ompl_social.cli import build_parser
+
+    parser = build_parser()
+    a = parser.parse_args(["plan", "default", "--time", "3600", "--seed", "9223372036854775807",
+                           "--at", "1e9"])
+    assert (a.time, a.seed, a.at) == (3600.0, 2**63 - 1, 1e9)
+    a = parser.parse_args(["table3", "--out", "t", "--trials", "1000000", "--r-rob", "100",
+                           "--workers", "256"])
+    assert (a.trials, a.r_rob, a.workers) == (10**6, 100.0, 256)
+    a = parser.parse_args(["calibrate", "x.csv", "--out", "p.yaml", "--seed", "4294967295",
+                           "--test-fraction", "0", "--blocks", "2"])
+    assert (a.seed, a.test_fraction, a.blocks) == (2**32 - 1, 0.0, 2)
+    a = parser.parse_args(["ros2", "--duration", "86400", "--iterations", "100000000"])
+    assert (a.duration, a.iterations) == (86400.0, 10**8)
