@@ -91,8 +91,8 @@ def test_warm_start_ignores_other_goals_and_far_starts(default_query):
 
 
 def test_cruise_with_simplify_and_warm_start_succeeds_on_default():
-    opts = CruiseOptions(seed=1, plan_iterations=400, plan_time=5.0)
-    assert opts.simplify and opts.warm_start
+    opts = CruiseOptions(seed=1, plan_iterations=400, plan_time=5.0, simplify=True)
+    assert opts.warm_start  # on by default
     planner = planner_from_options(opts)
     assert planner.simplify and planner.warm_start
     res = cruise(load_scenario("default"), options=opts, planner=planner)

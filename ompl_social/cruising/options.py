@@ -35,7 +35,9 @@ class CruiseOptions:
     simplify : bool
         Simplify each VMD plan under the VMD cost (``plan_path(simplify=True)``: shortcuts
         and vertex moves kept only when valid and cheaper; docs/cruise.md measures it).
-        Other planners (RRT, RRTstar, ... of Table III) are unchanged.
+        Other planners (RRT, RRTstar, ... of Table III) are unchanged. Off by default: the
+        simplified paths run along the margins of gaze spaces, and on ``fig14`` a walking
+        person's moving gaze space then caught the robot (docs/cruise.md).
     warm_start : bool
         Re-plans of a VMD planner to the same OOP also try the rest of the previous path
         from the robot, kept when still valid and cheaper under the VMD cost than the new
@@ -109,7 +111,7 @@ class CruiseOptions:
     plan_time: float = 0.1
     improve_time: float | None = 0.01
     plan_iterations: int | None = None
-    simplify: bool = True
+    simplify: bool = False
     warm_start: bool = True
     seed: int = 0
     speed: float = 0.5
