@@ -100,9 +100,6 @@ def run(args: argparse.Namespace) -> int:
     apply_backend(args)
     for s in args.scenarios:
         load_scenario(s)  # fail fast, one line, before any worker starts
-    for r in args.r_rob:
-        if not r > 0:
-            raise OmplSocialError(f"--r-rob values must be > 0, got {r:g}")
     opts = options_from_args(args, planner=resolve_planner_name(args.planner))
     total = args.trials * len(args.scenarios) * len(args.r_rob)
     update, close = progress_bar(total, "table2")

@@ -45,8 +45,6 @@ def run(args: argparse.Namespace) -> int:
     apply_backend(args)
     load_scenario(args.scenario)
     planners = [resolve_planner_name(p) for p in args.planners]
-    if not args.r_rob > 0:
-        raise OmplSocialError(f"--r-rob must be > 0, got {args.r_rob:g}")
     opts = options_from_args(args, planner=planners[0])
     update, close = progress_bar(args.trials * len(planners), "table3")
     try:
