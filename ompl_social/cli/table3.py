@@ -14,7 +14,6 @@ from ompl_social.cli.table2 import (
     r_rob_type,
     write_outputs,
 )
-from ompl_social.errors import OmplSocialError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
