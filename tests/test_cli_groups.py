@@ -151,10 +151,10 @@ def test_calibrate_checks_the_output_folder_before_fitting(party, tmp_path):
 
 
 @pytest.mark.parametrize("args, match", [
-    (("groups", "--frame-time", "-1"), "--frame-time must be > 0"),
-    (("groups", "--png-frames", "0"), "--png-frames must be >= 1"),
-    (("calibrate", "--blocks", "0"), "--blocks must be >= 2"),
-    (("calibrate", "--maxiter", "-1"), "--maxiter must be >= 1"),
+    (("groups", "--frame-time=-1"), "argument --frame-time: expected a number in (0, 3600] s"),
+    (("groups", "--png-frames", "0"), "argument --png-frames: expected an integer in [1, 100]"),
+    (("calibrate", "--blocks", "0"), "argument --blocks: expected an integer in [2, 1000]"),
+    (("calibrate", "--maxiter=-1"), "argument --maxiter: expected an integer in [1, 10000]"),
 ])
 def test_bad_option_values_are_one_line_errors(party, tmp_path, args, match):
     cmd, *opts = args

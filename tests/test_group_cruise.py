@@ -87,7 +87,9 @@ def test_fig14_seed_2_is_safe_with_tracked_groups():
     """The run that kept tracking off: the robot visits q3 while it walks from G1 to G2
     (q3 waits for it), and q3 used to walk on into the robot standing at its OOP (0.30 m)."""
     sc = load_scenario("fig14")
-    res = cruise(sc, options=CruiseOptions(plan_iterations=400, plan_time=5.0, seed=2))
+    # the plans of that run: without the warm start (added later), which changes the route
+    res = cruise(sc, options=CruiseOptions(plan_iterations=400, plan_time=5.0, seed=2,
+                                           warm_start=False))
     assert res.options.track_groups
     assert ("q3",) in res.visited  # the walker was visited: the case under test
     assert res.min_distance >= sc.params.d_thres

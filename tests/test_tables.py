@@ -80,9 +80,10 @@ def _cli(*args):
 
 
 @pytest.mark.parametrize("args, msg", [
-    (["table2", "--trials", "0", "--out", "x"], "--trials must be >= 1"),
+    (["table2", "--trials", "0", "--out", "x"],
+     "argument --trials: expected an integer in [1, 1000000]"),
     (["table2", "--scenarios", "nope", "--out", "x"], "not a built-in scenario"),
-    (["table2", "--r-rob", "-1", "--out", "x"], "--r-rob values must be > 0"),
+    (["table2", "--r-rob=-1", "--out", "x"], "argument --r-rob: expected a number in (0, 100] m"),
     (["table3", "--planners", "foo", "--out", "x"], "unknown planner"),
 ])
 def test_cli_bad_input(args, msg):

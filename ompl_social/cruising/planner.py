@@ -202,7 +202,7 @@ def remaining_path(path: FloatArray, start: FloatArray, tol: float = 0.3) -> Flo
 
 def planner_from_options(opts: CruiseOptions) -> ScenePlanner:
     """The OMPL planner ``opts.planner`` with the budgets, simplification and warm start of
-    ``opts`` (what :func:`~ompl_social.cruising.policy.default_planner` should return)."""
+    ``opts``: the cruise's planner unless one is given."""
     flags = {"simplify": opts.simplify, "warm_start": opts.warm_start}
     if opts.plan_iterations is not None:
         return ScenePlanner(opts.planner, opts.plan_time, iterations=opts.plan_iterations,

@@ -46,7 +46,7 @@ from numpy.typing import ArrayLike, NDArray
 from ompl_social.cruising.blocking import Reachability
 from ompl_social.cruising.options import CruiseOptions
 from ompl_social.cruising.paths import path_length, remaining_path, subgoal_on_circle, wrap
-from ompl_social.cruising.planner import PathPlanner, ScenePlanner, relax_gaze
+from ompl_social.cruising.planner import PathPlanner, planner_from_options, relax_gaze
 from ompl_social.cruising.records import (
     Arrival,
     Decision,
@@ -128,10 +128,9 @@ class Command:
 
 
 def default_planner(opts: CruiseOptions) -> PathPlanner:
-    """The OMPL planner ``opts.planner`` with the budgets of ``opts``."""
-    if opts.plan_iterations is not None:
-        return ScenePlanner(opts.planner, opts.plan_time, iterations=opts.plan_iterations)
-    return ScenePlanner(opts.planner, opts.plan_time, improve_time=opts.improve_time)
+    """The OMPL planner ``opts.planner`` with the budgets, simplification and warm start of
+    ``opts`` (:func:`~ompl_social.cruising.planner.planner_from_options`)."""
+    return planner_from_options(opts)
 
 
 def group_key(scene: SceneAnalysis, k: int) -> GroupKey:
