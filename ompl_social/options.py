@@ -26,10 +26,12 @@ import argparse
 import math
 from collections.abc import Callable
 
-__all__ = ["real", "integer", "SEED_MAX", "Parser"]
+__all__ = ["real", "integer", "SEED_MAX", "SCENE_TIME_MAX", "Parser"]
 
 #: Largest seed accepted (numpy and OMPL take 64-bit seeds; OMPL's are reduced mod 2**32).
 SEED_MAX = 2**63 - 1
+#: Largest scene time (s) an option accepts: the scenario format's largest number.
+SCENE_TIME_MAX = 1e9
 
 
 def _range(lo: float | None, hi: float | None, lo_open: bool, hi_open: bool) -> str:

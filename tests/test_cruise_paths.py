@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
+from support import run_cli
 
 from ompl_social.cruising import CruiseOptions, ScenePlanner, cruise
 from ompl_social.cruising.planner import planner_from_options, remaining_path
@@ -106,3 +109,16 @@ def test_cruise_with_simplify_and_warm_start_succeeds_on_default():
 def test_options_reject_non_booleans(field):
     with pytest.raises(ValueError, match=f"CruiseOptions.{field} must be true or false"):
         CruiseOptions(**{field: "yes"})
+
+
+@pytest.mark.parametrize("flags, expected", [
+    ((), {"track_groups": True, "simplify": False, "warm_start": True}),
+    (("--frame-groups", "--simplify", "--no-warm-start"),
+     {"track_groups": False, "simplify": True, "warm_start": False}),
+])
+def test_cruise_cli_flags_reach_the_options(tmp_path, flags, expected):
+    out = tmp_path / "run.json"
+    p = run_cli("cruise", "sta6_dyn0", "--iterations", "300", *flags, "--json", str(out))
+    assert p.returncode == 0, p.stderr
+    opts = json.loads(out.read_text())["options"]
+    assert {k: opts[k] for k in expected} == expected

@@ -12,7 +12,7 @@ import pytest
 
 #: (subcommand and required arguments, option, values refused, range the message names)
 CASES = [
-    (["show", "default"], "--time", ["-1", "nan", "inf", "x"], "[0, inf) s"),
+    (["show", "default"], "--time", ["-1", "nan", "inf", "x", "1e300"], "[0, 1e+09] s"),
     (["cruise", "default"], "--seed", ["-1", "1.5", "1e3", "9" * 40], "[0, 9223372036854775807]"),
     (["cruise", "default"], "--r-rob", ["0", "nan", "inf", "1e300"], "(0, 100] m"),
     (["cruise", "default"], "--plan-time", ["0", "-inf", "1e300"], "(0, 3600] s"),

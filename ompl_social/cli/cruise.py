@@ -44,6 +44,12 @@ def add_cruise_options(p: argparse.ArgumentParser) -> None:
                    help="cycle bound (default 150)")
     p.add_argument("--no-wait", action="store_true",
                    help="people never wait for the robot (drop the paper's Assumption 2)")
+    p.add_argument("--frame-groups", action="store_true",
+                   help="cluster each frame afresh instead of tracking groups over the run")
+    p.add_argument("--simplify", action="store_true",
+                   help="simplify each VMD plan under the VMD cost (docs/cruise.md)")
+    p.add_argument("--no-warm-start", action="store_true",
+                   help="never keep the rest of the previous path when it is cheaper")
 
 
 def options_from_args(args: argparse.Namespace, seed: int | None = None,
@@ -71,7 +77,9 @@ def options_from_args(args: argparse.Namespace, seed: int | None = None,
         seed=seed,
         speed=args.speed, noise_xy=args.noise, noise_heading=args.noise / 2,
         tracker=TrackerConfig(max_speed=args.speed) if args.track else None,
-        max_cycles=args.max_cycles, wait_for_robot=not args.no_wait)
+        max_cycles=args.max_cycles, wait_for_robot=not args.no_wait,
+        track_groups=not args.frame_groups, simplify=args.simplify,
+        warm_start=not args.no_warm_start)
 
 
 def params_for(scenario: Scenario, r_rob: float | None) -> SocialParams:

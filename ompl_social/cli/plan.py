@@ -7,14 +7,14 @@ import sys
 from typing import TYPE_CHECKING
 
 from ompl_social.errors import OmplSocialError
-from ompl_social.options import SEED_MAX, integer, real
+from ompl_social.options import SCENE_TIME_MAX, SEED_MAX, integer, real
 
 if TYPE_CHECKING:
     from ompl_social.planning import PlanResult
 
 #: Upper bounds of plan's (and bench's) options: a time budget of an hour; a scene time
 #: of the scenario format's largest number (``scene.fields.MAX_MAGNITUDE``, 30 years).
-MAX_TIME, MAX_SCENE_TIME = 3600.0, 1e9
+MAX_TIME = 3600.0
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -33,7 +33,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
                    help=f"time budget in s, at most {MAX_TIME:g} (default 1)")
     p.add_argument("--seed", type=integer(0, SEED_MAX), default=0,
                    help="OMPL random seed (default 0)")
-    p.add_argument("--at", type=real(0, MAX_SCENE_TIME, unit="s"), default=0.0, metavar="T",
+    p.add_argument("--at", type=real(0, SCENE_TIME_MAX, unit="s"), default=0.0, metavar="T",
                    help="scene time in s (moving people), default 0")
     p.add_argument("--json", metavar="FILE", help="write the result as JSON here")
     p.add_argument("--out", metavar="FIG.png", help="draw the path, the tree and the field")

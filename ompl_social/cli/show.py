@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ompl_social.options import real
+from ompl_social.options import SCENE_TIME_MAX, real
 
 if TYPE_CHECKING:
     from ompl_social.scene.analysis import SceneAnalysis
@@ -18,7 +18,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
                        description="Cluster the people of SCENARIO, build the proxemics field, "
                        "find each group's observation positions and draw them (paper Fig. 7).")
     p.add_argument("scenario", help="a scenario file or built-in name (e.g. default)")
-    p.add_argument("--time", type=real(0, unit="s"), default=0.0,
+    p.add_argument("--time", type=real(0, SCENE_TIME_MAX, unit="s"), default=0.0,
                    help="scene time in s (moving people), >= 0")
     p.add_argument("--out", metavar="FIG.png", help="write the figure here")
     p.set_defaults(func=run)
