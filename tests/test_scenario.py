@@ -236,4 +236,4 @@ def test_scene_time_must_be_finite_and_non_negative(cli):
             sc.poses(bad)
     r = cli("show", "default", "--time", "nan")
     assert r.returncode == 2 and "Traceback" not in r.stderr
-    assert "argument --time: expected a number in [0, inf) s, got 'nan'" in r.stderr
+    assert "argument --time: expected a number in [0, 1e+09] s, got 'nan'" in r.stderr
