@@ -58,7 +58,11 @@ def plan_figure(analysis: SceneAnalysis, result: PlanResult) -> Figure:
     sc = analysis.scenario
     plt = plotting._mpl()
     fig: Figure
-    fig, ax = plt.subplots(figsize=(8.2, 7.6), constrained_layout=True)
+    # the figure follows the map's aspect (a square room: 8.2 x 7.6; a 16 m x 6 m corridor
+    # no longer floats in white space)
+    w, h = sc.size
+    fig, ax = plt.subplots(figsize=(8.2, 1.6 + 6.0 * min(1.0, h / w) if w > 0 else 7.6),
+                           constrained_layout=True)
     im = plotting.draw_field_magnitude(ax, analysis.field, sc.bounds, resolution=0.07)
     im.set_alpha(0.55)
     plotting.draw_field_direction(ax, analysis.field, sc.bounds, step=0.7)
