@@ -73,14 +73,28 @@ def test_groups_default_output_in_cwd_and_png(party, tmp_path):
     assert (work / "fig.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_groups_street_data_auto_by_default(tmp_path):
+def test_groups_street_data_tracked_by_default(tmp_path):
     street = head(DATA / "eth_ucy_zara01.csv", tmp_path / "street.csv", 60)
     p = run("groups", street, cwd=tmp_path)
     assert p.returncode == 0, p.stderr
-    assert "method auto" in p.stdout
+    # vx, vy give the frames times, so the recording is tracked: the same labels as
+    # --method tracks
+    assert "method tracks (default: the frames have times)" in p.stdout
+    default = (tmp_path / "street.predicted.csv").read_text()
+    assert run("groups", street, "--method", "tracks", cwd=tmp_path).returncode == 0
+    assert (tmp_path / "street.predicted.csv").read_text() == default
     assert "everyone alone" in p.stdout and "everyone together" in p.stdout
     # frame times are inferred from vx, vy, so flicker is reported
     assert "label flicker" in p.stdout
+
+
+def test_groups_snapshots_auto_by_default(party, tmp_path):
+    # Cocktail Party has no vx, vy: without --frame-time its frames have no times
+    p = run("groups", party, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert "method auto (default: the frames have no times)" in p.stdout
+    p = run("groups", party, "--frame-time", "1e-6", cwd=tmp_path)
+    assert "method tracks (default: the frames have times)" in p.stdout
 
 
 @pytest.mark.parametrize("method", ["auto", "paper", "motion", "fformation", "tracks"])

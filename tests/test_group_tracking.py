@@ -38,17 +38,19 @@ def test_one_noisy_frame_does_not_split_a_group():
     assert tr.update(["a", "b"], TALK, STILL, 4.4).tolist() == lab.tolist()
 
 
-def test_leaving_and_joining_take_the_hysteresis_time():
-    prm = TrackingParams()
+@pytest.mark.parametrize("prm", [TrackingParams(), TrackingParams(standing_tau=1.5)])
+def test_leaving_and_joining_take_the_hysteresis_time(prm):
+    # both stand (zero velocity), so the pair's time constant is standing_tau
+    tau = prm.standing_tau
     tr = GroupTracker(tracking=prm)
     tr.update(["a", "b"], TALK, STILL, 0.0)
-    t_leave = prm.tau * math.log(1.0 / prm.leave)
-    times = np.arange(1, 60) * 0.1
+    t_leave = tau * math.log(1.0 / prm.leave)
+    times = np.arange(1, 200) * 0.1
     split = next(t for t in times if len(set(tr.update(["a", "b"], APART, STILL, t))) == 2)
     assert split == pytest.approx(t_leave, abs=0.11)
     start = split
-    e_split = math.exp(-split / prm.tau)  # evidence left when the pair split
-    t_join = prm.tau * math.log((1.0 - e_split) / (1.0 - prm.join))
+    e_split = math.exp(-split / tau)  # evidence left when the pair split
+    t_join = tau * math.log((1.0 - e_split) / (1.0 - prm.join))
     joined = next(t for t in start + times
                   if len(set(tr.update(["a", "b"], TALK, STILL, t))) == 1)
     assert joined - start == pytest.approx(t_join, abs=0.11)
@@ -78,7 +80,8 @@ def test_people_unseen_for_long_are_forgotten():
 
 
 @pytest.mark.parametrize("kwargs, match", [
-    ({"tau": 0.0}, "tau"), ({"join": 0.2, "leave": 0.5}, "leave"),
+    ({"tau": 0.0}, "tau"), ({"standing_tau": -1.0}, "standing_tau"),
+    ({"join": 0.2, "leave": 0.5}, "leave"),
     ({"forget": float("inf")}, "forget")])
 def test_bad_tracking_params(kwargs, match):
     with pytest.raises(ValueError, match=match):

@@ -41,12 +41,19 @@ def drive(name: str, max_steps: int = 400, dt: float = 0.5, speed: float = 0.5):
     # "nothing to do" means "wait"
     t_end = max((p.waypoints[-1].t for p in sc.people if p.waypoints), default=0.0)
     t_end += TrackingParams().settle_time + OPTS.wait_step
+    settled_at: float | None = 0.0
     for _ in range(max_steps):
         people = {p.id: pose_ for p, pose_ in zip(sc.people, sc.poses(t), strict=True)}
         cmd = oc.step(pose, people, t)
         assert cmd.kind is not CommandKind.END
+        if oc.tracker is not None and not oc.tracker.settled:
+            settled_at = None  # a group is still forming or breaking up
+        elif settled_at is None:
+            settled_at = t
         if cmd.kind is CommandKind.IDLE:
-            if t > t_end:
+            # done once the groups have been settled for a whole wait step (an IDLE
+            # decided before they settled is kept for that long)
+            if t > t_end and settled_at is not None and t >= settled_at + OPTS.wait_step:
                 return sc, oc, nearest, True
             t += dt
             continue

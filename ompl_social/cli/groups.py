@@ -35,10 +35,12 @@ def add_data_arguments(p: argparse.ArgumentParser) -> None:
                    help="frames in the layout of data/README.md: frame, person, x, y, theta"
                    "[, vx, vy][, group]")
     p.add_argument("--method", choices=DETECTORS, default=None,
-                   help="auto (default): standing people by F-formation, walkers by coherent "
-                   "motion; paper: eqs 1-6 only; motion: eqs 1-6 plus coherent motion for "
-                   "walking pairs; fformation: everyone by o-space; tracks: auto integrated "
-                   "over time with hysteresis (GroupTracker)")
+                   help="auto: standing people by F-formation, walkers by coherent motion, "
+                   "frame by frame; paper: eqs 1-6 only; motion: eqs 1-6 plus coherent motion "
+                   "for walking pairs; fformation: everyone by o-space; tracks: auto integrated "
+                   "over time with hysteresis (GroupTracker). Default: tracks when the frames "
+                   "have times (vx, vy in the file, or --frame-time), auto otherwise "
+                   "(calibrate: auto)")
     p.add_argument("--params", metavar="PARAMS.yaml",
                    help="SocialParams overrides (a mapping of field names to numbers, as "
                    "written by calibrate)")
@@ -96,15 +98,17 @@ def run(args: argparse.Namespace) -> int:
 
     out = _out_path(args)
     frames, rows, columns, params = load(args)
-    method = args.method or "auto"
-    times = _times(args, frames, required=method == "tracks")
+    times = _times(args, frames, required=args.method == "tracks")
+    method = args.method or default_method(times)
     predicted = predict_frames(frames, params, method, times)
     try:
         write_predictions(out, rows, columns, frames, predicted)
     except OSError as exc:
         raise OmplSocialError(f"cannot write {out}: {exc.strerror}") from None
     n_groups = sum(len(np.unique(p)) for p in predicted)
-    print(f"{args.file}: {len(frames)} frames, {len(rows)} rows; method {method}, "
+    why = "" if args.method else (" (default: the frames have times)" if times is not None
+                                  else " (default: the frames have no times)")
+    print(f"{args.file}: {len(frames)} frames, {len(rows)} rows; method {method}{why}, "
           f"a_thres {params.a_thres:g}; {n_groups} clusters (singletons included)")
     print(f"wrote {out}")
     if times is not None:
@@ -126,6 +130,14 @@ def run(args: argparse.Namespace) -> int:
             raise OmplSocialError(f"cannot write {args.png}: {exc.strerror}") from None
         print(f"wrote {args.png}")
     return 0
+
+
+def default_method(times: NDArray[np.float64] | None) -> str:
+    """The detector ``groups`` uses without ``--method``: a recording whose frames have
+    times is a stream of tracked people, so it is tracked ("tracks": the per-frame default
+    "auto" integrated over time with hysteresis); frames without times are independent
+    snapshots ("auto"). docs/grouping.md compares the two on every file."""
+    return "auto" if times is None else "tracks"
 
 
 def _times(args: argparse.Namespace, frames: Sequence[Frame],

@@ -95,6 +95,8 @@ class _Simulation:
         self.t = 0.0
         self.pose = self.scenario.robot_pose.astype(float)
         self.gaze: list[GazeWatch] = []
+        # since when the tracked groups have been settled (None: still changing)
+        self.settled_at: float | None = 0.0
         # one shaper for the whole run: speed carries over from one sub-path to the next,
         # as in a live loop
         self.shaper = SetpointShaper(self.opts.tracker) if self.opts.tracker else None
@@ -109,7 +111,7 @@ class _Simulation:
             if self.opts.count_planning_time and cmd.planning_time > 0:
                 self._stand(cmd.planning_time)
             if cmd.kind is CommandKind.IDLE:
-                if not (self.world.motion_pending()
+                if not ((self.world.motion_pending() or not self._groups_settled())
                         and self.t + cmd.duration <= self.opts.max_time):
                     return EndReason.DONE
                 self._stand(cmd.duration)
@@ -121,9 +123,21 @@ class _Simulation:
                 self._follow(cmd)
             cmd = self._update()
 
+    def _groups_settled(self) -> bool:
+        """False while the group tracker is still forming or breaking up a group (people
+        who just stopped beside others), and for one wait step after it has decided (an
+        IDLE decided before is kept that long): the run is not done until the policy has
+        seen the settled groups."""
+        return self.settled_at is not None and self.t >= self.settled_at + self.opts.wait_step
+
     def _update(self) -> Command:
         poses, vels = self.world.observe()
         cmd = self.policy.update(self.pose, poses, self.t, velocities=vels)
+        tracker = self.policy.tracker
+        if tracker is not None and not tracker.settled:
+            self.settled_at = None
+        elif self.settled_at is None:
+            self.settled_at = self.t
         scene = self.policy.scene
         assert scene is not None
         self.gaze = [(group_key(scene, gs.group), scene.members(gs.group), gs.radius)

@@ -133,7 +133,9 @@ class SimWorld:
         """Someone's scheduled motion is still to come, or what the robot perceives may
         still change: with ``track_groups`` the groups settle
         :attr:`~ompl_social.model.group_tracking.TrackingParams.settle_time` (1.8 s) after
-        the last motion (hysteresis), so a group formed at the end is still seen."""
+        the last motion (the lag of a walker's detection), so a group formed at the end is
+        still seen; the simulation also waits for the tracker to have decided
+        (:attr:`~ompl_social.model.group_tracking.GroupTracker.settled`)."""
         settle = TrackingParams().settle_time if self.options.track_groups else 0.0
         return bool(np.any(self.clocks < self.ends + settle))
 

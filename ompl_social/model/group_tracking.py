@@ -8,11 +8,13 @@ weighted mean of x over the last few seconds,
     e <- e + (x - e) (1 - exp(-dt / tau)),
 
 so two walkers are joined by coherent motion (distance, heading and speed similar) held
-over about ``tau`` seconds rather than by one frame's velocities, and an F-formation by
-orientation held over that time rather than by one head pose. A pair becomes linked when
-e reaches ``join`` and stays linked until e falls below ``leave`` (hysteresis: with the
-defaults a pair that starts or stops being detected together changes state after
-tau ln(1 / (1 - join)) = tau ln(1 / leave) = 1.8 s, not on a single noisy frame).
+over about ``tau`` = 1.5 s rather than by one frame's velocities, and two standing people
+by an F-formation held over ``standing_tau`` = 5 s (a couple of conversational turns)
+rather than by one head pose. A pair becomes linked when e reaches ``join`` and stays
+linked until e falls below ``leave`` (hysteresis: with the defaults a pair that starts or
+stops being detected together changes state after tau ln(1 / (1 - join)) =
+tau ln(1 / leave) = 1.8 s for walkers, 6.0 s for standing people, not on a single noisy
+frame).
 Groups are the connected components of the linked pairs. Two people first seen in the
 same update start from that frame's detection (e = x), so a tracker's first frame is the
 detector's output.
@@ -55,6 +57,13 @@ class TrackingParams:
     ``tau`` (s): time constant of the pair evidence, 1.5 s: about two strides of a walker
     (a stride lasts about 1.1 s at 1.3 m/s) and longer than a glance or a head turn
     towards a passer-by, which last well under a second.
+    ``standing_tau`` (s): the time constant when both people stand, 5 s. Standing groups
+    are seen through head orientation, and in conversation heads follow the speaker, who
+    changes at every turn: turns last about 2 s on average, with long ones of 5 s and more
+    (Stivers et al., PNAS 106(26), 2009; Levinson & Torreira, Front. Psychol. 6, 2015).
+    Averaging over about two turns keeps a listener who looks at a neighbour for one turn
+    in the group, while an F-formation that really breaks up (they last tens of seconds to
+    minutes, Kendon 1990) is followed within ``standing_tau ln(1 / leave)`` = 6 s.
     ``join`` / ``leave``: hysteresis thresholds on the evidence, 0.7 and 0.3 (symmetric
     around 1/2: joining and leaving take equally long).
     ``window`` (s): track history over which walkers' coherence is averaged
@@ -63,28 +72,30 @@ class TrackingParams:
     """
 
     tau: float = 1.5
+    standing_tau: float = 5.0
     window: float = 2.0
     join: float = 0.7
     leave: float = 0.3
     forget: float = 5.0
 
     def __post_init__(self) -> None:
-        for name in ("tau", "window", "join", "leave", "forget"):
+        for name in ("tau", "standing_tau", "window", "join", "leave", "forget"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ValueError(f"TrackingParams.{name} must be a finite number, got {v!r}")
             object.__setattr__(self, name, float(v))
-        if self.tau <= 0 or self.forget <= 0 or self.window <= 0:
-            raise ValueError("TrackingParams.tau, window and forget must be > 0")
+        if min(self.tau, self.standing_tau, self.forget, self.window) <= 0:
+            raise ValueError("TrackingParams.tau, standing_tau, window and forget must be > 0")
         if not 0.0 < self.leave <= self.join < 1.0:
             raise ValueError(f"TrackingParams needs 0 < leave <= join < 1, got leave "
                              f"{self.leave}, join {self.join}")
 
     @property
     def settle_time(self) -> float:
-        """Time (s) after which a pair detected together (or apart) in every update is
-        linked (or unlinked): tau ln(1 / (1 - join)) or tau ln(1 / leave), the longer.
-        1.81 s with the defaults.
+        """Time (s) after which a pair of walkers detected together (or apart) in every
+        update is linked (or unlinked): tau ln(1 / (1 - join)) or tau ln(1 / leave), the
+        longer. 1.81 s with the defaults; a standing pair takes ``standing_tau`` / ``tau``
+        times as long (6.0 s).
 
         >>> round(TrackingParams().settle_time, 3)
         1.806
@@ -105,8 +116,9 @@ class GroupTracker:
 
     Examples
     --------
-    A pair talking, then one of them turns away and steps back: the pair stays one group
-    for about 1.8 s, then splits, and the first member keeps the group's identity.
+    A pair talking, then one of them turns away and steps back: the standing pair stays
+    one group for about 6 s (``standing_tau ln(1 / leave)``), then splits, and the first
+    member keeps the group's identity.
 
     >>> import numpy as np
     >>> tr = GroupTracker()
@@ -115,8 +127,8 @@ class GroupTracker:
     >>> tr.update(["a", "b"], talk, still, 0.0).tolist()
     [0, 0]
     >>> away = np.array([[0.0, 0.0, 0.0], [4.0, 0.0, 0.0]])
-    >>> [tr.update(["a", "b"], away, still, t).tolist() for t in (1.0, 2.0, 3.0)]
-    [[0, 0], [0, 1], [0, 1]]
+    >>> [tr.update(["a", "b"], away, still, t).tolist() for t in (2.0, 4.0, 6.0, 8.0)]
+    [[0, 0], [0, 0], [0, 0], [0, 1]]
     """
 
     def __init__(self, params: SocialParams | None = None, *,
@@ -131,11 +143,19 @@ class GroupTracker:
         """Forget every person, pair and identity."""
         self._evidence: dict[tuple[Hashable, Hashable], float] = {}
         self._linked: set[tuple[Hashable, Hashable]] = set()
+        self._pending: set[tuple[Hashable, Hashable]] = set()
         self._last_seen: dict[Hashable, float] = {}
         self._group_of: dict[Hashable, int] = {}
         self._next_id = 0
         self._t: float | None = None
         self._window = TrackWindow(self.tracking.window)
+
+    @property
+    def settled(self) -> bool:
+        """True when every pair's last detection agrees with its state (linked pairs were
+        detected together, unlinked ones apart): no group is still forming or breaking
+        up, so the labels will not change while the people keep still."""
+        return not self._pending
 
     @property
     def time(self) -> float | None:
@@ -175,7 +195,9 @@ class GroupTracker:
             raise ValueError(f"{len(ids)} ids for {len(p)} poses")
         v = np.zeros((len(p), 2)) if velocities is None else _as_velocities(velocities, len(p))
         dt = 0.0 if self._t is None else t - self._t
-        self._integrate(ids, self._together(ids, p, v, t), dt)
+        standing = {pid for pid, s in zip(ids, np.hypot(v[:, 0], v[:, 1]).tolist(), strict=True)
+                    if s < self.params.static_speed}
+        self._integrate(ids, self._together(ids, p, v, t), standing, dt)
         self._t = t
         for pid in ids:
             self._last_seen[pid] = t
@@ -200,11 +222,13 @@ class GroupTracker:
         return together
 
     def _integrate(self, ids: list[Hashable], together: set[tuple[Hashable, Hashable]],
-                   dt: float) -> None:
-        gain = 1.0 - math.exp(-dt / self.tracking.tau)
+                   standing: set[Hashable], dt: float) -> None:
+        walk_gain = 1.0 - math.exp(-dt / self.tracking.tau)
+        stand_gain = 1.0 - math.exp(-dt / self.tracking.standing_tau)
         index = {pid: k for k, pid in enumerate(ids)}
         for key in together | {k for k in self._evidence if k[0] in index and k[1] in index}:
             x = 1.0 if key in together else 0.0
+            gain = stand_gain if key[0] in standing and key[1] in standing else walk_gain
             if key not in self._evidence:
                 new = key[0] not in self._last_seen or key[1] not in self._last_seen
                 e = x if new else x * gain
@@ -215,6 +239,10 @@ class GroupTracker:
                 self._linked.add(key)
             else:
                 self._linked.discard(key)
+            if (x == 1.0) != (key in self._linked):
+                self._pending.add(key)
+            else:
+                self._pending.discard(key)
             if e < 1e-3 and key not in self._linked:
                 del self._evidence[key]
 
@@ -228,6 +256,7 @@ class GroupTracker:
         self._evidence = {k: e for k, e in self._evidence.items()
                           if k[0] not in gone and k[1] not in gone}
         self._linked = {k for k in self._linked if k[0] not in gone and k[1] not in gone}
+        self._pending = {k for k in self._pending if k[0] not in gone and k[1] not in gone}
 
     def _identities(self, ids: list[Hashable]) -> NDArray[np.int64]:
         n = len(ids)
