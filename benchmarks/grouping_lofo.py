@@ -27,7 +27,8 @@ file's scores never enter the pick (tests/test_grouping_lofo.py checks it).
 
 Prints Markdown tables (LOFO; the default's rank by worst-file score; each file fitted
 alone; one constant at a time around the default), the machine line (cores, Python,
-load average) and the wall time. Progress goes to stderr.
+load average) and the wall time; ``--csv FILE`` also writes every setting's scores.
+Progress goes to stderr.
 """
 
 from __future__ import annotations
@@ -61,6 +62,7 @@ from ompl_social.model.fformation import FFormationParams
 from ompl_social.model.group_tracking import GroupTracker
 from ompl_social.model.grouping import cluster_groups
 from ompl_social.options import Parser, integer
+from ompl_social.outputs import Outputs, write_text
 
 DATA = Path(__file__).resolve().parent.parent / "data"
 
@@ -258,6 +260,21 @@ def leave_one_out(scores: Scores, n_files: int, default: Setting, grid: Grid) ->
     return rows
 
 
+def dominating(scores: Scores, setting: Setting) -> list[Setting]:
+    """Settings scoring at least ``setting``'s on every file and more on one (by > 1e-9)."""
+    ref = np.array(scores[setting])
+    return [s for s, v in scores.items()
+            if np.all(np.array(v) >= ref - TIE) and np.any(np.array(v) > ref + TIE)]
+
+
+def scores_csv(scores: Scores, names: Sequence[str]) -> str:
+    """Every setting's scores, one row each (D, s_r, s_phi in degrees, G, s, files)."""
+    rows = [",".join([*FIELDS, *names])]
+    rows += [",".join([*(f"{x:g}" for x in s), *(f"{v:.6f}" for v in vals)])
+             for s, vals in scores.items()]
+    return "\n".join(rows) + "\n"
+
+
 def worst_rank(scores: Scores, setting: Setting) -> tuple[int, int]:
     """(rank, number of settings) of ``setting`` by its worst-file score; rank 1 is best
     and equal scores (within 1e-9) share the best rank."""
@@ -290,7 +307,8 @@ def ranking_table(scores: Scores, names: Sequence[str], default: Setting, top: i
     best = sorted(scores, key=lambda s: (-min(scores[s]), -float(np.mean(scores[s]))))[:top]
     lines = [f"Default's worst file {min(scores[default]):.3f} ({_fmt(scores[default])}): "
              f"rank {rank} of {n} settings by worst-file score (ties share the best rank; "
-             f"{tied} other setting(s) tie with it).",
+             f"{tied} other setting(s) tie with it). {len(dominating(scores, default))} "
+             "setting(s) score at least the default's on every file and more on one.",
              "", f"| best worst-file settings (D, s_r, s_phi, G, s) | {' / '.join(names)} "
              "| worst | mean |", "|---|---|---|---|"]
     for s in best:
@@ -340,6 +358,8 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                     help="2 values per constant (32 settings) instead of 324")
     ap.add_argument("--workers", type=integer(1, 64), default=1,
                     help="processes to spread the settings over (default 1)")
+    ap.add_argument("--csv", metavar="SCORES.csv",
+                    help="also write every setting's scores (one row per setting)")
     return ap.parse_args(argv)
 
 
@@ -357,6 +377,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     before = machine_line()
     t0 = time.perf_counter()
     try:
+        Outputs([DATA / f for f, _, _ in FILES]).file("--csv", args.csv)
         datasets = load_datasets(args.method)
     except (OmplSocialError, OSError) as exc:
         print(f"grouping_lofo: {exc}", file=sys.stderr)
@@ -381,6 +402,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(fitted_alone_table(scores, names, DEFAULT, grid))
     print()
     print(sensitivity_table(scores, names, DEFAULT, grid))
+    if args.csv:
+        try:
+            write_text(args.csv, scores_csv(scores, names))
+        except OmplSocialError as exc:
+            print(f"grouping_lofo: {exc}", file=sys.stderr)
+            return 2
+        print(f"\nwrote {args.csv}")
     return 0
 
 

@@ -97,6 +97,12 @@ def test_ties_go_to_the_fewest_grid_steps_from_the_default():
     assert lofo.worst_rank(scores, d) == (1, 4)
     assert lofo.worst_rank(scores, far) == (4, 4)
     assert lofo.worst_rank({**scores, two: (0.9, 0.9, 0.1)}, far) == (3, 4)
+    # only `one` is >= `two` on every file and better on one
+    assert lofo.dominating(scores, two) == [one]
+    assert lofo.dominating(scores, d) == []
+    text = lofo.scores_csv({d: (0.5, 0.25, 1.0)}, ["x", "y", "z"])
+    assert text.splitlines() == ["stride,radius_sd,angle_deg,group_cost,spacing,x,y,z",
+                                 "0.6,0.4,45,5.99,0.84,0.500000,0.250000,1.000000"]
 
 
 def test_one_at_a_time_moves_each_constant_alone():
@@ -110,11 +116,13 @@ def test_one_at_a_time_moves_each_constant_alone():
     assert lofo.DEFAULT.params() == lofo.FFormationParams()
 
 
-@pytest.mark.parametrize("args", [["--workers", "0"], ["--method", "paper"], ["--grid"]])
+@pytest.mark.parametrize("args", [["--workers", "0"], ["--method", "paper"], ["--grid"],
+                                  ["--csv", "/proc/nowhere/s.csv"],
+                                  ["--csv", str(REPO / "data" / "cocktail_party.csv")]])
 def test_bad_arguments_are_one_line_and_exit_2(args):
     run = subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True,
                          text=True, timeout=120)
     assert run.returncode == 2
     assert run.stdout == ""
     assert len(run.stderr.strip().splitlines()) == 1
-    assert "error: " in run.stderr
+    assert run.stderr.startswith("grouping_lofo")
