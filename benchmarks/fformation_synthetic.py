@@ -23,7 +23,13 @@ Scenes follow the proxemics literature, with every number chosen before any scor
   instead of the o-space centre with probability 0.2, people alone are onlookers facing
   the nearest group's centre, and position noise is 0.2 m (a video tracker's).
 
-Scores: GCFF F1 at T = 2/3, frame-averaged (ompl_social.experiments.evaluation).
+* sensor failure modes on the crowded scenes at 20 degrees: head orientation quantised to
+  four directions (a head-pose classifier with front / back / left / right classes, as in
+  the Coffee Break data of Cristani et al. 2011) or eight; and front / back confusion, a
+  tenth of the heads turned by 180 degrees (the commonest error of such classifiers).
+
+Scores: GCFF F1 at T = 2/3, frame-averaged (ompl_social.experiments.evaluation). Columns:
+the paper's rule (eqs 1-6, a_thres 0.7) for comparison, then each F-formation solver.
 The perturbed recordings: data/cocktail_party.csv with head-orientation noise (20 and 45
 degrees) and with a random quarter of the people removed from each frame (labels kept).
 """
@@ -40,6 +46,7 @@ from numpy.typing import NDArray
 
 from ompl_social.experiments.evaluation import read_frames, score_frames
 from ompl_social.model.fformation import SOLVERS, detect_fformations
+from ompl_social.model.grouping import cluster_groups
 
 SIZES = np.array([2, 3, 4, 5, 6])
 SIZE_P = np.array([0.40, 0.25, 0.15, 0.12, 0.08])
@@ -109,19 +116,46 @@ def scene(rng: np.random.Generator, gap: float, head_sd: float, hard: bool = Fal
     return np.vstack(poses), np.asarray(labels, dtype=np.int64)
 
 
-def synthetic(n_scenes: int, seed: int, solver: str) -> dict[str, float]:
+#: Columns: the paper's pair rule, then the F-formation solvers.
+COLUMNS = ("paper",) + SOLVERS
+
+
+def detect(poses: NDArray[np.float64], column: str) -> NDArray[np.int64]:
+    if column == "paper":
+        return cluster_groups(poses, method="paper")
+    return detect_fformations(poses, solver=column)
+
+
+def _faulty(rng: np.random.Generator, poses: NDArray[np.float64], fault: str
+            ) -> NDArray[np.float64]:
+    """Head orientations as a failing sensor reports them (module docstring)."""
+    p = poses.copy()
+    if fault in ("4 directions", "8 directions"):
+        step = 2 * np.pi / int(fault[0])
+        p[:, 2] = np.round(p[:, 2] / step) * step
+    elif fault == "a tenth flipped":
+        p[rng.random(len(p)) < 0.1, 2] += np.pi
+    return p
+
+
+def synthetic(n_scenes: int, seed: int, column: str) -> dict[str, float]:
     out = {}
     for name, gap, hard in (("party", 1.0, False), ("crowded", 0.3, False),
                             ("crowded, hard", 0.3, True)):
         for deg in (20, 30, 45):
             rng = np.random.default_rng(seed)
             scenes = [scene(rng, gap, np.radians(deg), hard) for _ in range(n_scenes)]
-            pred = [detect_fformations(p, solver=solver) for p, _ in scenes]
+            pred = [detect(p, column) for p, _ in scenes]
             out[f"{name} {deg}deg"] = score_frames([t for _, t in scenes], pred).f1
+    for fault in ("4 directions", "8 directions", "a tenth flipped"):
+        rng = np.random.default_rng(seed)
+        scenes = [scene(rng, 0.3, np.radians(20)) for _ in range(n_scenes)]
+        pred = [detect(_faulty(rng, p, fault), column) for p, _ in scenes]
+        out[f"crowded 20deg, heads {fault}"] = score_frames([t for _, t in scenes], pred).f1
     return out
 
 
-def perturbed(seed: int, solver: str) -> dict[str, float]:
+def perturbed(seed: int, column: str) -> dict[str, float]:
     frames, _, _ = read_frames(DATA / "cocktail_party.csv")
     out = {}
     for label, head, drop in (("as recorded", 0.0, 0.0), ("head +20deg", 20.0, 0.0),
@@ -134,7 +168,7 @@ def perturbed(seed: int, solver: str) -> dict[str, float]:
             p = f.poses[keep].copy()
             p[:, 2] += rng.normal(0, np.radians(head), len(p)) if head else 0.0
             truth.append(f.groups[keep])
-            pred.append(detect_fformations(p, solver=solver))
+            pred.append(detect(p, column))
         out[f"party file, {label}"] = score_frames(truth, pred).f1
     return out
 
@@ -145,15 +179,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
     rows: dict[str, dict[str, float]] = {}
-    for solver in SOLVERS:
+    for column in COLUMNS:
         t0 = time.perf_counter()
-        rows[solver] = synthetic(args.scenes, args.seed, solver) | perturbed(args.seed, solver)
-        print(f"# {solver}: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+        rows[column] = synthetic(args.scenes, args.seed, column) | perturbed(args.seed, column)
+        print(f"# {column}: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
     keys = list(next(iter(rows.values())))
-    print("| scenes | " + " | ".join(SOLVERS) + " |")
-    print("|---|" + "---|" * len(SOLVERS))
+    print("| scenes | " + " | ".join(COLUMNS) + " |")
+    print("|---|" + "---|" * len(COLUMNS))
     for k in keys:
-        print(f"| {k} | " + " | ".join(f"{rows[s][k]:.3f}" for s in SOLVERS) + " |")
+        print(f"| {k} | " + " | ".join(f"{rows[c][k]:.3f}" for c in COLUMNS) + " |")
     return 0
 
 
