@@ -138,13 +138,14 @@ def test_default_keeps_the_groups_of_every_builtin_scenario(name, t):
 # ---------------------------------------------------------------------------------------
 
 
-def test_ospace_radius_is_the_stride_up_to_four_then_grows_with_the_circle():
-    assert [FP.ospace_radius(k) for k in (1, 2, 3, 4)] == [0.6] * 4
+def test_ospace_radius_is_the_stride_up_to_three_then_grows_with_the_circle():
+    assert [FP.ospace_radius(k) for k in (1, 2, 3)] == [0.5] * 3
     # k people 0.84 m apart round a circle stand 0.84 / (2 sin(pi / k)) from its centre
+    assert FP.ospace_radius(4) == pytest.approx(0.84 / (2 * math.sin(math.pi / 4)))
     assert FP.ospace_radius(5) == pytest.approx(0.84 / (2 * math.sin(math.pi / 5)))
     assert FP.ospace_radius(6) == pytest.approx(0.84)
     assert FP.ospace_radius(8) == pytest.approx(1.0976, abs=1e-4)
-    assert FFormationParams(spacing=0).ospace_radius(8) == 0.6
+    assert FFormationParams(spacing=0).ospace_radius(8) == 0.5
 
 
 def test_a_circle_of_eight_is_one_group_only_with_the_growing_radius():

@@ -7,7 +7,7 @@ ahead along their heading. People are then assigned to o-space centres by minimi
 
 where c_g is the mean vote of g, r_i = |c_g - p_i|, phi_i the angle between i's heading
 and the direction of c_g, and R_k (:meth:`FFormationParams.ospace_radius`) the distance
-at which members of a group of k stand from its centre: the stride, or more for five or
+at which members of a group of k stand from its centre: the stride, or more for four or
 more people round a circle. The sum is each member's deviation from the o-space in
 units of its uncertainties (GCFF's Gaussian assignment cost, in polar coordinates, since
 head orientation is the dominant noise), G a cost per group (GCFF's minimum-description-
@@ -55,14 +55,16 @@ class FFormationParams:
     """Physical constants of the F-formation detector (metres, radians).
 
     ``stride`` D (m): distance from a person to the o-space centre they vote for. Two
-    people in conversation stand about 1.0-1.2 m apart (Hall's personal distance, far
-    phase 0.76-1.22 m), so the centre lies about 0.6 m in front of each.
+    people in conversation stand at Hall's personal distance, far phase, 0.76-1.22 m,
+    whose middle is 0.99 m, so the centre lies about 0.5 m in front of each (0.6 m until
+    2026-12: every leave-one-file-out fold and the synthetic scenes preferred 0.5 m,
+    docs/grouping.md).
 
     ``spacing`` (m): distance between neighbours round a larger circle, 0.84 m, the middle
     of Hall's personal distance (0.46-1.22 m). k people evenly round a circle stand
     ``spacing / (2 sin(pi / k))`` from its centre, so a member's expected distance from the
-    centre is :meth:`ospace_radius` (k): the stride for k <= 4, 0.71 m for five, 0.84 m for
-    six, 1.10 m for eight (0: always the stride, the earlier model).
+    centre is :meth:`ospace_radius` (k): the stride for k <= 3, 0.59 m for four, 0.71 m for
+    five, 0.84 m for six, 1.10 m for eight (0: always the stride, the earlier model).
 
     ``radius_sd`` (m): spread of a member's distance to the o-space centre around D. The
     o-space of a pair at Hall's personal distance has a radius of 0.38-0.61 m and that of
@@ -85,7 +87,7 @@ class FFormationParams:
     radius of the disc a person occupies for the visibility rule.
     """
 
-    stride: float = 0.6
+    stride: float = 0.5
     spacing: float = 0.84
     radius_sd: float = 0.4
     angle_sd: float = math.pi / 4
@@ -354,11 +356,11 @@ def fformation_energy(poses: ArrayLike, labels: ArrayLike,
 
     Examples
     --------
-    Two people facing each other 1.2 m apart vote for the same point, at the stride from
+    Two people facing each other 1.0 m apart vote for the same point, at the stride from
     each: one group costs 5.99, two groups of one cost twice that.
 
     >>> import numpy as np
-    >>> pair = np.array([[0.0, 0.0, 0.0], [1.2, 0.0, np.pi]])
+    >>> pair = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, np.pi]])
     >>> round(fformation_energy(pair, [0, 0]), 6), round(fformation_energy(pair, [0, 1]), 6)
     (5.99, 11.98)
     """
