@@ -17,10 +17,13 @@ file's scores never enter the pick (tests/test_grouping_lofo.py checks it).
   detector); ``tracks``, a ``GroupTracker`` fed the frames in time order, times from
   ``frame_times`` (street files: inferred from vx, vy; Cocktail Party: ``--frame-time
   1e-6`` as in docs/grouping.md, which also estimates velocities from the frames).
-* Grid: stride D 0.5 / 0.6 / 0.7 m, radius_sd s_r 0.3 / 0.4 / 0.5 m, angle_sd s_phi
-  30 / 45 / 60 deg, group_cost G 4.61 / 5.99 / 9.21 (chi-square, 2 dof, 90 / 95 / 99 %),
-  spacing s 0 / 0.7 / 0.84 / 1.0 m: 324 settings. ``--quick``: the default and one other
-  value of each (32 settings), for a smoke run.
+* Default: :class:`FFormationParams` () itself (:func:`library_default`), so the check
+  never drifts from the library.
+* Grid: stride D default -/+ 0.1 m (0.4 / 0.5 / 0.6 m), radius_sd s_r 0.3 / 0.4 / 0.5 m,
+  angle_sd s_phi 30 / 45 / 60 deg, group_cost G 4.61 / 5.99 / 9.21 (chi-square, 2 dof,
+  90 / 95 / 99 %), spacing s 0 / 0.7 / 0.84 / 1.0 m: 324 settings. ``--quick``: the
+  default and one other value of each (D default + 0.1 m; 32 settings), for a smoke run.
+  A default off the other axes is refused (exit 2).
 * Ties (scores equal to 1e-9) go to the setting nearest the default, counted in grid
   steps (the sum over constants of |index of its value - index of the default's value|),
   then to the first in grid order.
@@ -101,16 +104,31 @@ SYMBOL = {"stride": "D", "radius_sd": "s_r", "angle_deg": "s_phi", "group_cost":
           "spacing": "s"}
 UNIT = {"stride": " m", "radius_sd": " m", "angle_deg": " deg", "group_cost": "",
         "spacing": " m"}
-DEFAULT = Setting(stride=0.6, radius_sd=0.4, angle_deg=45.0, group_cost=5.99, spacing=0.84)
+
+
+def library_default() -> Setting:
+    """The detector's own default, :class:`FFormationParams` (), in the grid's units."""
+    prm = FFormationParams()
+    return Setting(stride=prm.stride, radius_sd=prm.radius_sd,
+                   angle_deg=round(math.degrees(prm.angle_sd), 9),
+                   group_cost=prm.group_cost, spacing=prm.spacing)
+
+
+def _around(centre: float, step: float, n: int) -> tuple[float, ...]:
+    """``centre`` and its ``n`` neighbours ``step`` apart on each side (rounded to mm)."""
+    return tuple(round(centre + k * step, 3) for k in range(-n, n + 1))
+
+
+DEFAULT = library_default()
 FULL_GRID: dict[str, tuple[float, ...]] = {
-    "stride": (0.5, 0.6, 0.7),
+    "stride": _around(DEFAULT.stride, 0.1, 1),
     "radius_sd": (0.3, 0.4, 0.5),
     "angle_deg": (30.0, 45.0, 60.0),
     "group_cost": (4.61, 5.99, 9.21),
     "spacing": (0.0, 0.7, 0.84, 1.0),
 }
 QUICK_GRID: dict[str, tuple[float, ...]] = {
-    "stride": (0.6, 0.7),
+    "stride": _around(DEFAULT.stride, 0.1, 1)[1:],
     "radius_sd": (0.4, 0.5),
     "angle_deg": (45.0, 60.0),
     "group_cost": (5.99, 9.21),
@@ -142,6 +160,11 @@ def steps_from(setting: Setting, default: Setting, grid: Grid) -> int:
     """Distance to the default in grid steps: sum of |index - default's index|."""
     return sum(abs(list(grid[f]).index(getattr(setting, f))
                    - list(grid[f]).index(getattr(default, f))) for f in FIELDS)
+
+
+def off_grid(grid: Grid, default: Setting) -> list[str]:
+    """The constants whose default value is not on the grid (the rankings need it on)."""
+    return [f for f in FIELDS if getattr(default, f) not in grid[f]]
 
 
 def one_at_a_time(grid: Grid, default: Setting) -> list[tuple[str, Setting]]:
@@ -374,6 +397,11 @@ def _progress(t0: float) -> Callable[[int, int], None]:
 def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(argv)
     grid = QUICK_GRID if args.quick else FULL_GRID
+    missing = off_grid(grid, DEFAULT)
+    if missing:
+        print(f"grouping_lofo: FFormationParams() default {DEFAULT.label()} is off the grid "
+              f"for {', '.join(missing)}; accepted: a default on every axis", file=sys.stderr)
+        return 2
     before = machine_line()
     t0 = time.perf_counter()
     try:

@@ -27,16 +27,19 @@ def _load():
 
 lofo = _load()
 
-#: only the group cost varies: 4.61 / 5.99 (default) / 9.21
-TINY = {"stride": (0.6,), "radius_sd": (0.4,), "angle_deg": (45.0,),
+D = lofo.DEFAULT
+#: only the group cost varies: 4.61 / 5.99 (default) / 9.21; the rest is the default
+TINY = {"stride": (D.stride,), "radius_sd": (0.4,), "angle_deg": (45.0,),
         "group_cost": (4.61, 5.99, 9.21), "spacing": (0.84,)}
+#: the pair's distance: each member 0.75 m = 1.875 s_r beyond the stride from the middle
+GAP = 2 * (D.stride + 0.75)
 
 
 def _pair_frames(together: bool, n: int = 2) -> list[Frame]:
-    """Two people facing each other 2.7 m apart. With D 0.6 m and s_r 0.4 m each deviates
-    by x = (1.35 - 0.6) / 0.4 = 1.875 from the o-space, and they join when 2 x^2 = 7.03
+    """Two people facing each other GAP apart. With s_r 0.4 m each deviates by
+    x = (GAP / 2 - D) / 0.4 = 1.875 from the o-space, and they join when 2 x^2 = 7.03
     < G: with G = 9.21, not with 4.61 or 5.99. ``together`` is the ground truth."""
-    poses = np.array([[0.0, 0.0, 0.0], [2.7, 0.0, np.pi]])
+    poses = np.array([[0.0, 0.0, 0.0], [GAP, 0.0, np.pi]])
     truth = np.array([0, 0] if together else [0, 1], dtype=np.int64)
     return [Frame(str(k), ("a", "b"), poses + [0.0, 0.1 * k, 0.0], None, truth, (2 * k, 2 * k + 1))
             for k in range(n)]
@@ -66,8 +69,8 @@ def test_the_held_out_file_does_not_pick_its_setting():
     # holding out A: B says 9.21, C says 4.61 or 5.99, all means 0.5: the default wins
     assert rows[0].picked == lofo.DEFAULT and rows[0].held_out_score == 0.0
     table = lofo.lofo_table(rows, ["A", "B", "C"], lofo.DEFAULT)
-    assert "| C | 0.6 m, 0.4 m, 45 deg, 9.21, 0.84 m | A 1.000, B 1.000 | **0.000** | 1.000 |" \
-        in table
+    assert (f"| C | {D.stride:g} m, 0.4 m, 45 deg, 9.21, 0.84 m | A 1.000, B 1.000 "
+            "| **0.000** | 1.000 |") in table
 
 
 def test_changing_the_held_out_scores_never_changes_the_pick():
@@ -85,9 +88,10 @@ def test_changing_the_held_out_scores_never_changes_the_pick():
 def test_ties_go_to_the_fewest_grid_steps_from_the_default():
     grid = lofo.FULL_GRID
     d = lofo.DEFAULT
-    one = d._replace(stride=0.7)                       # 1 step
-    two = d._replace(stride=0.5, spacing=1.0)          # 2 steps
-    far = d._replace(stride=0.5, spacing=0.0)          # 1 + 2 steps
+    below, above = grid["stride"][0], grid["stride"][2]
+    one = d._replace(stride=above)                     # 1 step
+    two = d._replace(stride=below, spacing=1.0)        # 2 steps
+    far = d._replace(stride=below, spacing=0.0)        # 1 + 2 steps
     assert [lofo.steps_from(s, d, grid) for s in (d, one, two, far)] == [0, 1, 2, 3]
     scores = {far: (0.9, 0.9, 0.1), two: (0.9, 0.9, 0.2), one: (0.9, 0.9, 0.3),
               d: (0.8, 0.9, 0.9)}
@@ -100,7 +104,8 @@ def test_ties_go_to_the_fewest_grid_steps_from_the_default():
     # only `one` is >= `two` on every file and better on one
     assert lofo.dominating(scores, two) == [one]
     assert lofo.dominating(scores, d) == []
-    text = lofo.scores_csv({d: (0.5, 0.25, 1.0)}, ["x", "y", "z"])
+    text = lofo.scores_csv({lofo.Setting(0.6, 0.4, 45.0, 5.99, 0.84): (0.5, 0.25, 1.0)},
+                           ["x", "y", "z"])
     assert text.splitlines() == ["stride,radius_sd,angle_deg,group_cost,spacing,x,y,z",
                                  "0.6,0.4,45,5.99,0.84,0.500000,0.250000,1.000000"]
 
@@ -113,7 +118,19 @@ def test_one_at_a_time_moves_each_constant_alone():
         assert diff == [field]
     assert len(lofo.settings_of(lofo.FULL_GRID)) == 324
     assert lofo.DEFAULT in lofo.settings_of(lofo.QUICK_GRID)
-    assert lofo.DEFAULT.params() == lofo.FFormationParams()
+
+
+def test_the_default_is_the_library_s_and_the_stride_axis_is_centred_on_it():
+    d = lofo.DEFAULT
+    assert d.params() == lofo.FFormationParams()
+    assert d.angle_deg == 45.0 and d.group_cost == 5.99
+    strides = lofo.FULL_GRID["stride"]
+    assert strides[1] == d.stride
+    assert strides == pytest.approx((d.stride - 0.1, d.stride, d.stride + 0.1))
+    assert lofo.QUICK_GRID["stride"] == (d.stride, strides[2])
+    assert lofo.off_grid(lofo.FULL_GRID, d) == lofo.off_grid(lofo.QUICK_GRID, d) == []
+    assert lofo.off_grid(lofo.FULL_GRID, d._replace(radius_sd=0.45, spacing=0.8)) == \
+        ["radius_sd", "spacing"]
 
 
 @pytest.mark.parametrize("args", [["--workers", "0"], ["--method", "paper"], ["--grid"],
