@@ -57,8 +57,8 @@ class FFormationParams:
     ``stride`` D (m): distance from a person to the o-space centre they vote for. Two
     people in conversation stand at Hall's personal distance, far phase, 0.76-1.22 m,
     whose middle is 0.99 m, so the centre lies about 0.5 m in front of each (0.6 m until
-    2026-12: every leave-one-file-out fold and the synthetic scenes preferred 0.5 m,
-    docs/grouping.md).
+    2026-12: on a 0.5-0.7 m grid every leave-one-file-out fold picked 0.5 m and the
+    synthetic scenes preferred it; docs/grouping.md has both runs).
 
     ``spacing`` (m): distance between neighbours round a larger circle, 0.84 m, the middle
     of Hall's personal distance (0.46-1.22 m). k people evenly round a circle stand
