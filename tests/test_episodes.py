@@ -29,9 +29,11 @@ CFG = EpisodeConfig(plan_iterations=300, replan_period=2.0, dt=0.25)
 TASK = Task(0, 0.0, (0.8, 3.5), (8.2, 3.5))
 
 
-def pair_lines(sep: float = 2.4, frames: int = 80) -> list[str]:
+def pair_lines(sep: float = 2.2, frames: int = 80) -> list[str]:
     """A standing pair facing each other across y = 3.5 at x = 4.5, and two people in the
-    corners who only fix the map (bounds: the data plus 1 m)."""
+    corners who only fix the map (bounds: the data plus 1 m). 2.2 m apart: inside the
+    F-formation detector's reach for a face-to-face pair, 2 (D + s_r sqrt(G / 2)) = 2.38 m,
+    with room to pass between them."""
     lines = ["frame,person,x,y,theta"]
     for f in range(frames):
         lines += [f"{f},a,4.5,{3.5 + sep / 2},-1.5708", f"{f},b,4.5,{3.5 - sep / 2},1.5708",
@@ -75,7 +77,7 @@ def test_episode_rows_steps_and_determinism(pair, rrt_episode):
     assert (ep.steps[0]["x"], ep.steps[0]["y"]) == TASK.start
     assert ep.steps[0]["plan"] == "Exact solution"
     # the people never move: their recorded positions at every step
-    np.testing.assert_allclose(ep.trace.people[:, 0], [[4.5, 4.7]] * len(ep.steps))
+    np.testing.assert_allclose(ep.trace.people[:, 0], [[4.5, 4.6]] * len(ep.steps))
     again = run_episode(pair, TASK, "RRTstar", seed=1, cfg=CFG)
     assert again.row == ep.row
 
