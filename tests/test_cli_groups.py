@@ -39,6 +39,21 @@ def party(tmp_path):
     return head(DATA / "cocktail_party.csv", tmp_path / "party.csv", 40)
 
 
+@pytest.fixture
+def snapshots(party, tmp_path):
+    """The party's frames numbered 0, 1, 2, ...: no vx, vy and no time stamps, so their
+    times are unknown (Cocktail Party's own ids are UNIX times in microseconds)."""
+    with party.open(newline="") as fh:
+        rows = list(csv.reader(fh))
+    order: dict[str, str] = {}
+    for r in rows[1:]:
+        r[0] = order.setdefault(r[0], str(len(order)))
+    dst = tmp_path / "snapshots.csv"
+    with dst.open("w", newline="") as fh:
+        csv.writer(fh).writerows(rows)
+    return dst
+
+
 def assert_one_line_error(p):
     assert p.returncode == 2, p.stderr
     assert "Traceback" not in p.stderr
@@ -88,13 +103,21 @@ def test_groups_street_data_tracked_by_default(tmp_path):
     assert "label flicker" in p.stdout
 
 
-def test_groups_snapshots_auto_by_default(party, tmp_path):
-    # Cocktail Party has no vx, vy: without --frame-time its frames have no times
-    p = run("groups", party, cwd=tmp_path)
+def test_groups_snapshots_auto_by_default(party, snapshots, tmp_path):
+    # numbered frames without vx, vy: no times unless --frame-time gives them
+    p = run("groups", snapshots, cwd=tmp_path)
     assert p.returncode == 0, p.stderr
     assert "method auto (default: the frames have no times)" in p.stdout
-    p = run("groups", party, "--frame-time", "1e-6", cwd=tmp_path)
+    p = run("groups", snapshots, "--frame-time", "5", cwd=tmp_path)
     assert "method tracks (default: the frames have times)" in p.stdout
+    # Cocktail Party's ids are microsecond UNIX times: its frames have times as they are,
+    # the same as --frame-time 1e-6
+    p = run("groups", party, "--out", tmp_path / "a.csv", cwd=tmp_path)
+    assert "method tracks (default: the frames have times)" in p.stdout
+    p = run("groups", party, "--frame-time", "1e-6", "--out", tmp_path / "b.csv", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    # (--frame-time also estimates velocities from the frames, so labels may differ a little)
+    assert "label flicker" in p.stdout
 
 
 @pytest.mark.parametrize("method", ["auto", "paper", "motion", "fformation", "tracks"])
@@ -108,10 +131,10 @@ def test_groups_every_method(tmp_path, method):
     assert all(0.0 <= float(x) <= 1.0 for r in rows for x in r[1:7])
 
 
-def test_groups_tracks_needs_times(party, tmp_path):
-    line = assert_one_line_error(run("groups", party, "--method", "tracks", cwd=tmp_path))
+def test_groups_tracks_needs_times(snapshots, tmp_path):
+    line = assert_one_line_error(run("groups", snapshots, "--method", "tracks", cwd=tmp_path))
     assert "tracks" in line and "--frame-time" in line
-    p = run("groups", party, "--method", "tracks", "--frame-time", "1e-6", cwd=tmp_path)
+    p = run("groups", snapshots, "--method", "tracks", "--frame-time", "5", cwd=tmp_path)
     assert p.returncode == 0, p.stderr
     assert "label flicker" in p.stdout
 
@@ -177,11 +200,11 @@ def test_bad_option_values_are_one_line_errors(party, tmp_path, args, match):
     assert match in assert_one_line_error(p)
 
 
-def test_calibrate_methods(party, tmp_path):
+def test_calibrate_methods(party, snapshots, tmp_path):
     line = assert_one_line_error(run("calibrate", party, "--method", "fformation",
                                      "--out", tmp_path / "p.yaml", cwd=tmp_path))
     assert "nothing to fit" in line and not (tmp_path / "p.yaml").exists()
-    line = assert_one_line_error(run("calibrate", party, "--method", "tracks",
+    line = assert_one_line_error(run("calibrate", snapshots, "--method", "tracks",
                                      "--out", tmp_path / "p.yaml", cwd=tmp_path))
     assert "--frame-time" in line
     street = head(DATA / "eth_ucy_zara01.csv", tmp_path / "street.csv", 40)

@@ -165,10 +165,27 @@ def test_frame_times_inferred_from_velocities_and_given():
         pytest.approx(0.04, rel=0.02)
     assert frame_times(frames[:3], 0.5).tolist() == [0.5 * float(f.frame) for f in frames[:3]]
     party, _, _ = read_frames(DATA / "cocktail_party.csv")
+    # its frame ids are UNIX times in microseconds: read as such, about 5 s apart
+    t = frame_times(party[:5])
+    assert t.tolist() == [1e-6 * float(f.frame) for f in party[:5]]
+    assert np.diff(t) == pytest.approx([5.0] * 4, abs=0.1)
+    numbered = [Frame(str(k), f.ids, f.poses, None, f.groups, f.rows)
+                for k, f in enumerate(party[:5])]
     with pytest.raises(DataError, match="--frame-time"):
-        frame_times(party[:5])
+        frame_times(numbered)
     with pytest.raises(DataError, match=r"must be a number in \(0, 3600\] s"):
         frame_times(party[:5], -1.0)
+
+
+@pytest.mark.parametrize("unit", [1.0, 1e-3, 1e-6, 1e-9])
+def test_unix_time_stamps_in_any_unit_are_recognised(unit):
+    from ompl_social.experiments.evaluation import epoch_unit
+
+    stamps = np.array([1.7e9, 1.7e9 + 0.04, 1.7e9 + 600.0]) / unit
+    assert epoch_unit(stamps) == unit
+    # frame numbers, a recording's seconds since its start, dates before 2000 or after 2100
+    for other in ([0.0, 1.0, 2.0], [12.5, 30.0], [9e8, 9.1e8], [4.2e9], [5e12], []):
+        assert epoch_unit(np.array(other)) is None
 
 
 def test_flicker_counts_changes_of_fellow_members():

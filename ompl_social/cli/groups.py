@@ -39,7 +39,7 @@ def add_data_arguments(p: argparse.ArgumentParser) -> None:
                    "frame by frame; paper: eqs 1-6 only; motion: eqs 1-6 plus coherent motion "
                    "for walking pairs; fformation: everyone by o-space; tracks: auto integrated "
                    "over time with hysteresis (GroupTracker). Default: tracks when the frames "
-                   "have times (vx, vy in the file, or --frame-time), auto otherwise "
+                   "have times (UNIX-time ids, vx, vy, or --frame-time), auto otherwise "
                    "(calibrate: auto)")
     p.add_argument("--params", metavar="PARAMS.yaml",
                    help="SocialParams overrides (a mapping of field names to numbers, as "
@@ -49,7 +49,8 @@ def add_data_arguments(p: argparse.ArgumentParser) -> None:
                    help="seconds per unit of the frame column (e.g. 1e-6 for microsecond "
                    "stamps, 0.04 for frame numbers at 25 Hz): velocities are estimated from "
                    "consecutive frames when the file has no vx, vy, and frames get times for "
-                   "--method tracks (inferred from vx, vy when not given)")
+                   "--method tracks (when not given: frame ids that are UNIX times in s, "
+                   "ms, us or ns are read as such, else the unit is inferred from vx, vy)")
 
 
 def load(args: argparse.Namespace) -> tuple[list[Frame], list[dict[str, str]], list[str],

@@ -25,7 +25,7 @@ from ompl_social.scene.scenario import MAX_PEOPLE
 
 __all__ = ["Frame", "read_frames", "write_predictions", "GroupScore", "score_frames",
            "match_groups", "SizeScore", "score_by_size", "SIZE_BINS", "estimate_velocities",
-           "frame_times", "flicker_per_minute"]
+           "frame_times", "epoch_unit", "EPOCH_RANGE", "flicker_per_minute"]
 
 
 @dataclass(frozen=True)
@@ -406,13 +406,37 @@ def estimate_velocities(frames: Sequence[Frame], seconds_per_unit: float) -> lis
             for f, v in zip(frames, vel, strict=True)]
 
 
+#: UNIX times of 2000-01-01 and 2100-01-01 (s): frame ids between these, times 10^0, 10^3,
+#: 10^6 or 10^9, are time stamps in s, ms, us or ns.
+EPOCH_RANGE = (946684800.0, 4102444800.0)
+
+
+def epoch_unit(stamps: NDArray[np.float64]) -> float | None:
+    """Seconds per unit of frame ids that are UNIX time stamps (every id a date between
+    2000 and 2100 in s, ms, us or ns), else None.
+
+    >>> epoch_unit(np.array([1275403283290866.0, 1275403288295808.0]))  # microseconds
+    1e-06
+    >>> epoch_unit(np.array([0.0, 1.0, 2.0])) is None  # frame numbers
+    True
+    """
+    if len(stamps) == 0:
+        return None
+    lo, hi = float(np.min(stamps)), float(np.max(stamps))
+    for unit in (1.0, 1e-3, 1e-6, 1e-9):
+        if EPOCH_RANGE[0] <= lo * unit and hi * unit <= EPOCH_RANGE[1]:
+            return unit
+    return None
+
+
 def frame_times(frames: Sequence[Frame],
                 seconds_per_unit: float | None = None) -> NDArray[np.float64]:
     """Time (s) of every frame from its numeric id.
 
-    ``seconds_per_unit`` converts frame-id differences to seconds; without it, frames with
-    velocities infer it from the data: the median over people seen in consecutive frames of
-    distance travelled / (speed x frame-id difference).
+    ``seconds_per_unit`` converts frame-id differences to seconds; without it, frame ids
+    that are UNIX time stamps (:func:`epoch_unit`) are read as such, and otherwise frames
+    with velocities infer the unit from the data: the median over people seen in
+    consecutive frames of distance travelled / (speed x frame-id difference).
 
     Raises
     ------
@@ -425,6 +449,9 @@ def frame_times(frames: Sequence[Frame],
         raise DataError("frame ids must be numbers to give frames a time") from None
     if seconds_per_unit is not None:
         return _times(stamps, seconds_per_unit)
+    unit = epoch_unit(stamps)
+    if unit is not None:
+        return _times(stamps, unit)
     ratios = []
     last: dict[str, tuple[float, NDArray[np.float64], NDArray[np.float64]]] = {}
     for fi in np.argsort(stamps, kind="stable"):
