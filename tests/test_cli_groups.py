@@ -111,13 +111,15 @@ def test_groups_snapshots_auto_by_default(party, snapshots, tmp_path):
     p = run("groups", snapshots, "--frame-time", "5", cwd=tmp_path)
     assert "method tracks (default: the frames have times)" in p.stdout
     # Cocktail Party's ids are microsecond UNIX times: its frames have times as they are,
-    # the same as --frame-time 1e-6
+    # and velocities from the frames, exactly as with --frame-time 1e-6
     p = run("groups", party, "--out", tmp_path / "a.csv", cwd=tmp_path)
     assert "method tracks (default: the frames have times)" in p.stdout
     p = run("groups", party, "--frame-time", "1e-6", "--out", tmp_path / "b.csv", cwd=tmp_path)
     assert p.returncode == 0, p.stderr
-    # (--frame-time also estimates velocities from the frames, so labels may differ a little)
     assert "label flicker" in p.stdout
+    assert (tmp_path / "a.csv").read_text() == (tmp_path / "b.csv").read_text()
+    p = run("groups", party, "--method", "motion", "--out", tmp_path / "m.csv", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr  # the motion rule gets its velocities too
 
 
 @pytest.mark.parametrize("method", ["auto", "paper", "motion", "fformation", "tracks"])
@@ -159,13 +161,14 @@ def test_groups_bad_input_one_line_exit_2(tmp_path, content, match):
     assert match in line and "in.csv" in line
 
 
-def test_groups_bad_params_and_motion_without_velocities(party, tmp_path):
+def test_groups_bad_params_and_motion_without_velocities(party, snapshots, tmp_path):
     bad = tmp_path / "p.yaml"
     bad.write_text("a_thres: 2\n")
     assert "a_thres" in assert_one_line_error(run("groups", party, "--params", bad,
                                                   cwd=tmp_path))
-    assert "velocities" in assert_one_line_error(run("groups", party, "--method", "motion",
-                                                     cwd=tmp_path))
+    # numbered frames without vx, vy: no way to estimate velocities
+    assert "velocities" in assert_one_line_error(run("groups", snapshots, "--method",
+                                                     "motion", cwd=tmp_path))
 
 
 def test_calibrate_then_groups_with_params(party, tmp_path):

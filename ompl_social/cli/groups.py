@@ -14,6 +14,7 @@ from ompl_social.experiments.calibration import DETECTORS
 from ompl_social.experiments.evaluation import (
     Frame,
     GroupScore,
+    epoch_unit,
     estimate_velocities,
     flicker_per_minute,
     frame_times,
@@ -48,7 +49,8 @@ def add_data_arguments(p: argparse.ArgumentParser) -> None:
                    metavar="SECONDS",
                    help="seconds per unit of the frame column (e.g. 1e-6 for microsecond "
                    "stamps, 0.04 for frame numbers at 25 Hz): velocities are estimated from "
-                   "consecutive frames when the file has no vx, vy, and frames get times for "
+                   "consecutive frames when the file has no vx, vy (also with UNIX-time ids), "
+                   "and frames get times for "
                    "--method tracks (when not given: frame ids that are UNIX times in s, "
                    "ms, us or ns are read as such, else the unit is inferred from vx, vy)")
 
@@ -62,12 +64,24 @@ def load(args: argparse.Namespace) -> tuple[list[Frame], list[dict[str, str]], l
     frames, rows, columns = read_frames(args.file)
     if not frames:
         raise DataError(f"{args.file}: no data rows")
-    if args.frame_time is not None and frames[0].velocities is None:
-        frames = estimate_velocities(frames, args.frame_time)
+    if frames[0].velocities is None:
+        # times from --frame-time or from UNIX-time frame ids: velocities from the frames
+        unit = args.frame_time if args.frame_time is not None else _epoch_unit_of(frames)
+        if unit is not None:
+            frames = estimate_velocities(frames, unit)
     if args.method == "motion" and frames[0].velocities is None:
         raise DataError(f"{args.file}: method 'motion' needs velocities: add vx, vy columns "
                         "or pass --frame-time")
     return frames, rows, columns, params
+
+
+def _epoch_unit_of(frames: Sequence[Frame]) -> float | None:
+    """Seconds per unit of the frame ids when they are UNIX times, else None."""
+    try:
+        stamps = np.array([float(f.frame) for f in frames])
+    except ValueError:
+        return None
+    return epoch_unit(stamps)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
