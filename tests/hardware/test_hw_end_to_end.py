@@ -219,8 +219,10 @@ def test_vehicle_link_lost_vehicle_stops_and_bridge_stops(rig):
     rig.router.kill()
     lat = stop_latency(rig, t_fault, GUID_TIMEOUT + 1.0)
     assert lat < GUID_TIMEOUT + 1.0
-    assert wait_until(lambda: rig.bridge.state == "stopped", SAFETY.vehicle_timeout + 1.5), \
-        rig.bridge.status
+    # the published status (a snapshot per loop tick, what an operator sees), not the
+    # bridge's live attribute, which changes a tick before the status says so
+    assert wait_until(lambda: rig.bridge.status.state == "stopped",
+                      SAFETY.vehicle_timeout + 1.5), rig.bridge.status
     t_stopped = time.time()
     assert "vehicle silent" in rig.bridge.reason
     assert rig.bridge.status.vehicle_age > SAFETY.vehicle_timeout
