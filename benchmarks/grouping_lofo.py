@@ -54,6 +54,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ompl_social.errors import OmplSocialError
+from ompl_social.experiments.calibration import predict_frames
 from ompl_social.experiments.evaluation import (
     Frame,
     estimate_velocities,
@@ -62,8 +63,7 @@ from ompl_social.experiments.evaluation import (
     score_frames,
 )
 from ompl_social.model.fformation import FFormationParams
-from ompl_social.model.group_tracking import GroupTracker
-from ompl_social.model.grouping import cluster_groups
+from ompl_social.model.params import SocialParams
 from ompl_social.options import Parser, integer
 from ompl_social.outputs import Outputs, write_text
 
@@ -192,18 +192,10 @@ def load_datasets(method: str, data: Path = DATA) -> list[Dataset]:
 
 def predict(ds: Dataset, setting: Setting, method: str) -> list[NDArray[np.int64]]:
     """Labels of every frame of ``ds`` with the F-formation constants of ``setting``."""
-    prm, frames = setting.params(), ds.frames
-    if method == "auto":
-        return [cluster_groups(f.poses, velocities=f.velocities, fformation=prm)
-                for f in frames]
-    if ds.times is None:
+    if method == "tracks" and ds.times is None:
         raise ValueError(f"{ds.name}: method 'tracks' needs frame times")
-    tracker = GroupTracker(fformation=prm)
-    out: list[NDArray[np.int64]] = [np.zeros(0, dtype=np.int64)] * len(frames)
-    for k in np.argsort(ds.times, kind="stable"):
-        f = frames[k]
-        out[k] = tracker.update(f.ids, f.poses, f.velocities, float(ds.times[k]))
-    return out
+    return predict_frames(ds.frames, SocialParams(), method, ds.times,
+                          fformation=setting.params())
 
 
 def score(ds: Dataset, setting: Setting, method: str) -> float:

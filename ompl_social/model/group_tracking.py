@@ -195,9 +195,8 @@ class GroupTracker:
             raise ValueError(f"{len(ids)} ids for {len(p)} poses")
         v = np.zeros((len(p), 2)) if velocities is None else _as_velocities(velocities, len(p))
         dt = 0.0 if self._t is None else t - self._t
-        standing = {pid for pid, s in zip(ids, np.hypot(v[:, 0], v[:, 1]).tolist(), strict=True)
-                    if s < self.params.static_speed}
-        self._integrate(ids, self._together(ids, p, v, t), standing, dt)
+        stand = np.flatnonzero(np.hypot(v[:, 0], v[:, 1]) < self.params.static_speed)
+        self._integrate(ids, self._together(ids, p, v, stand, t), {ids[k] for k in stand}, dt)
         self._t = t
         for pid in ids:
             self._last_seen[pid] = t
@@ -205,11 +204,11 @@ class GroupTracker:
         return self._identities(ids)
 
     def _together(self, ids: list[Hashable], p: NDArray[np.float64], v: NDArray[np.float64],
-                  t: float) -> set[tuple[Hashable, Hashable]]:
-        """This frame's pairs in one group: standing people in one F-formation, walkers
-        moving together over the track window (no mixed pair, as in method "auto")."""
+                  stand: NDArray[np.intp], t: float) -> set[tuple[Hashable, Hashable]]:
+        """This frame's pairs in one group: standing people (indices ``stand``) in one
+        F-formation, walkers moving together over the track window (no mixed pair, as in
+        method "auto")."""
         together: set[tuple[Hashable, Hashable]] = set()
-        stand = np.flatnonzero(np.hypot(v[:, 0], v[:, 1]) < self.params.static_speed)
         if len(stand) > 1:
             labels = detect_fformations(p[stand], self.fformation)
             for g in np.unique(labels):
