@@ -64,8 +64,8 @@ from ompl_social.experiments.evaluation import (
 )
 from ompl_social.model.fformation import FFormationParams
 from ompl_social.model.params import SocialParams
-from ompl_social.options import Parser, integer
 from ompl_social.outputs import Outputs, write_text
+from ompl_social.ranges import Parser, integer
 
 DATA = Path(__file__).resolve().parent.parent / "data"
 

@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ompl_social.cruising import CruiseOptions, cruise
-from ompl_social.cruising.planner import planner_from_options
+from ompl_social.cruising.path_planner import planner_from_options
 from ompl_social.scene.scenario import load_scenario
 
 #: (label, simplify, warm_start)

@@ -10,7 +10,7 @@ robot's disc inside the map, off the obstacles, every person's personal disc and
 non-target gaze space), the median / max wall time of a plan stopped at its first solution
 (``improve_time=0``, same seed) and of the whole budgeted solve. The blocked query plans on
 the scene the cruise would use there (gaze spaces relaxed to the robot's centre,
-:func:`~ompl_social.cruising.planner.relax_gaze`). ``sealed`` is the grid proof of
+:func:`~ompl_social.cruising.path_planner.relax_gaze`). ``sealed`` is the grid proof of
 :class:`~ompl_social.cruising.blocking.Reachability` that no path exists at all. Time
 budgets make the figures depend on the machine's load.
 """
@@ -26,10 +26,10 @@ from pathlib import Path
 import numpy as np
 
 from ompl_social.cruising.blocking import Reachability
-from ompl_social.cruising.planner import relax_gaze
+from ompl_social.cruising.path_planner import relax_gaze
 from ompl_social.errors import PlanningError
 from ompl_social.model.geometry import obstacle_clearance, segment_point_distance
-from ompl_social.objectives.native import resolve_backend
+from ompl_social.objectives.backend import resolve_backend
 from ompl_social.planning import PlanningScene, plan_path
 from ompl_social.scene.analysis import SceneAnalysis, analyse_scene
 from ompl_social.scene.scenario import load_scenario

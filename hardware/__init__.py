@@ -1,8 +1,9 @@
 """Hardware bridge: pose sources and MAVLink setpoints (installed as ``ompl_social.hardware``).
 
 Modules: :mod:`.poses` (pose sources, frame conventions, sample validation),
-:mod:`.mavlink_link` (connection, heartbeat, commands with ACKs, tlog), :mod:`.tracker`
-(pure pursuit, clamps, geofence), :mod:`.safety` (watchdog settings, latched e-stop),
+:mod:`.mavlink_link` (connection, heartbeat, commands with ACKs, tlog), :mod:`.geofence`
+(the map's fence; pure pursuit and clamps: :mod:`ompl_social.cruising.pursuit`),
+:mod:`.safety` (watchdog settings, latched e-stop),
 :mod:`.bridge` (the fixed-rate loop), :mod:`.settings` (its configuration and status),
 :mod:`.supervision` (vehicle type, takeover, confirmed HOLD), :mod:`.sim_vehicle`
 (ArduPilot-Rover-like emulator, with copter and PX4-rover personalities) and :mod:`.cli`
@@ -13,11 +14,18 @@ from ompl_social.hardware.bridge import (
     Bridge,
     BridgeConfig,
     BridgeStatus,
-    CruisePlanner,
+    CruiseNavigator,
     Navigator,
     as_command,
 )
 from ompl_social.hardware.errors import BridgeError
+from ompl_social.hardware.geofence import (
+    Geofence,
+    PursuitConfig,
+    Setpoint,
+    SetpointShaper,
+    pure_pursuit,
+)
 from ompl_social.hardware.mavlink_link import MavlinkLink, TlogWriter
 from ompl_social.hardware.poses import (
     FrameConvention,
@@ -32,20 +40,13 @@ from ompl_social.hardware.poses import (
 )
 from ompl_social.hardware.safety import EStop, SafetyConfig, UdpEStopListener
 from ompl_social.hardware.sim_vehicle import SimVehicle, SimVehicleConfig
-from ompl_social.hardware.tracker import (
-    Geofence,
-    Setpoint,
-    SetpointShaper,
-    TrackerConfig,
-    pure_pursuit,
-)
 
 __all__ = [
     "Bridge",
     "BridgeConfig",
     "BridgeError",
     "BridgeStatus",
-    "CruisePlanner",
+    "CruiseNavigator",
     "EStop",
     "FrameConvention",
     "Geofence",
@@ -64,7 +65,7 @@ __all__ = [
     "SimVehicle",
     "SimVehicleConfig",
     "TlogWriter",
-    "TrackerConfig",
+    "PursuitConfig",
     "UdpEStopListener",
     "UdpPoseSource",
     "open_pose_source",

@@ -1,4 +1,4 @@
-"""The bridge loop: live poses -> planner (worker thread) -> tracker -> safety -> MAVLink.
+"""The bridge loop: live poses -> planner (worker thread) -> pure pursuit -> safety -> MAVLink.
 
 Three threads with one job each:
 
@@ -16,7 +16,7 @@ change it did not command latches a stop that only a restart clears, and a stop 
 HOLD confirmed by the heartbeat (``BridgeStatus.hold`` says when it was not).
 
 The planner is a :class:`~ompl_social.hardware.navigation.Navigator` (by default
-:class:`~ompl_social.hardware.navigation.CruisePlanner`: the online cruise, the same policy
+:class:`~ompl_social.hardware.navigation.CruiseNavigator`: the online cruise, the same policy
 as the simulated cruise); its answers are :class:`~ompl_social.cruising.policy.Command`.
 """
 
@@ -31,6 +31,14 @@ from typing import cast
 
 from ompl_social.cruising.policy import CommandKind
 from ompl_social.hardware.errors import BridgeError
+from ompl_social.hardware.geofence import (
+    STOP,
+    Geofence,
+    PursuitConfig,
+    Setpoint,
+    SetpointShaper,
+    pure_pursuit,
+)
 from ompl_social.hardware.mavlink_link import (
     PX4_OFFBOARD,
     ROVER_MODES,
@@ -38,9 +46,9 @@ from ompl_social.hardware.mavlink_link import (
     mavlink,
 )
 from ompl_social.hardware.navigation import (
-    CruisePlanner,
+    CruiseNavigator,
     Navigator,
-    PlannerWorker,
+    NavigatorWorker,
     as_command,
 )
 from ompl_social.hardware.poses import PoseSample, PoseSnapshot, PoseSource
@@ -53,18 +61,10 @@ from ompl_social.hardware.supervision import (
     preflight_report,
     refusal_message,
 )
-from ompl_social.hardware.tracker import (
-    STOP,
-    Geofence,
-    Setpoint,
-    SetpointShaper,
-    TrackerConfig,
-    pure_pursuit,
-)
 
 __all__ = [
     "Navigator",
-    "CruisePlanner",
+    "CruiseNavigator",
     "as_command",
     "BridgeConfig",
     "BridgeStatus",
@@ -89,7 +89,7 @@ class Bridge:
         Sub-path provider.
     bounds : tuple of float
         Map bounds (xmin, ymin, xmax, ymax) for the geofence.
-    tracker, safety, config : TrackerConfig, SafetyConfig, BridgeConfig
+    pursuit, safety, config : PursuitConfig, SafetyConfig, BridgeConfig
         Settings.
     estop : EStop, optional
         Shared latched e-stop (signal / key / UDP listeners trip it).
@@ -101,7 +101,7 @@ class Bridge:
 
     def __init__(self, link: MavlinkLink | None, source: PoseSource, planner: Navigator, *,
                  bounds: tuple[float, float, float, float],
-                 tracker: TrackerConfig | None = None, safety: SafetyConfig | None = None,
+                 pursuit: PursuitConfig | None = None, safety: SafetyConfig | None = None,
                  config: BridgeConfig | None = None, estop: EStop | None = None,
                  geofence_margin: float = 0.2,
                  on_status: Callable[[BridgeStatus], None] | None = None) -> None:
@@ -111,14 +111,14 @@ class Bridge:
         self.link = None if self.config.dry_run else link
         self.source = source
         self.planner = planner
-        self.tracker = tracker or TrackerConfig()
+        self.pursuit = pursuit or PursuitConfig()
         self.safety = safety or SafetyConfig()
         # Geofence checks the length: a bad map gives its one-line error, not an unpack error
         self.fence = Geofence(bounds=cast("tuple[float, float, float, float]", tuple(bounds)),
                               margin=geofence_margin)
         self.estop = estop or EStop()
         self.on_status = on_status
-        self.shaper = SetpointShaper(self.tracker)
+        self.shaper = SetpointShaper(self.pursuit)
         self.state = "starting"
         self.reason: str | None = None
         self.fence_stops = 0
@@ -141,7 +141,7 @@ class Bridge:
         self._people_expired = 0
         self._n_people = 0
         self._stream_started: float | None = None
-        self._worker: PlannerWorker | None = None
+        self._worker: NavigatorWorker | None = None
         self._t_engage = time.monotonic()
 
     # setup ------------------------------------------------------------------------------
@@ -230,7 +230,7 @@ class Bridge:
         self.holder.start()
 
     # loop -------------------------------------------------------------------------------
-    def _fault(self, now: float, snap: PoseSnapshot, worker: PlannerWorker) -> str | None:
+    def _fault(self, now: float, snap: PoseSnapshot, worker: NavigatorWorker) -> str | None:
         if self.estop.tripped:
             return f"e-stop ({self.estop.reason})"
         if self.link is not None:
@@ -280,7 +280,7 @@ class Bridge:
             return
         try:
             if self.autopilot == "px4" and self.config.px4_setpoints == "velocity":
-                east, north = px4_velocity(sp, heading, self.tracker.heading_gain)
+                east, north = px4_velocity(sp, heading, self.pursuit.heading_gain)
                 link.send_velocity_ned(north, east)
             else:
                 link.send_velocity(sp.forward, sp.yaw_rate)
@@ -339,7 +339,7 @@ class Bridge:
         cfg = self.config
         self._connect()
         self._wait_for_pose()
-        worker = self._worker = PlannerWorker(self.planner)
+        worker = self._worker = NavigatorWorker(self.planner)
         self._t_engage = time.monotonic()
         if self.link is not None:
             self._commander = threading.Thread(target=self._command_sequence,
@@ -387,7 +387,7 @@ class Bridge:
         self._n_people, self._people_expired = len(fresh), len(snap.people) - len(fresh)
         return fresh
 
-    def _tick(self, now: float, dt: float, worker: PlannerWorker) -> None:
+    def _tick(self, now: float, dt: float, worker: NavigatorWorker) -> None:
         link = self.link
         if link is not None:
             link.heartbeat_if_due()
@@ -437,7 +437,7 @@ class Bridge:
 
         threading.Thread(target=disarm, name="disarm", daemon=True).start()
 
-    def _setpoint(self, worker: PlannerWorker, robot: PoseSample, dt: float) -> Setpoint:
+    def _setpoint(self, worker: NavigatorWorker, robot: PoseSample, dt: float) -> Setpoint:
         """This tick's setpoint for the newest command: track, fence, or stop when done."""
         cmd = worker.answer
         if cmd is not None and cmd.kind in (CommandKind.IDLE, CommandKind.END):
@@ -449,7 +449,7 @@ class Bridge:
         if cmd.kind is not CommandKind.FOLLOW or cmd.path is None:
             return self.shaper.shape(STOP, dt)  # WAIT: slow down to a stand
         pose = (robot.x, robot.y, robot.heading)
-        sp = self.shaper.shape(pure_pursuit(cmd.path, pose, self.tracker, cmd.heading), dt)
+        sp = self.shaper.shape(pure_pursuit(cmd.path, pose, self.pursuit, cmd.heading), dt)
         if not self.fence.allows(pose, sp):
             self.fence_stops += 1
             if self.fence_stops == 1 or self.fence_stops % 50 == 0:
@@ -459,7 +459,7 @@ class Bridge:
         return sp
 
     def _publish(self, now: float, snap: PoseSnapshot, sp: Setpoint,
-                 worker: PlannerWorker) -> None:
+                 worker: NavigatorWorker) -> None:
         """Record this tick's :class:`BridgeStatus` and hand it to ``on_status``."""
         link, robot = self.link, snap.robot
         since = worker.answered_at if worker.answered_at is not None else self._t_engage
@@ -486,7 +486,7 @@ class Bridge:
         assert self.holder is not None
         return str(self.holder.finish(self.config.hold_timeout))
 
-    def _shutdown(self, interrupted: bool, worker: PlannerWorker) -> None:
+    def _shutdown(self, interrupted: bool, worker: NavigatorWorker) -> None:
         """Leave the base stopped: zero setpoints for ``hold_after``, then a confirmed HOLD."""
         if interrupted:
             self._enter_stop("interrupted", time.monotonic())

@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from ompl_social.hardware.errors import BridgeError
-from ompl_social.options import Parser, integer, real
+from ompl_social.ranges import Parser, integer, real
 
 __all__ = ["add_bridge_parser", "add_sim_vehicle_parser", "main"]
 
@@ -224,10 +224,10 @@ def _load_scenario(name: str) -> Any:
 
 
 def _load_planner(spec: str | None, scenario: Any) -> Any:
-    from ompl_social.hardware.bridge import CruisePlanner
+    from ompl_social.hardware.bridge import CruiseNavigator
 
     if spec is None:
-        return CruisePlanner(scenario)
+        return CruiseNavigator(scenario)
     path, _, factory = spec.rpartition(":")
     if not path or not factory or not Path(path).is_file():
         raise BridgeError(f"--planner {spec!r}: expected FILE.py:FACTORY with an existing file")
@@ -299,11 +299,11 @@ def _exit_status(final: Any, estop_tripped: bool) -> int:
 def _configs(args: argparse.Namespace) -> tuple[Any, Any, Any, Any]:
     """Tracker, safety, bridge and frame settings from the ``bridge`` arguments."""
     from ompl_social.hardware.bridge import BridgeConfig
+    from ompl_social.hardware.geofence import PursuitConfig
     from ompl_social.hardware.poses import FrameConvention
     from ompl_social.hardware.safety import SafetyConfig
-    from ompl_social.hardware.tracker import TrackerConfig
 
-    tracker = TrackerConfig(max_speed=args.max_speed, max_yaw_rate=args.max_yaw_rate,
+    pursuit = PursuitConfig(max_speed=args.max_speed, max_yaw_rate=args.max_yaw_rate,
                             max_accel=args.max_accel, min_turn_radius=args.min_turn_radius)
     safety = SafetyConfig(mocap_timeout=args.mocap_timeout,
                           planner_timeout=args.planner_timeout,
@@ -317,7 +317,7 @@ def _configs(args: argparse.Namespace) -> tuple[Any, Any, Any, Any]:
                           estop_disarm=args.estop_disarm, hold_timeout=args.hold_timeout)
     frame = FrameConvention(axes=args.frame, units=args.units, offset=args.frame_offset,
                             yaw_offset=args.yaw_offset)
-    return tracker, safety, config, frame
+    return pursuit, safety, config, frame
 
 
 def _report(final: Any) -> None:
@@ -416,7 +416,7 @@ def run_bridge(args: argparse.Namespace) -> int:
     scenario = _load_scenario(args.scenario)
     outputs.add_inputs(scenario.inputs)
     planner = _load_planner(args.planner, scenario)
-    tracker, safety, config, frame = _configs(args)
+    pursuit, safety, config, frame = _configs(args)
     estop = EStop()
     closers: list[Any] = []
     link: Any = None
@@ -459,7 +459,7 @@ def run_bridge(args: argparse.Namespace) -> int:
             KeyEStopListener(estop)
         tty = sys.stderr.isatty()
         on_status, recorder = _recording(_status_printer(args, tty), mcap_path, planner)
-        bridge = Bridge(link, source, planner, bounds=tuple(scenario.bounds), tracker=tracker,
+        bridge = Bridge(link, source, planner, bounds=tuple(scenario.bounds), pursuit=pursuit,
                         safety=safety, config=config, estop=estop,
                         geofence_margin=args.fence_margin, on_status=on_status)
         bridge_box.append(bridge)

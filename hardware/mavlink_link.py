@@ -24,6 +24,8 @@ os.environ.setdefault("MAVLINK20", "1")
 
 from pymavlink import mavutil
 
+from ompl_social.arrays import wrap_angle
+
 __all__ = [
     "TlogWriter",
     "MavlinkLink",
@@ -435,8 +437,7 @@ class MavlinkLink:
 
         (n, e, d) = (y, x, -z) and yaw_ned = pi/2 - heading_enu.
         """
-        yaw = math.pi / 2 - heading
-        yaw = math.atan2(math.sin(yaw), math.cos(yaw))
+        yaw = wrap_angle(math.pi / 2 - heading)
         self.send(self.conn.mav.vision_position_estimate_encode(
             int(time.time() * 1e6), y, x, -z, 0.0, 0.0, yaw))
 
@@ -447,8 +448,7 @@ class MavlinkLink:
         frame MAV_FRAME_BODY_FRD and estimator type MOCAP. Velocities are unknown: NaN, with
         NaN as the first velocity-covariance element, as the message definition asks.
         """
-        yaw = math.pi / 2 - heading
-        yaw = math.atan2(math.sin(yaw), math.cos(yaw))
+        yaw = wrap_angle(math.pi / 2 - heading)
         q = [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
         nan = float("nan")
         self.send(self.conn.mav.odometry_encode(

@@ -7,7 +7,7 @@ mocap body name to (x, y, heading) in the world frame, answering with a
 :class:`~ompl_social.cruising.policy.Command` of the cruise policy (follow a sub-path and
 face a heading at its end, wait, nothing to do, end). A plug-in may also answer with a bare
 ndarray (k, 2) of waypoints, a tuple ``(path, heading)``, or None for "nothing (left) to
-do": :func:`as_command` reads them all. :class:`CruisePlanner` runs the online cruise
+do": :func:`as_command` reads them all. :class:`CruiseNavigator` runs the online cruise
 (:class:`ompl_social.cruising.OnlineCruise`), the same policy as the simulated cruise.
 """
 
@@ -27,7 +27,7 @@ if TYPE_CHECKING:
     from ompl_social.cruising.online import OnlineCruise
     from ompl_social.scene.scenario import Scenario
 
-__all__ = ["People", "Navigator", "as_command", "CruisePlanner", "PlannerWorker"]
+__all__ = ["People", "Navigator", "as_command", "CruiseNavigator", "NavigatorWorker"]
 
 log = logging.getLogger(__name__)
 
@@ -66,7 +66,7 @@ def as_command(answer: Any, t: float) -> Command:
     return cmd
 
 
-class CruisePlanner:
+class CruiseNavigator:
     """The online cruise (:class:`ompl_social.cruising.OnlineCruise`) as a :class:`Navigator`.
 
     Parameters
@@ -92,7 +92,7 @@ class CruisePlanner:
         return self._cruise.step(pose, people, time.monotonic() - self._t0)
 
 
-class PlannerWorker:
+class NavigatorWorker:
     """Calls the planner with the newest poses, one call at a time, in its own thread."""
 
     def __init__(self, planner: Navigator) -> None:

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from ompl_social.arrays import wrap_angle
 from ompl_social.hardware.errors import BridgeError
 
 __all__ = ["FrameConvention", "PoseSample", "PoseSnapshot", "SampleValidator", "RejectedSample",
@@ -116,7 +117,7 @@ class FrameConvention:
         if math.hypot(f[0], f[1]) < 1e-6:
             raise ValueError("body x axis points straight up or down: heading undefined")
         heading = math.atan2(f[1], f[0]) + self.yaw_offset
-        heading = math.atan2(math.sin(heading), math.cos(heading))
+        heading = wrap_angle(heading)
         return float(world[0] + self.offset[0]), float(world[1] + self.offset[1]), heading
 
 

@@ -8,8 +8,8 @@ import math
 from dataclasses import dataclass, field
 
 from ompl_social.hardware.errors import BridgeError
+from ompl_social.hardware.geofence import Setpoint
 from ompl_social.hardware.mavlink_link import mavlink
-from ompl_social.hardware.tracker import Setpoint
 
 __all__ = ["BridgeConfig", "BridgeStatus", "format_status", "px4_velocity"]
 

@@ -41,6 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ompl_social.arrays import wrap_angle
 from ompl_social.hardware.errors import BridgeError
 from ompl_social.hardware.mavlink_link import (
     PX4_HOLD,
@@ -439,8 +440,7 @@ class SimVehicle:
             else:
                 v_t, w_t = self.target
                 if self.bearing is not None:
-                    err = math.atan2(math.sin(self.bearing - self.heading),
-                                     math.cos(self.bearing - self.heading))
+                    err = wrap_angle(self.bearing - self.heading)
                     w_t = 3.0 * err
                     if abs(err) > PX4_SPOT_TURN:
                         v_t = 0.0
@@ -450,7 +450,7 @@ class SimVehicle:
         self.yaw_rate += float(np.clip(w_t - self.yaw_rate, -cfg.yaw_accel * dt,
                                        cfg.yaw_accel * dt))
         self.heading += self.yaw_rate * dt
-        self.heading = math.atan2(math.sin(self.heading), math.cos(self.heading))
+        self.heading = wrap_angle(self.heading)
         self.x += self.speed * math.cos(self.heading) * dt
         self.y += self.speed * math.sin(self.heading) * dt
 

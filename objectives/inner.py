@@ -9,7 +9,7 @@ clone of its problem definition carrying the objective it builds, and hands the 
 back to the outer problem definition. It therefore works in any ``SimpleSetup`` and in
 ``ompl.tools.Benchmark`` next to built-in planners whatever objective they optimise.
 
-VMD-RRT* (:class:`ompl_social.planning.planner.VMDRRTstar`) and the individual-Gaussian
+VMD-RRT* (:class:`ompl_social.planning.vmd_rrtstar.VMDRRTstar`) and the individual-Gaussian
 baseline (:class:`ompl_social.objectives.proxemics_gauss.ProxemicsGaussRRTstar`) are the two
 subclasses: each says how to build its objective and its inner planner.
 """

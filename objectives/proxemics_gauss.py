@@ -35,16 +35,15 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 from ompl import base as ob
 from ompl import geometric as og
 
+from ompl_social.arrays import FloatArray
 from ompl_social.objectives.inner import InnerObjectivePlanner
 
 __all__ = ["GaussProxemics", "GaussGrid", "gauss_cost", "ProxemicsGaussObjective",
            "ProxemicsGaussRRTstar"]
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

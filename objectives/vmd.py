@@ -66,12 +66,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from ompl import base as ob
 
+from ompl_social.arrays import FloatArray
 from ompl_social.model.params import SocialParams
 from ompl_social.model.proxemics import ProxemicsField
 
 __all__ = ["CostGrid", "VMDObjective", "edge_terms", "path_cost_terms", "kappa"]
-
-FloatArray = NDArray[np.float64]
 
 
 def kappa(params: SocialParams) -> float:

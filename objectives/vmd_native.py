@@ -37,7 +37,7 @@ from ompl import base as ob
 from ompl_social.errors import PlanningError
 from ompl_social.model.params import SocialParams
 from ompl_social.model.proxemics import ProxemicsField
-from ompl_social.objectives.native import native_module, resolve_backend
+from ompl_social.objectives.backend import native_module, resolve_backend
 from ompl_social.objectives.vmd import CostGrid, VMDObjective, edge_terms, kappa, path_cost_terms
 
 __all__ = ["NativeVMDObjective", "make_objective"]
@@ -126,7 +126,7 @@ def make_objective(si: ob.SpaceInformation, field: ProxemicsField,
                    params: SocialParams | None = None, *, grid: CostGrid | None = None,
                    spacing: float = 0.1, goal: tuple[float, float, float] | None = None,
                    backend: str | None = None) -> Any:
-    """The VMD objective of ``backend`` (:func:`~ompl_social.objectives.native.resolve_backend`):
+    """The VMD objective of ``backend`` (:func:`~ompl_social.objectives.backend.resolve_backend`):
     a :class:`NativeVMDObjective` or a Python :class:`~ompl_social.objectives.vmd.VMDObjective`.
     """
     cls = NativeVMDObjective if resolve_backend(backend) == "native" else VMDObjective

@@ -16,7 +16,7 @@ from ompl_social.cruising import (
     EndReason,
     FailureKind,
     OnlineCruise,
-    TrackerConfig,
+    PursuitConfig,
     cruise,
 )
 from ompl_social.cruising.tour import visit_order
@@ -96,7 +96,7 @@ __all__ = [
     "OnlineCruise",
     "PlanFailure",
     "PlanStatus",
-    "TrackerConfig",
+    "PursuitConfig",
     "CruiseOptions",
     "CruiseResult",
     "PlanResult",

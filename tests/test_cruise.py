@@ -15,8 +15,8 @@ from ompl_social.cruising import (
     EndReason,
     FailureKind,
     PathPlan,
+    PursuitConfig,
     ScenePlanner,
-    TrackerConfig,
     cruise,
     subgoal_on_circle,
 )
@@ -196,10 +196,10 @@ def test_people_move_while_the_robot_travels():
 
 
 def test_tracker_respects_the_limits_and_arrives():
-    """With ``tracker=`` the simulated base runs the bridge's pure pursuit and shaper."""
+    """With ``pursuit=`` the simulated base runs the bridge's pure pursuit and shaper."""
     sc = open_room(TWO_GROUPS)
-    u = TrackerConfig(max_speed=0.5, max_yaw_rate=1.2)
-    res = cruise(sc, planner=straight_line_planner, options=CruiseOptions(tracker=u))
+    u = PursuitConfig(max_speed=0.5, max_yaw_rate=1.2)
+    res = cruise(sc, planner=straight_line_planner, options=CruiseOptions(pursuit=u))
     assert set(res.visited) == {("a",), ("b", "c")}
     assert all(a.arrive_rate >= 0.9 for a in res.arrivals if a.visited)
     dth = np.abs(np.angle(np.exp(1j * np.diff(res.robot[:, 2]))))

@@ -9,7 +9,7 @@ import pytest
 from support import run_cli
 
 from ompl_social.cruising import CruiseOptions, ScenePlanner, cruise
-from ompl_social.cruising.planner import planner_from_options, remaining_path
+from ompl_social.cruising.path_planner import planner_from_options, remaining_path
 from ompl_social.planning import PlanningScene, VMDCostModel
 from ompl_social.scene.analysis import analyse_scene
 from ompl_social.scene.scenario import load_scenario

@@ -1,6 +1,6 @@
 """Hostile option values, second pass (issue #15): the numeric options of plan, bench,
 table2, table3, groups, calibrate and ros2 refuse a negative, zero, NaN, infinite, huge or
-mistyped value while parsing, through :mod:`ompl_social.options`: exit 2, one line naming
+mistyped value while parsing, through :mod:`ompl_social.ranges`: exit 2, one line naming
 the option and the range, nothing written. Each refusal happens before any file is read or
 OMPL runs (well under 2 s a case); before these types, ``plan --time 1e300`` and
 ``table2 --trials 1e23`` hung and ``bench --runs 1e23`` was a nanobind traceback."""

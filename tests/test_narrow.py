@@ -21,7 +21,7 @@ from ompl_social.cruising import (
     cruise,
 )
 from ompl_social.cruising.blocking import Reachability
-from ompl_social.cruising.planner import relax_gaze
+from ompl_social.cruising.path_planner import relax_gaze
 from ompl_social.errors import PlanningError
 from ompl_social.model.geometry import obstacle_clearance, segment_point_distance
 from ompl_social.planning import PlanningScene, plan_path

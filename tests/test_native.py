@@ -11,13 +11,13 @@ import pytest
 from ompl import base as ob
 from ompl import geometric as og
 
-from ompl_social.objectives.native import native_module, resolve_backend
+from ompl_social.objectives.backend import native_module, resolve_backend
 from ompl_social.objectives.vmd import CostGrid, VMDObjective
 from ompl_social.objectives.vmd_native import NativeVMDObjective
 from ompl_social.planning import PlanningScene, plan_path
-from ompl_social.planning.native import NativeMotionValidator, NativeValidityChecker
 from ompl_social.planning.query import build_setup
 from ompl_social.planning.tiles import LazyCostGrid
+from ompl_social.planning.validity_native import NativeMotionValidator, NativeValidityChecker
 from ompl_social.scene.analysis import analyse_scene
 from ompl_social.scene.plaza import plaza
 from ompl_social.scene.scenario import load_scenario
@@ -184,7 +184,7 @@ def test_same_validity_on_random_states_and_segments(name):
 
 def test_last_valid_state_of_an_invalid_motion():
     sc, scene, ss, si = _scene_and_checkers("default", 1)
-    from ompl_social.planning.native import native_free_space
+    from ompl_social.planning.validity_native import native_free_space
 
     space = native_free_space(scene.free)
     rng = np.random.default_rng(8)
@@ -255,7 +255,7 @@ sys.modules["ompl_social._native"] = None     # as if the extension could not lo
 warnings.simplefilter("always")
 with warnings.catch_warnings(record=True) as caught:
     import ompl_social as osoc
-    from ompl_social.objectives.native import resolve_backend
+    from ompl_social.objectives.backend import resolve_backend
     r1 = osoc.plan("default", "G1", time=0.2, seed=1, improve_time=0.0)
     r2 = osoc.plan("default", "G2", time=0.2, seed=1, improve_time=0.0, backend="native")
 msgs = [str(w.message) for w in caught if "native core" in str(w.message)]

@@ -17,7 +17,7 @@ SKIP = {".git", ".venv", "build", "out", "runs", "__pycache__", ".pytest_cache",
 _CHECK = """
 import ompl_social._native as nat          # before ompl: found through the rpath
 import ompl_social
-from ompl_social.objectives.native import native_module, resolve_backend
+from ompl_social.objectives.backend import native_module, resolve_backend
 from ompl_social.planning import PlanningScene, plan_path
 assert native_module() is nat and nat.ompl_types_visible()
 assert resolve_backend(None) == "native"

@@ -22,11 +22,11 @@ from ompl_social.cruising import (
     CruiseOptions,
     FailureKind,
     OnlineCruise,
-    TrackerConfig,
+    PursuitConfig,
     cruise,
 )
 from ompl_social.cruising.policy import group_key
-from ompl_social.cruising.tracker import STOP, SetpointShaper, pure_pursuit, unicycle_step
+from ompl_social.cruising.pursuit import STOP, SetpointShaper, pure_pursuit, unicycle_step
 from ompl_social.cruising.world import Recorder, SimWorld
 
 #: a pair talking across a corridor until t = 20 s (tests/test_narrow.py)
@@ -35,11 +35,11 @@ CORRIDOR_BLOCKED = str(Path(__file__).parent / "data" / "corridor_blocked.yaml")
 #: a look-ahead of 0.3 m and turning on the spot beyond 30 degrees: with the bridge's
 #: defaults (0.6 m, 75 degrees) the arc that leaves an OOP dips a few centimetres into the
 #: gaze disc of the group just visited
-TRACKER = TrackerConfig(lookahead=0.3, turn_in_place=math.radians(30))
+PURSUIT = PursuitConfig(lookahead=0.3, turn_in_place=math.radians(30))
 #: plans converged enough that both loops drive nearly the same routes: fig14's groups
 #: re-form while the robot drives, so with rough plans (400 iterations) the two loops arrive
 #: seconds apart and one of them can meet a short-lived group the other never sees
-OPTS = CruiseOptions(plan_iterations=1500, plan_time=5.0, seed=1, tracker=TRACKER,
+OPTS = CruiseOptions(plan_iterations=1500, plan_time=5.0, seed=1, pursuit=PURSUIT,
                      replan_period=10.0)
 
 
@@ -50,7 +50,7 @@ def live_cruise(name: str, opts: CruiseOptions, control_dt: float = 0.1,
     world = SimWorld(sc, opts, np.random.default_rng(opts.seed))
     rec = Recorder(world, sc.robot.radius, sc.params, opts.gaze_tolerance)
     oc = OnlineCruise(sc, options=opts)
-    shaper = SetpointShaper(TRACKER)
+    shaper = SetpointShaper(PURSUIT)
     pose = tuple(float(v) for v in sc.robot_pose)
     gaze, cmd, t = [], None, 0.0
     for tick in range(int(opts.max_time / control_dt)):
@@ -66,7 +66,7 @@ def live_cruise(name: str, opts: CruiseOptions, control_dt: float = 0.1,
             break
         raw = STOP
         if cmd.kind is CommandKind.FOLLOW:
-            raw = pure_pursuit(cmd.path, pose, TRACKER, cmd.heading)
+            raw = pure_pursuit(cmd.path, pose, PURSUIT, cmd.heading)
         pose = unicycle_step(pose, shaper.shape(raw, control_dt), control_dt)
         world.advance(control_dt, np.array(pose[:2]), oc.target)
         t += control_dt

@@ -17,7 +17,7 @@ from ompl_social.model.params import SocialParams
 from ompl_social.model.proxemics import DEFAULT_TAIL, ProxemicsField, cutoff_radius
 from ompl_social.objectives.vmd import CostGrid
 from ompl_social.planning import plan_path
-from ompl_social.planning.scene import LAZY_TAIL, PlanningScene
+from ompl_social.planning.planning_scene import LAZY_TAIL, PlanningScene
 from ompl_social.planning.tiles import TILE, LazyCostGrid
 from ompl_social.planning.validity import GRID_CAP, clearance_points
 from ompl_social.scene.analysis import analyse_scene

@@ -16,7 +16,7 @@ import sys
 from collections.abc import Sequence
 
 from ompl_social.errors import OmplSocialError
-from ompl_social.options import Parser
+from ompl_social.ranges import Parser
 
 __all__ = ["main", "build_parser"]
 

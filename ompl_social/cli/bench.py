@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ompl_social.cli.plan import MAX_TIME, add_backend_option, apply_backend
-from ompl_social.options import SEED_MAX, integer, real
+from ompl_social.ranges import SEED_MAX, integer, real
 
 #: Most runs per planner: a million (at the 1 s default, eleven days per planner).
 MAX_RUNS = 10**6

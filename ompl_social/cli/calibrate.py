@@ -8,7 +8,7 @@ from pathlib import Path
 
 from ompl_social.cli.groups import _times, add_data_arguments, load
 from ompl_social.errors import DataError, OmplSocialError
-from ompl_social.options import integer, real
+from ompl_social.ranges import integer, real
 
 #: Largest --seed: scipy's differential evolution seeds a numpy RandomState, which takes
 #: 0 .. 2**32 - 1. At most 1000 blocks and 10 000 generations (hours of fitting).

@@ -12,7 +12,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from ompl_social.errors import OmplSocialError
-from ompl_social.options import SEED_MAX, integer, real
+from ompl_social.ranges import SEED_MAX, integer, real
 
 #: Most tasks and worker processes ``crowd`` accepts.
 MAX_EPISODES, MAX_WORKERS = 100_000, 256

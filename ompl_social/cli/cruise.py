@@ -8,7 +8,7 @@ import sys
 from typing import TYPE_CHECKING
 
 from ompl_social.errors import OmplSocialError
-from ompl_social.options import SEED_MAX, integer, real
+from ompl_social.ranges import SEED_MAX, integer, real
 
 if TYPE_CHECKING:
     from ompl_social.cruising import CruiseOptions, CruiseResult
@@ -55,7 +55,7 @@ def add_cruise_options(p: argparse.ArgumentParser) -> None:
 def options_from_args(args: argparse.Namespace, seed: int | None = None,
                       planner: str | None = None) -> CruiseOptions:
     """The :class:`~ompl_social.cruising.CruiseOptions` of the shared command-line options."""
-    from ompl_social.cruising import CruiseOptions, TrackerConfig
+    from ompl_social.cruising import CruiseOptions, PursuitConfig
 
     for name in ("plan_time", "speed"):
         v = getattr(args, name)
@@ -76,7 +76,7 @@ def options_from_args(args: argparse.Namespace, seed: int | None = None,
         plan_iterations=args.iterations,
         seed=seed,
         speed=args.speed, noise_xy=args.noise, noise_heading=args.noise / 2,
-        tracker=TrackerConfig(max_speed=args.speed) if args.track else None,
+        pursuit=PursuitConfig(max_speed=args.speed) if args.track else None,
         max_cycles=args.max_cycles, wait_for_robot=not args.no_wait,
         track_groups=not args.frame_groups, simplify=args.simplify,
         warm_start=not args.no_warm_start)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ompl_social.errors import OmplSocialError
-from ompl_social.options import SEED_MAX, integer
+from ompl_social.ranges import SEED_MAX, integer
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -24,7 +24,7 @@ from ompl_social.experiments.evaluation import (
     write_predictions,
 )
 from ompl_social.model.params import SocialParams
-from ompl_social.options import integer, real
+from ompl_social.ranges import integer, real
 
 #: Upper bounds: an hour per unit of the frame column; 100 frames drawn in one figure.
 MAX_FRAME_TIME, MAX_PNG_FRAMES = 3600.0, 100

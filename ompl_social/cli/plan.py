@@ -7,7 +7,7 @@ import sys
 from typing import TYPE_CHECKING
 
 from ompl_social.errors import OmplSocialError
-from ompl_social.options import SCENE_TIME_MAX, SEED_MAX, integer, real
+from ompl_social.ranges import SCENE_TIME_MAX, SEED_MAX, integer, real
 
 if TYPE_CHECKING:
     from ompl_social.planning import PlanResult

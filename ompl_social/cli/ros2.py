@@ -13,7 +13,7 @@ import sys
 
 from ompl_social.cli.cruise import MAX_ITERATIONS
 from ompl_social.errors import OmplSocialError
-from ompl_social.options import integer, real
+from ompl_social.ranges import integer, real
 
 #: Longest --duration: a day (without --duration the node runs until Ctrl-C).
 MAX_DURATION = 86400.0

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ompl_social.options import SCENE_TIME_MAX, real
+from ompl_social.ranges import SCENE_TIME_MAX, real
 
 if TYPE_CHECKING:
     from ompl_social.scene.analysis import SceneAnalysis

@@ -10,7 +10,7 @@ from collections.abc import Callable
 from ompl_social.cli.cruise import MAX_R_ROB, add_cruise_options, options_from_args
 from ompl_social.cli.plan import add_backend_option, apply_backend
 from ompl_social.errors import OmplSocialError
-from ompl_social.options import SEED_MAX, integer, real
+from ompl_social.ranges import SEED_MAX, integer, real
 
 #: Upper bounds of the table options: a million cruises per cell, 256 worker processes
 #: (as ``crowd --workers``). Seeds run SEED..SEED+TRIALS-1, so SEED + TRIALS - 1 must stay

@@ -5,11 +5,11 @@ module             holds
 =================  =====================================================================
 ``options``        :class:`CruiseOptions`
 ``policy``         :class:`CruisePolicy`: every decision; :class:`Command` for the loop
-``planner``        the cruise's planner protocol and the OMPL planners behind it
+``path_planner``   the cruise's path-planner protocol and the OMPL planners behind it
 ``tour``           the visit order (OR-Tools open TSP)
 ``paths``          sub-goals on the motion-space circle, sampling along paths
 ``blocking``       whether the only way to a target passes through a group's space
-``tracker``        pure pursuit and setpoint shaping, shared with the hardware bridge
+``pursuit``        pure pursuit and setpoint shaping, shared with the hardware bridge
 ``world``          the simulated people and what is measured along the motion
 ``offline``        :func:`cruise`: the policy in the simulated world
 ``online``         :class:`OnlineCruise`: the policy on live poses (bridge, ROS 2)
@@ -20,9 +20,10 @@ module             holds
 from ompl_social.cruising.offline import cruise
 from ompl_social.cruising.online import OnlineCruise
 from ompl_social.cruising.options import CruiseOptions
+from ompl_social.cruising.path_planner import PathPlan, PathPlanner, PlanLike, ScenePlanner
 from ompl_social.cruising.paths import subgoal_on_circle
-from ompl_social.cruising.planner import PathPlan, PathPlanner, PlanLike, ScenePlanner
 from ompl_social.cruising.policy import Command, CommandKind, CruisePolicy
+from ompl_social.cruising.pursuit import PursuitConfig
 from ompl_social.cruising.records import (
     Arrival,
     CruiseResult,
@@ -35,11 +36,10 @@ from ompl_social.cruising.records import (
     SubGoal,
 )
 from ompl_social.cruising.tour import visit_order
-from ompl_social.cruising.tracker import TrackerConfig
 
 __all__ = [
     "Arrival", "Command", "CommandKind", "CruiseOptions", "CruisePolicy", "CruiseResult",
     "Decision", "EndReason", "Failure", "FailureKind", "GroupKey", "OnlineCruise", "PathPlan",
-    "PathPlanner", "PlanLike", "PlanRecord", "ScenePlanner", "SubGoal", "TrackerConfig",
+    "PathPlanner", "PlanLike", "PlanRecord", "ScenePlanner", "SubGoal", "PursuitConfig",
     "cruise", "subgoal_on_circle", "visit_order",
 ]

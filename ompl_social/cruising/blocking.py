@@ -2,12 +2,12 @@
 
 In a corridor or a doorway a group can stand so that the only way on passes between its
 members. Its gaze space S_SGS (eqs 17-19) and its members' personal discs are forbidden
-sets of the planning scene (Section II.C.2, :mod:`ompl_social.planning.scene`), so no
+sets of the planning scene (Section II.C.2, :mod:`ompl_social.planning.planning_scene`), so no
 planner may cut through; a failed plan alone does not say whether the goal is walled off,
 sealed by a group (which may leave), or merely not found in the time budget.
 
 :class:`Reachability` answers on a grid of cell size ``res`` over the map, from the same
-forbidden sets the planner uses (:func:`ompl_social.planning.scene.free_space`):
+forbidden sets the planner uses (:func:`ompl_social.planning.planning_scene.free_space`):
 
 * **sealed** (start and goal in different components of an *over*-approximation of the
   free space: a cell counts as free when the clearance at its centre is above
@@ -26,11 +26,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import ndimage
 
+from ompl_social.arrays import FloatArray
 from ompl_social.scene.analysis import SceneAnalysis
 
 __all__ = ["Reachability"]
 
-FloatArray = NDArray[np.float64]
 #: 8-connectivity of grid cells.
 _EIGHT = np.ones((3, 3), dtype=bool)
 #: At most this many grid cells (the cell size grows on large maps).
@@ -48,7 +48,7 @@ class Reachability:
     ----------
     analysis : SceneAnalysis
         The perception the planner was given (gaze spaces possibly relaxed,
-        :func:`~ompl_social.cruising.planner.relax_gaze`).
+        :func:`~ompl_social.cruising.path_planner.relax_gaze`).
     target : int
         Group label whose gaze space is open (its OOPs lie on its circle).
     start : array_like of shape (2,)
@@ -68,7 +68,7 @@ class Reachability:
 
     def __post_init__(self) -> None:
         # importing the planning package loads OMPL: only when a diagnosis is made
-        from ompl_social.planning.scene import free_space
+        from ompl_social.planning.planning_scene import free_space
         from ompl_social.planning.validity import clearance_points
 
         an = self.analysis
@@ -167,7 +167,7 @@ def _disc_owners(labels: tuple[str, ...], ids: tuple[str, ...], groups: ArrayLik
                  ) -> list[int | None]:
     """Group label owning each forbidden disc (its gaze space, its members' personal
     discs), None for obstacles; from the labels of
-    :func:`~ompl_social.planning.scene.free_space`."""
+    :func:`~ompl_social.planning.planning_scene.free_space`."""
     person_group = {pid: int(g) for pid, g in zip(ids, np.asarray(groups).tolist(), strict=True)}
     out: list[int | None] = []
     for lab in labels:

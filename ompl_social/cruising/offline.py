@@ -5,8 +5,8 @@
 end, and perceives again. Time advances with the robot's travel at a nominal speed (and,
 optionally, while it stands still planning), so walking people move while the robot
 travels. The robot follows each sub-path perfectly at ``speed``, or, with
-``CruiseOptions.tracker``, with the bridge's own pure-pursuit tracker and setpoint shaper
-on a unicycle base (:mod:`ompl_social.cruising.tracker`).
+``CruiseOptions.pursuit``, with the bridge's own pure-pursuit tracker and setpoint shaper
+on a unicycle base (:mod:`ompl_social.cruising.pursuit`).
 
 References
 ----------
@@ -21,21 +21,19 @@ import time as _time
 from collections.abc import Callable
 
 import numpy as np
-from numpy.typing import NDArray
 
+from ompl_social.arrays import FloatArray, wrap_angle
 from ompl_social.cruising.options import CruiseOptions
-from ompl_social.cruising.paths import polyline_samples, wrap
-from ompl_social.cruising.planner import PathPlanner
+from ompl_social.cruising.path_planner import PathPlanner
+from ompl_social.cruising.paths import polyline_samples
 from ompl_social.cruising.policy import Command, CommandKind, CruisePolicy, group_key
+from ompl_social.cruising.pursuit import PursuitConfig, SetpointShaper, pure_pursuit, unicycle_step
 from ompl_social.cruising.records import CruiseResult, EndReason
-from ompl_social.cruising.tracker import SetpointShaper, TrackerConfig, pure_pursuit, unicycle_step
 from ompl_social.cruising.world import GazeWatch, Recorder, SimWorld
 from ompl_social.model.params import SocialParams
 from ompl_social.scene.scenario import Scenario
 
 __all__ = ["cruise"]
-
-FloatArray = NDArray[np.float64]
 
 
 def cruise(scenario: Scenario, params: SocialParams | None = None,
@@ -51,7 +49,7 @@ def cruise(scenario: Scenario, params: SocialParams | None = None,
         Model parameters (``r_rob``, ``d_thres``, ``arrive_threshold`` ...); defaults to
         ``scenario.params``.
     options : CruiseOptions, optional
-        Planner, budgets, seed, speed, bounds, noise, tracker.
+        Planner, budgets, seed, speed, bounds, noise, pursuit.
     planner : PathPlanner, optional
         A custom planner callable; by default the OMPL planner ``options.planner`` from
         :mod:`ompl_social.planning` with budget ``options.plan_time``.
@@ -99,7 +97,7 @@ class _Simulation:
         self.settled_at: float | None = 0.0
         # one shaper for the whole run: speed carries over from one sub-path to the next,
         # as in a live loop
-        self.shaper = SetpointShaper(self.opts.tracker) if self.opts.tracker else None
+        self.shaper = SetpointShaper(self.opts.pursuit) if self.opts.pursuit else None
 
     def run(self) -> EndReason:
         cmd = self._update()
@@ -158,25 +156,25 @@ class _Simulation:
         """Stand (or turn in place towards ``heading_to``) for ``duration`` s."""
         n = max(1, math.ceil(duration / self.opts.sample_dt - 1e-9))
         h0 = float(self.pose[2])
-        dh = 0.0 if heading_to is None else wrap(heading_to - h0)
+        dh = 0.0 if heading_to is None else wrap_angle(heading_to - h0)
         pts = np.repeat(self.pose[None, :2], n, axis=0)
         heads = h0 + dh * np.arange(1, n + 1) / n
         self._move_through(pts, heads, np.full(n, duration / n))
 
     def _follow(self, cmd: Command) -> None:
         assert cmd.path is not None
-        if self.opts.tracker is not None:
-            self._track(cmd.path, cmd.heading, self.opts.tracker)
+        if self.opts.pursuit is not None:
+            self._track(cmd.path, cmd.heading, self.opts.pursuit)
             return
         pts, heads = polyline_samples(cmd.path, self.opts.speed * self.opts.sample_dt)
         if len(pts):
             seg = np.hypot(*np.diff(np.vstack([self.pose[:2], pts]), axis=0).T)
             self._move_through(pts, heads, seg / self.opts.speed)
         if cmd.heading is not None:
-            turn = abs(wrap(cmd.heading - float(self.pose[2])))
+            turn = abs(wrap_angle(cmd.heading - float(self.pose[2])))
             self._stand(max(turn / self.opts.turn_rate, self.opts.sample_dt), cmd.heading)
 
-    def _track(self, path: FloatArray, heading: float | None, cfg: TrackerConfig) -> None:
+    def _track(self, path: FloatArray, heading: float | None, cfg: PursuitConfig) -> None:
         """Drive ``path`` with the bridge's tracker: to its end (turning to ``heading``) when
         it ends at an OOP, else until the policy counts its end as reached (the robot keeps
         its speed into the next sub-path, as in a live loop)."""

@@ -3,7 +3,7 @@ planner.
 
 :class:`OnlineCruise` is the :class:`~ompl_social.cruising.policy.CruisePolicy` used live: a
 loop calls :meth:`OnlineCruise.step` with the newest poses whenever it can and tracks the
-sub-path of the command it gets back (with :func:`~ompl_social.cruising.tracker.pure_pursuit`,
+sub-path of the command it gets back (with :func:`~ompl_social.cruising.pursuit.pure_pursuit`,
 turning to :attr:`~ompl_social.cruising.policy.Command.heading` at an OOP). The decisions are
 those of the simulated :func:`~ompl_social.cruising.cruise`, made by the same code.
 """
@@ -16,7 +16,7 @@ from collections.abc import Mapping
 from numpy.typing import ArrayLike
 
 from ompl_social.cruising.options import CruiseOptions
-from ompl_social.cruising.planner import PathPlanner
+from ompl_social.cruising.path_planner import PathPlanner
 from ompl_social.cruising.policy import Command, CruisePolicy
 from ompl_social.model.params import SocialParams
 from ompl_social.scene.scenario import Scenario

@@ -8,7 +8,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from ompl_social.cruising.tracker import TrackerConfig
+from ompl_social.cruising.pursuit import PursuitConfig
 
 __all__ = ["CruiseOptions"]
 
@@ -21,7 +21,7 @@ class CruiseOptions:
     ----------
     planner : str
         Planner name in :mod:`ompl_social.planning`'s registry (case-insensitive).
-        Checked when the planner is made (:class:`~ompl_social.cruising.planner.ScenePlanner`).
+        Checked when the planner is made (:class:`~ompl_social.cruising.path_planner.ScenePlanner`).
     plan_time : float
         Time budget per plan, s.
     improve_time : float or None
@@ -41,7 +41,7 @@ class CruiseOptions:
     warm_start : bool
         Re-plans of a VMD planner to the same OOP also try the rest of the previous path
         from the robot, kept when still valid and cheaper under the VMD cost than the new
-        plan (:class:`~ompl_social.cruising.planner.ScenePlanner`).
+        plan (:class:`~ompl_social.cruising.path_planner.ScenePlanner`).
     seed : int
         Seeds the planner (one derived seed per plan) and the perception noise.
     speed : float
@@ -55,9 +55,9 @@ class CruiseOptions:
     noise_xy, noise_heading : float
         Standard deviation of Gaussian perception noise on people's positions (m) and
         headings (rad).
-    tracker : TrackerConfig or None
+    pursuit : PursuitConfig or None
         Track sub-paths with the bridge's pure-pursuit tracker and setpoint shaper on a
-        simulated unicycle base (:mod:`ompl_social.cruising.tracker`) instead of following
+        simulated unicycle base (:mod:`ompl_social.cruising.pursuit`) instead of following
         them perfectly at ``speed``.
     control_dt : float
         Control period (s) of the simulated tracker (the bridge's default rate is 10 Hz).
@@ -121,7 +121,7 @@ class CruiseOptions:
     max_time: float = 600.0
     noise_xy: float = 0.0
     noise_heading: float = 0.0
-    tracker: TrackerConfig | None = None
+    pursuit: PursuitConfig | None = None
     control_dt: float = 0.05
     wait_for_robot: bool = True
     wait_distance: float = 3.0
@@ -164,9 +164,9 @@ class CruiseOptions:
         if not isinstance(self.planner, str) or not self.planner:
             raise ValueError(f"CruiseOptions.planner must be a planner name, got "
                              f"{self.planner!r}")
-        if self.tracker is not None and not isinstance(self.tracker, TrackerConfig):
-            raise ValueError(f"CruiseOptions.tracker must be None or a TrackerConfig, got "
-                             f"{self.tracker!r}")
+        if self.pursuit is not None and not isinstance(self.pursuit, PursuitConfig):
+            raise ValueError(f"CruiseOptions.pursuit must be None or a PursuitConfig, got "
+                             f"{self.pursuit!r}")
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

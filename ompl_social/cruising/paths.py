@@ -9,22 +9,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import NDArray
 
-__all__ = ["subgoal_on_circle", "polyline_samples", "remaining_path", "path_length", "wrap"]
+from ompl_social.arrays import FloatArray
 
-FloatArray = NDArray[np.float64]
-
-
-def wrap(a: float) -> float:
-    """``a`` wrapped to [-pi, pi).
-
-    Examples
-    --------
-    >>> round(wrap(3 * math.pi / 2), 6)
-    -1.570796
-    """
-    return (a + math.pi) % (2 * math.pi) - math.pi
+__all__ = ["subgoal_on_circle", "polyline_samples", "remaining_path", "path_length"]
 
 
 def path_length(path: FloatArray) -> float:

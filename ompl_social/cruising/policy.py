@@ -17,7 +17,7 @@ wait, or stop. The policy owns the rest:
 * the to-do list and the open-TSP decision (:func:`~ompl_social.cruising.tour.visit_order`),
   re-made at every sub-goal (``T_ddm = 1`` when the target changes, Fig. 9(b));
 * planning to the target's candidates in turn, those that failed before last, with gaze
-  spaces relaxed when nothing is reachable (:func:`~ompl_social.cruising.planner.relax_gaze`);
+  spaces relaxed when nothing is reachable (:func:`~ompl_social.cruising.path_planner.relax_gaze`);
 * the sub-goal where the path leaves the motion-space circle ``r_rob`` (Section II.C.3);
 * deferring a target whose OOP vanished, giving a group up after ``max_plan_failures``,
   and the bounds ``max_cycles`` / ``max_time``;
@@ -41,12 +41,13 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from ompl_social.arrays import FloatArray, wrap_angle
 from ompl_social.cruising.blocking import Reachability
 from ompl_social.cruising.options import CruiseOptions
-from ompl_social.cruising.paths import path_length, remaining_path, subgoal_on_circle, wrap
-from ompl_social.cruising.planner import PathPlanner, planner_from_options, relax_gaze
+from ompl_social.cruising.path_planner import PathPlanner, planner_from_options, relax_gaze
+from ompl_social.cruising.paths import path_length, remaining_path, subgoal_on_circle
 from ompl_social.cruising.records import (
     Arrival,
     Decision,
@@ -69,8 +70,6 @@ from ompl_social.scene.scenario import Person, Scenario
 __all__ = ["CommandKind", "Command", "CruisePolicy", "default_planner", "group_key"]
 
 log = logging.getLogger(__name__)
-
-FloatArray = NDArray[np.float64]
 
 
 class CommandKind(NamedEnum):
@@ -129,7 +128,7 @@ class Command:
 
 def default_planner(opts: CruiseOptions) -> PathPlanner:
     """The OMPL planner ``opts.planner`` with the budgets, simplification and warm start of
-    ``opts`` (:func:`~ompl_social.cruising.planner.planner_from_options`)."""
+    ``opts`` (:func:`~ompl_social.cruising.path_planner.planner_from_options`)."""
     return planner_from_options(opts)
 
 
@@ -333,7 +332,7 @@ class CruisePolicy:
         else:
             ar, c = arrive_rate(pose, cmd.oop), cmd.oop
         ok = ar >= self.params.arrive_threshold
-        turning = abs(wrap(cmd.heading - float(pose[2]))) > self.options.heading_tolerance
+        turning = abs(wrap_angle(cmd.heading - float(pose[2]))) > self.options.heading_tolerance
         if not ok and turning and k is not None:
             # the loop's tracker is still turning to the required heading
             assert cmd.path is not None

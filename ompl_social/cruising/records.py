@@ -91,7 +91,7 @@ class PlanRecord:
 
     ``status`` is the planner's status (e.g. ``"exact solution"``) when it found a path, else
     its error message; ``relaxed`` marks plans made with the gaze spaces the robot stands on
-    kept clear of its centre only (see :func:`~ompl_social.cruising.planner.relax_gaze`).
+    kept clear of its centre only (see :func:`~ompl_social.cruising.path_planner.relax_gaze`).
     """
 
     time: float

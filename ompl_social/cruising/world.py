@@ -29,6 +29,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from ompl_social.arrays import FloatArray
 from ompl_social.cruising.options import CruiseOptions
 from ompl_social.cruising.records import GroupKey
 from ompl_social.model.group_tracking import TrackingParams
@@ -37,8 +38,6 @@ from ompl_social.model.params import SocialParams
 from ompl_social.scene.scenario import Scenario
 
 __all__ = ["SimWorld", "Recorder", "GazeWatch"]
-
-FloatArray = NDArray[np.float64]
 
 #: A gaze space to watch: (group, member indices, radius); its centre follows the members.
 GazeWatch = tuple[GroupKey, NDArray[np.int64], float]

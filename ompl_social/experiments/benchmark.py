@@ -65,7 +65,7 @@ class BenchQuery:
 
 def bench_query(scenario: str, group: int | None = None) -> tuple[BenchQuery, Any]:
     """The query of ``scenario`` (default: the group with the farthest OOP) and its scene."""
-    from ompl_social.planning.scene import PlanningScene
+    from ompl_social.planning.planning_scene import PlanningScene
     from ompl_social.scene.analysis import analyse_scene
     from ompl_social.scene.scenario import load_scenario
 
@@ -107,9 +107,9 @@ def _run_in_process(query: BenchQuery, scene: Any, planners: Sequence[str], runs
     from ompl import tools as ot
 
     from ompl_social.planning.cost import VMDCostModel
-    from ompl_social.planning.planner import VMDRRTstar
     from ompl_social.planning.query import build_setup, path_array
     from ompl_social.planning.registry import make_planner, quiet_ompl, seed_ompl
+    from ompl_social.planning.vmd_rrtstar import VMDRRTstar
 
     seed_ompl(seed)
     cost_model = VMDCostModel.for_scene(scene)

@@ -10,9 +10,9 @@ robot from the start with the project's own parts:
    (:meth:`~ompl_social.planning.PlanningScene.from_analysis`, goal: the task's point) and
    a query (:func:`~ompl_social.planning.plan_path`) with the chosen planner;
 2. every ``dt`` seconds, the path tracker shared with the cruise and the MAVLink bridge
-   (:func:`~ompl_social.cruising.tracker.pure_pursuit`,
-   :class:`~ompl_social.cruising.tracker.SetpointShaper`,
-   :func:`~ompl_social.cruising.tracker.unicycle_step`).
+   (:func:`~ompl_social.cruising.pursuit.pure_pursuit`,
+   :class:`~ompl_social.cruising.pursuit.SetpointShaper`,
+   :func:`~ompl_social.cruising.pursuit.unicycle_step`).
 
 The recorded people **do not react** to the robot: they walk where they walked. A query
 that fails (the robot's start inside someone's personal disc or a gaze space, a goal
@@ -37,8 +37,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from ompl_social.arrays import FloatArray
 from ompl_social.errors import DataError, OmplSocialError, PlanningError
 from ompl_social.experiments.metrics import (
     METRIC_NAMES,
@@ -55,8 +55,6 @@ from ompl_social.scene.scenario import Robot
 
 __all__ = ["Task", "EpisodeConfig", "Episode", "sample_tasks", "run_episode", "Job",
            "run_jobs", "EPISODE_COLUMNS", "STEP_COLUMNS", "summarise", "summary_markdown"]
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True)
@@ -257,10 +255,10 @@ def run_episode(rec: Recording, task: Task, planner: str = "VMDRRTstar", seed: i
                 cfg: EpisodeConfig | None = None, obstacles: Sequence[Obstacle] = (),
                 keep_paths: bool = False) -> Episode:
     """Run one episode (module docstring) and score it."""
-    from ompl_social.cruising.tracker import (
+    from ompl_social.cruising.pursuit import (
         STOP,
+        PursuitConfig,
         SetpointShaper,
-        TrackerConfig,
         pure_pursuit,
         unicycle_step,
     )
@@ -269,7 +267,7 @@ def run_episode(rec: Recording, task: Task, planner: str = "VMDRRTstar", seed: i
     cfg = cfg or EpisodeConfig()
     name = resolve_planner_name(planner)
     aware = cfg.group_spaces if cfg.group_spaces is not None else name in VMD_PLANNERS
-    tcfg = TrackerConfig(max_speed=cfg.max_speed)
+    tcfg = PursuitConfig(max_speed=cfg.max_speed)
     shaper = SetpointShaper(tcfg)
     limit = cfg.time_limit(task)
     n_steps = int(math.ceil(limit / cfg.dt)) + 1

@@ -67,14 +67,13 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+
+from ompl_social.arrays import FloatArray, wrap_angles
 
 __all__ = ["ZONES", "GroupView", "EpisodeTrace", "episode_metrics", "METRIC_NAMES",
            "nearest_distances", "collision_steps", "time_in_zones", "min_time_to_collision",
            "path_length", "spl", "path_irregularity", "mean_jerk", "group_space_intrusion",
            "passes_between_members", "straight_trace", "summarise", "summary_markdown"]
-
-FloatArray = NDArray[np.float64]
 
 #: Hall's zones (m): intimate, personal, social.
 ZONES = (("intimate", 0.0, 0.45), ("personal", 0.45, 1.2), ("social", 1.2, 3.6))
@@ -231,7 +230,7 @@ def path_irregularity(tr: EpisodeTrace) -> float:
     end = tr.arrival_step
     r = tr.robot if end is None else tr.robot[:max(end, 1)]
     want = np.arctan2(tr.goal[1] - r[:, 1], tr.goal[0] - r[:, 0])
-    err = np.abs(np.arctan2(np.sin(r[:, 2] - want), np.cos(r[:, 2] - want)))
+    err = np.abs(wrap_angles(r[:, 2] - want))
     return float(np.mean(err)) if len(err) else 0.0
 
 

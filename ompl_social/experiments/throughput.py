@@ -45,11 +45,11 @@ def measure_throughput(time: float = 2.0, seed: int = 1, first_seeds: int = 21,
     from ompl import geometric as og
 
     from ompl_social.experiments.benchmark import bench_query
-    from ompl_social.objectives.native import resolve_backend
-    from ompl_social.planning.planner import DEFAULT_RANGE
+    from ompl_social.objectives.backend import resolve_backend
+    from ompl_social.planning.planning_scene import PlanningScene
     from ompl_social.planning.query import plan_path
     from ompl_social.planning.registry import PLANNERS
-    from ompl_social.planning.scene import PlanningScene
+    from ompl_social.planning.vmd_rrtstar import DEFAULT_RANGE
     from ompl_social.scene.scenario import load_scenario
 
     query, scene = bench_query(scenario)

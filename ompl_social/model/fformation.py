@@ -44,6 +44,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
+from ompl_social.arrays import wrap_angle, wrap_angles
 from ompl_social.model.neighbours import pairs_within
 
 __all__ = ["FFormationParams", "ospace_votes", "detect_fformations", "fformation_energy",
@@ -141,7 +142,7 @@ def member_costs(poses: NDArray[np.float64], centre: NDArray[np.float64],
     d = centre - poses[..., :2]
     r = np.hypot(d[..., 0], d[..., 1])
     phi = np.arctan2(d[..., 1], d[..., 0]) - poses[..., 2]
-    phi = (phi + np.pi) % (2 * np.pi) - np.pi
+    phi = wrap_angles(phi)
     out: NDArray[np.float64] = (((r - prm.ospace_radius(size)) / prm.radius_sd) ** 2
                                 + (phi / prm.angle_sd) ** 2)
     return out
@@ -223,10 +224,10 @@ class _Merger:
 
     def cost_at(self, members: list[int], cx: float, cy: float) -> float:
         total = 0.0
-        d0, two_pi = self.prm.ospace_radius(len(members)), 2.0 * math.pi
+        d0 = self.prm.ospace_radius(len(members))
         for i in members:
             dx, dy = cx - self.xy[i][0], cy - self.xy[i][1]
-            phi = (math.atan2(dy, dx) - self.heading[i] + math.pi) % two_pi - math.pi
+            phi = wrap_angle(math.atan2(dy, dx) - self.heading[i])
             total += (math.hypot(dx, dy) - d0) ** 2 * self.k_r + phi * phi * self.k_a
         return total
 

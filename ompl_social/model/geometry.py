@@ -12,6 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ompl_social.arrays import FloatArray
+
 __all__ = [
     "Circle",
     "Polygon",
@@ -20,8 +22,6 @@ __all__ = [
     "obstacle_clearance",
     "segment_point_distance",
 ]
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ompl_social.arrays import FloatArray
 from ompl_social.model.geometry import obstacle_clearance
 from ompl_social.model.params import SocialParams
 from ompl_social.model.proxemics import ProxemicsField
@@ -49,8 +50,6 @@ __all__ = [
     "arrive_rate",
     "group_roots",
 ]
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True, eq=False)

@@ -16,11 +16,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
+from ompl_social.arrays import FloatArray
 from ompl_social.model.params import SocialParams
 
 __all__ = ["ProxemicsField", "dipole", "cutoff_radius", "DEFAULT_TAIL"]
-
-FloatArray = NDArray[np.float64]
 
 #: Default truncation: a person's field is left out where it is below this fraction of its
 #: largest magnitude on the personal circle (cut-off 20.9 m with Table I's constants).

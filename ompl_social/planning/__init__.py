@@ -2,12 +2,12 @@
 
 Modules, in the order a query uses them:
 
-``scene``
+``planning_scene``
     :class:`PlanningScene`, the immutable input of a query (forbidden sets, people, field).
 ``validity``
     The free space with its clearance grid, and OMPL's :class:`SocialValidityChecker`
     and :class:`SocialMotionValidator`.
-``planner``
+``vmd_rrtstar``
     :class:`VMDRRTstar`, Algorithm 1 as a drop-in OMPL planner (the VMD objective itself
     is :mod:`ompl_social.objectives.vmd`).
 ``registry``
@@ -19,7 +19,7 @@ Modules, in the order a query uses them:
     exception :class:`PlanFailure`.
 ``cost``
     :class:`VMDCostModel`, the VMD cost of polylines without OMPL objects.
-``native``
+``validity_native``
     The checker and validator in C++ (``ompl_social._native``) and the factories that pick
     a backend (``"native"``, the default when it loads, or ``"python"``).
 ``simplify``
@@ -28,7 +28,7 @@ Modules, in the order a query uses them:
 """
 
 from ompl_social.planning.cost import VMDCostModel
-from ompl_social.planning.planner import DEFAULT_PLAN_SPACING, DEFAULT_RANGE, VMDRRTstar
+from ompl_social.planning.planning_scene import PlanningScene
 from ompl_social.planning.query import (
     build_setup,
     parse_goal,
@@ -46,10 +46,10 @@ from ompl_social.planning.registry import (
     resolve_planner_name,
     seed_ompl,
 )
-from ompl_social.planning.scene import PlanningScene
 from ompl_social.planning.status import PlanFailure, PlanResult, PlanStatus
 from ompl_social.planning.tiles import LazyCostGrid
 from ompl_social.planning.validity import FreeSpace, SocialMotionValidator, SocialValidityChecker
+from ompl_social.planning.vmd_rrtstar import DEFAULT_PLAN_SPACING, DEFAULT_RANGE, VMDRRTstar
 
 __all__ = [
     "PlanningScene",

@@ -10,7 +10,7 @@ from ompl_social.model.params import SocialParams
 from ompl_social.objectives.vmd import CostGrid, kappa, path_cost_terms
 
 if TYPE_CHECKING:
-    from ompl_social.planning.scene import PlanningScene
+    from ompl_social.planning.planning_scene import PlanningScene
 
 __all__ = ["VMDCostModel"]
 

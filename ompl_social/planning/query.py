@@ -3,7 +3,7 @@
 References
 ----------
 Mu et al., Section II.C.2 (Algorithm 1, eqs 20-24). A query plans in the free space of a
-:class:`~ompl_social.planning.scene.PlanningScene` from a start to the disc of radius
+:class:`~ompl_social.planning.planning_scene.PlanningScene` from a start to the disc of radius
 ``goal_radius`` around the goal (by default the target group's OOP), with a planner of
 the registry, and reports the returned path's VMD cost whatever the planner optimised.
 
@@ -23,16 +23,16 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
+from ompl_social.arrays import FloatArray
 from ompl_social.errors import PlanningError
-from ompl_social.objectives.native import resolve_backend
+from ompl_social.objectives.backend import resolve_backend
 from ompl_social.planning.cost import VMDCostModel
-from ompl_social.planning.native import motion_validator, native_free_space, validity_checker
-from ompl_social.planning.planner import VMDRRTstar
+from ompl_social.planning.planning_scene import PlanningScene
 from ompl_social.planning.registry import (
     VMD_PLANNERS,
     make_planner,
@@ -40,9 +40,14 @@ from ompl_social.planning.registry import (
     resolve_planner_name,
     seed_ompl,
 )
-from ompl_social.planning.scene import PlanningScene
 from ompl_social.planning.simplify import vmd_simplify
 from ompl_social.planning.status import PlanFailure, PlanResult, PlanStatus
+from ompl_social.planning.validity_native import (
+    motion_validator,
+    native_free_space,
+    validity_checker,
+)
+from ompl_social.planning.vmd_rrtstar import VMDRRTstar
 
 if TYPE_CHECKING:
     from ompl_social.scene.analysis import SceneAnalysis
@@ -50,7 +55,6 @@ if TYPE_CHECKING:
 
 __all__ = ["plan", "plan_path", "parse_goal", "build_setup", "path_array"]
 
-FloatArray = NDArray[np.float64]
 Point = tuple[float, float]
 
 
@@ -101,7 +105,7 @@ def build_setup(scene: PlanningScene, start: Point, goal: Point,
     The goal is the disc of radius ``goal_radius`` around ``goal`` (an ``ob.GoalState``,
     which the informed samplers need). No objective and no planner are set. ``backend``
     chooses the C++ or the Python checker and validator (same answers;
-    :mod:`ompl_social.planning.native`).
+    :mod:`ompl_social.planning.validity_native`).
     """
     xmin, ymin, xmax, ymax = scene.bounds
     space = ob.RealVectorStateSpace(2)

@@ -18,10 +18,10 @@ from ompl import geometric as og
 from ompl import util as ou
 
 from ompl_social.errors import PlanningError
-from ompl_social.planning.planner import DEFAULT_PLAN_SPACING, DEFAULT_RANGE, VMDRRTstar
+from ompl_social.planning.vmd_rrtstar import DEFAULT_PLAN_SPACING, DEFAULT_RANGE, VMDRRTstar
 
 if TYPE_CHECKING:
-    from ompl_social.planning.scene import PlanningScene
+    from ompl_social.planning.planning_scene import PlanningScene
 
 __all__ = ["PLANNERS", "VMD_PLANNERS", "PlannerFactory", "planner_names",
            "resolve_planner_name", "make_planner", "quiet_ompl", "seed_ompl"]

@@ -27,9 +27,10 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ompl_social.arrays import FloatArray
+
 __all__ = ["vmd_shortcuts", "vmd_smooth", "vmd_simplify"]
 
-FloatArray = NDArray[np.float64]
 Point = NDArray[np.float64]
 
 

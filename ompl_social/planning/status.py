@@ -14,14 +14,12 @@ from enum import Enum
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 from ompl import base as ob
 
+from ompl_social.arrays import FloatArray
 from ompl_social.errors import PlanningError
 
 __all__ = ["PlanStatus", "PlanFailure", "PlanResult"]
-
-FloatArray = NDArray[np.float64]
 
 
 class PlanStatus(str, Enum):

@@ -31,13 +31,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ompl_social.arrays import FloatArray
 from ompl_social.model.params import SocialParams
 from ompl_social.model.proxemics import ProxemicsField
 from ompl_social.objectives.vmd import CostGrid
 
 __all__ = ["LazyCostGrid", "TILE"]
-
-FloatArray = NDArray[np.float64]
 
 #: Side of a tile, in cells (3.2 m at 0.05 m cells).
 TILE = 64

@@ -19,19 +19,19 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 from ompl import base as ob
 from scipy.spatial import cKDTree
 
+from ompl_social.arrays import FloatArray
 from ompl_social.model.geometry import Polygon
-from ompl_social.objectives.native import native_module
+from ompl_social.objectives.backend import native_module
 
 if TYPE_CHECKING:
-    from ompl_social.planning.scene import PlanningScene
+    from ompl_social.planning.planning_scene import PlanningScene
 
 __all__ = ["FreeSpace", "SocialValidityChecker", "SocialMotionValidator"]
 
-FloatArray = NDArray[np.float64]
 Disc = tuple[float, float, float]
 Vertices = tuple[tuple[float, float], ...]
 Box = tuple[float, float, float, float]
@@ -205,7 +205,7 @@ class FreeSpace:
     clear_array : ndarray
         ``clear`` as a float64 array (the native checker reads it in place).
     native : dict
-        Cache of the native core's copy of this free space (planning/native.py).
+        Cache of the native core's copy of this free space (planning/validity_native.py).
     """
 
     bounds: Box
@@ -339,7 +339,8 @@ class FreeSpace:
 
 
 class SocialValidityChecker(ob.StateValidityChecker):  # type: ignore[misc]
-    """State validity for a :class:`~ompl_social.planning.scene.PlanningScene` (2-D states)."""
+    """State validity for a
+    :class:`~ompl_social.planning.planning_scene.PlanningScene` (2-D states)."""
 
     def __init__(self, si: Any, scene: PlanningScene) -> None:
         super().__init__(si)

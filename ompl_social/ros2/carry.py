@@ -3,12 +3,12 @@
 The cruise policy (paper Fig. 6, Section II.C.3) cuts each planned path where it leaves the
 motion-space circle ``r_rob`` and plans again once the robot is within ``reach_tolerance``
 of that sub-goal. Tracked as it is, every sub-path ends in pure pursuit's slow-down over
-its last metre (:func:`~ompl_social.cruising.tracker.pure_pursuit`), so a robot that only
+its last metre (:func:`~ompl_social.cruising.pursuit.pure_pursuit`), so a robot that only
 passes through a sub-goal stops at each one. :func:`carried_path` gives the tracker the
 sub-path extended straight on by a short stretch past such a sub-goal, only when that
 stretch is free in the perception the policy planned in (obstacles, personal discs and
 non-target gaze spaces grown by the robot radius, as the planner's own free space,
-:func:`~ompl_social.planning.scene.free_space`). The next sub-path, planned while the robot
+:func:`~ompl_social.planning.planning_scene.free_space`). The next sub-path, planned while the robot
 drives on, replaces it; if none comes the robot stops at the end of the free stretch.
 A sub-path that ends at an OOP (the robot must stop there and turn to eq 15's heading) is
 never extended. Needs no rclpy.
@@ -17,15 +17,13 @@ never extended. Needs no rclpy.
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import NDArray
 
+from ompl_social.arrays import FloatArray
 from ompl_social.cruising.policy import Command, CommandKind, group_key
-from ompl_social.planning.scene import free_space
+from ompl_social.planning.planning_scene import free_space
 from ompl_social.scene.analysis import SceneAnalysis
 
 __all__ = ["carried_path"]
-
-FloatArray = NDArray[np.float64]
 
 
 def carried_path(cmd: Command, scene: SceneAnalysis, length: float) -> FloatArray | None:

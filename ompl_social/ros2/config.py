@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from ompl_social.cruising.tracker import TrackerConfig
+from ompl_social.cruising.pursuit import PursuitConfig
 from ompl_social.errors import OmplSocialError
 
 __all__ = ["Ros2Error", "NodeConfig", "PARAMETERS"]
@@ -121,10 +121,10 @@ number, got -1.0
             v[name] = float(x)
         # a robot stopping at the end of the stretch (the tracker's goal tolerance, 0.15 m,
         # before it) must still be within reach of the sub-goal, or nothing re-plans
-        x, top = v["subgoal_carry"], v["reach_tolerance"] + TrackerConfig().goal_tolerance
+        x, top = v["subgoal_carry"], v["reach_tolerance"] + PursuitConfig().goal_tolerance
         if isinstance(x, bool) or not isinstance(x, (int, float)) or not 0 <= x < top:
             raise Ros2Error(f"parameter subgoal_carry: expected a number in [0, "
-                            f"reach_tolerance + {TrackerConfig().goal_tolerance:g}) = [0, "
+                            f"reach_tolerance + {PursuitConfig().goal_tolerance:g}) = [0, "
                             f"{top:g}), got {x!r}")
         v["subgoal_carry"] = float(x)
         for name in _NAMES:

@@ -22,14 +22,12 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from ompl_social.arrays import FloatArray
 from ompl_social.ros2 import messages as m
 from ompl_social.ros2.mcap import McapError, read_messages, read_metadata
 
 __all__ = ["Run", "Segment", "load_run", "segments", "physical_figures"]
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

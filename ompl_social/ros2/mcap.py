@@ -32,6 +32,7 @@ from typing import IO, Any
 
 import numpy as np
 
+from ompl_social.arrays import wrap_angle
 from ompl_social.errors import OmplSocialError
 from ompl_social.ros2 import messages as m
 from ompl_social.ros2.definitions import schema
@@ -216,7 +217,7 @@ def record_cruise(result: Any, path: str, *, frame: str = "map",
         for t, i in zip(sample, idx, strict=True):
             cur = robot[i]
             d = np.hypot(*(cur[:2] - prev[:2]))
-            dth = np.arctan2(np.sin(cur[2] - prev[2]), np.cos(cur[2] - prev[2]))
+            dth = wrap_angle(float(cur[2] - prev[2]))
             tw = (float(d / step), float(dth / step))
             rec.write("/people", m.pose_array(people[i], frame, t), t)
             rec.write("/odom", m.odometry(cur, frame, "base_link", t, tw), t)
@@ -241,7 +242,7 @@ class BridgeRecorder:
 
     Every tick writes ``/odom`` (the mocap pose) and ``/cmd_vel`` (the setpoint sent); each
     new perception of the planner's cruise (``planner.cruise``, a
-    :class:`~ompl_social.hardware.bridge.CruisePlanner`) writes ``/people``, and at most
+    :class:`~ompl_social.hardware.bridge.CruiseNavigator`) writes ``/people``, and at most
     ``publish_rate`` times a second ``/social_markers``, ``/social_costmap`` and
     ``/social_status``; each new command ``/social_plan`` and, when its OOP changes,
     ``/social_goal``. Times are the bridge's monotonic clock.
@@ -258,7 +259,7 @@ class BridgeRecorder:
                  publish_rate: float = 2.0) -> None:
         self.rec = McapRecorder(path)
         self.cruise: Any = getattr(planner, "cruise", None)
-        # the cruise's times count from the planner's start (CruisePlanner._t0, monotonic)
+        # the cruise's times count from the planner's start (CruiseNavigator._t0, monotonic)
         self.t0 = float(getattr(planner, "_t0", 0.0))
         self.frame = frame
         self.period = 1.0 / publish_rate

@@ -32,7 +32,6 @@ __all__ = ["stamp", "header", "quaternion", "yaw_of", "pose", "pose_stamped", "p
            "LETHAL", "MARKER_NAMESPACES"]
 
 Msg = dict[str, Any]
-FloatArray = NDArray[np.float64]
 
 #: OccupancyGrid value of a cell the robot must not enter.
 LETHAL = 100

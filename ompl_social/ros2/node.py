@@ -8,8 +8,8 @@ bridge (:mod:`ompl_social.hardware.bridge`) does on motion capture:
   poses whenever it is free, then publishes what the step perceived and decided (markers,
   costmap, plan, goal, status);
 * the **control timer** (``control_rate``, 10 Hz) never waits for it: it tracks the current
-  sub-path with :func:`~ompl_social.cruising.tracker.pure_pursuit` and the
-  :class:`~ompl_social.cruising.tracker.SetpointShaper`, and publishes one Twist per tick;
+  sub-path with :func:`~ompl_social.cruising.pursuit.pure_pursuit` and the
+  :class:`~ompl_social.cruising.pursuit.SetpointShaper`, and publishes one Twist per tick;
 * **watchdogs**: people older than ``people_timeout``, odometry older than ``odom_timeout``
   or a planner silent for ``planner_timeout`` make every tick publish a zero Twist until the
   inputs are fresh again.
@@ -48,11 +48,12 @@ from rclpy.qos import (
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
+from ompl_social.arrays import wrap_angle
 from ompl_social.cruising.online import OnlineCruise
 from ompl_social.cruising.options import CruiseOptions
 from ompl_social.cruising.policy import Command, CommandKind
+from ompl_social.cruising.pursuit import STOP, PursuitConfig, SetpointShaper, pure_pursuit
 from ompl_social.cruising.records import FailureKind
-from ompl_social.cruising.tracker import STOP, SetpointShaper, TrackerConfig, pure_pursuit
 from ompl_social.model.geometry import Polygon
 from ompl_social.ros2 import messages as m
 from ompl_social.ros2.carry import carried_path
@@ -179,10 +180,10 @@ class SocialNavNode(Node):
                              reach_tolerance=cfg.reach_tolerance,
                              replan_period=cfg.replan_period, max_time=1e9, max_cycles=10**6)
         self.cruise = OnlineCruise(self.scenario, options=opts)
-        self.tracker = TrackerConfig(max_speed=cfg.max_speed, max_yaw_rate=cfg.max_yaw_rate,
+        self.pursuit = PursuitConfig(max_speed=cfg.max_speed, max_yaw_rate=cfg.max_yaw_rate,
                                      max_accel=cfg.max_accel, max_yaw_accel=cfg.max_yaw_accel,
                                      lookahead=cfg.lookahead)
-        self.shaper = SetpointShaper(self.tracker)
+        self.shaper = SetpointShaper(self.pursuit)
         self.recorder = None
         if cfg.mcap:
             from ompl_social.ros2.mcap import McapRecorder
@@ -242,7 +243,7 @@ class SocialNavNode(Node):
             ox, oy, oth = cfg.odom_in_map
             c, s = math.cos(oth), math.sin(oth)
             return np.array([ox + c * x - s * y, oy + s * x + c * y,
-                             math.atan2(math.sin(yaw + oth), math.cos(yaw + oth))])
+                             wrap_angle(yaw + oth)])
         return None
 
     def _reject(self, what: str, why: str) -> None:
@@ -436,7 +437,7 @@ class SocialNavNode(Node):
                 assert robot is not None
                 x, y, th = (float(v) for v in robot[1])
                 sp = self.shaper.shape(pure_pursuit(self._tracked(cmd), (x, y, th),
-                                                    self.tracker, cmd.heading), max(dt, 1e-3))
+                                                    self.pursuit, cmd.heading), max(dt, 1e-3))
             else:
                 kind = "planning" if cmd is None else str(cmd.kind)
                 self.state = "done" if cmd is not None and cmd.kind is CommandKind.END \

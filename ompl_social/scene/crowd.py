@@ -55,8 +55,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from ompl_social.arrays import FloatArray
 from ompl_social.errors import DataError
 from ompl_social.inputs import read_text
 from ompl_social.model.geometry import Obstacle
@@ -66,8 +66,6 @@ from ompl_social.scene.scenario import MAX_PEOPLE, Person, Robot, Scenario, Wayp
 
 __all__ = ["FORMATS", "SLOW", "Track", "Recording", "read_recording", "parse_lines",
            "guess_format", "parse_crowd_scenario"]
-
-FloatArray = NDArray[np.float64]
 
 #: Accepted ``format`` names.
 FORMATS = ("obsmat", "txt", "trajnet", "csv")

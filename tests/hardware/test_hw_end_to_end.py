@@ -31,14 +31,14 @@ from hw_helpers import (
 )
 
 from ompl_social.hardware.bridge import Bridge, BridgeConfig
+from ompl_social.hardware.geofence import PursuitConfig
 from ompl_social.hardware.mavlink_link import MavlinkLink, mavlink
 from ompl_social.hardware.poses import UdpPoseSource
 from ompl_social.hardware.safety import ESTOP_MESSAGE, EStop, SafetyConfig, UdpEStopListener
 from ompl_social.hardware.sim_vehicle import SimVehicle, SimVehicleConfig
-from ompl_social.hardware.tracker import TrackerConfig
 
 BOUNDS = (0.0, 0.0, 6.0, 6.0)
-TRACKER = TrackerConfig(max_speed=0.6, max_yaw_rate=1.5, max_accel=1.5, lookahead=0.5)
+PURSUIT = PursuitConfig(max_speed=0.6, max_yaw_rate=1.5, max_accel=1.5, lookahead=0.5)
 SAFETY = SafetyConfig(mocap_timeout=0.3, planner_timeout=0.6, vehicle_timeout=1.0,
                       hold_after=0.2)
 GUID_TIMEOUT = 0.4
@@ -66,7 +66,7 @@ class Rig(BridgeRig):
     def start(self, planner, duration: float = 30.0, bounds=BOUNDS, safety=SAFETY,
               **bridge_kw) -> Bridge:
         return self.launch(Bridge(self.link, self.source, planner, bounds=bounds,
-                                  tracker=TRACKER, safety=safety, estop=self.estop,
+                                  pursuit=PURSUIT, safety=safety, estop=self.estop,
                                   config=BridgeConfig(connect_timeout=15.0, **bridge_kw)),
                            duration)
 
@@ -107,8 +107,8 @@ def assert_clean_stream(msgs) -> None:
     for m in sps:
         assert m.type_mask == 1511 and m.coordinate_frame == 8
         assert math.isfinite(m.vx) and math.isfinite(m.yaw_rate)
-        assert 0.0 <= m.vx <= TRACKER.max_speed + 1e-6
-        assert abs(m.yaw_rate) <= TRACKER.max_yaw_rate + 1e-6
+        assert 0.0 <= m.vx <= PURSUIT.max_speed + 1e-6
+        assert abs(m.yaw_rate) <= PURSUIT.max_yaw_rate + 1e-6
 
 
 def stop_latency(rig: Rig, t_fault: float, limit: float) -> float:
@@ -168,7 +168,7 @@ def test_real_cruise_visits_every_oop_through_mavproxy(tmp_path):
     """The real online cruise (VMD-RRT*, OR-Tools tour) drives the emulated rover through
     MAVProxy to the OOP of every group, with people and robot from the emulator's mocap."""
     from ompl_social import analyse_scene, load_scenario
-    from ompl_social.hardware.bridge import CruisePlanner
+    from ompl_social.hardware.bridge import CruiseNavigator
 
     path = tmp_path / "small.yaml"
     path.write_text(SMALL)
@@ -180,7 +180,7 @@ def test_real_cruise_visits_every_oop_through_mavproxy(tmp_path):
 
     rig = Rig(tmp_path, people=people)
     try:
-        planner = CruisePlanner(sc)
+        planner = CruiseNavigator(sc)
         # every answer of the real cruise is a perception (and at sub-goals a plan): on a
         # loaded 2-core machine one can take longer than the 0.6 s the stand-in tests use;
         # the bridge's default is 2 s

@@ -27,14 +27,14 @@ from hw_helpers import (
 from ompl_social.hardware.bridge import Bridge, BridgeConfig, format_status
 from ompl_social.hardware.cli import _exit_status
 from ompl_social.hardware.errors import BridgeError
+from ompl_social.hardware.geofence import PursuitConfig
 from ompl_social.hardware.mavlink_link import MavlinkLink, mavlink, px4_custom_mode
 from ompl_social.hardware.poses import UdpPoseSource
 from ompl_social.hardware.safety import EStop, SafetyConfig
 from ompl_social.hardware.sim_vehicle import SimVehicle, SimVehicleConfig
-from ompl_social.hardware.tracker import TrackerConfig
 
 BOUNDS = (0.0, 0.0, 6.0, 6.0)
-TRACKER = TrackerConfig(max_speed=0.6, max_yaw_rate=1.5, max_accel=1.5, lookahead=0.5)
+PURSUIT = PursuitConfig(max_speed=0.6, max_yaw_rate=1.5, max_accel=1.5, lookahead=0.5)
 SAFETY = SafetyConfig(mocap_timeout=0.5, planner_timeout=1.0, vehicle_timeout=1.5,
                       hold_after=0.2, people_timeout=0.8)
 STOP_EPS = 0.03
@@ -60,7 +60,7 @@ class Rig(BridgeRig):
     def start(self, planner, duration: float = 30.0, safety=SAFETY, **config_kw) -> Bridge:
         config_kw.setdefault("connect_timeout", 10.0)
         return self.launch(Bridge(self.link, self.source, planner, bounds=BOUNDS,
-                                  tracker=TRACKER, safety=safety, estop=self.estop,
+                                  pursuit=PURSUIT, safety=safety, estop=self.estop,
                                   config=BridgeConfig(**config_kw)), duration)
 
     def close(self) -> None:

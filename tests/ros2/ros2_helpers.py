@@ -148,7 +148,7 @@ class World:
             self.plans.append((self.now, msg, (float(self.robot[0]), float(self.robot[1]))))
 
     def _step(self) -> None:
-        from ompl_social.cruising.tracker import Setpoint, unicycle_step
+        from ompl_social.cruising.pursuit import Setpoint, unicycle_step
 
         t = time.monotonic()
         dt = min(t - self._last_step, 0.2)

@@ -110,16 +110,16 @@ def test_bridge_recorder_writes_a_bridge_run(tmp_path):
     import time
 
     from ompl_social.cruising.policy import CommandKind
-    from ompl_social.cruising.tracker import STOP, TrackerConfig, pure_pursuit, unicycle_step
-    from ompl_social.hardware.bridge import BridgeStatus, CruisePlanner
+    from ompl_social.cruising.pursuit import STOP, PursuitConfig, pure_pursuit, unicycle_step
+    from ompl_social.hardware.bridge import BridgeStatus, CruiseNavigator
     from ompl_social.hardware.poses import PoseSample
     from ompl_social.ros2.figures import load_run, segments
     from ompl_social.ros2.mcap import BridgeRecorder
 
     sc = osoc.load_scenario("default")
-    planner = CruisePlanner(sc)
+    planner = CruiseNavigator(sc)
     rec = BridgeRecorder(str(tmp_path / "bridge.mcap"), planner)
-    cfg = TrackerConfig()
+    cfg = PursuitConfig()
     pose = tuple(sc.robot_pose)
     people = {p.id: (p.x, p.y, p.heading) for p in sc.people}
     status = None

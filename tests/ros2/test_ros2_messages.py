@@ -165,7 +165,7 @@ def _follow(path, target, heading=None):
 
 def test_a_sub_path_is_carried_on_only_where_that_is_free(scene):
     from ompl_social.cruising.policy import Command, CommandKind
-    from ompl_social.planning.scene import PlanningScene
+    from ompl_social.planning.planning_scene import PlanningScene
     from ompl_social.ros2.carry import carried_path
 
     # in the open: one more point straight on along the last segment

@@ -1,6 +1,6 @@
 """Path tracking shared by every loop: pure pursuit, setpoint shaping, a unicycle base.
 
-The simulated cruise (:func:`ompl_social.cruising.cruise` with ``tracker=``), the MAVLink
+The simulated cruise (:func:`ompl_social.cruising.cruise` with ``pursuit=``), the MAVLink
 bridge (:mod:`ompl_social.hardware.bridge`) and any other loop turn a sub-path into forward
 speed and turn rate with the same :func:`pure_pursuit` and :class:`SetpointShaper`; the
 simulation integrates them with :func:`unicycle_step`, as the emulated rover does.
@@ -15,18 +15,19 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from ompl_social.arrays import wrap_angle
 from ompl_social.errors import OmplSocialError
 
-__all__ = ["TrackerConfig", "TrackerError", "Setpoint", "STOP", "pure_pursuit",
+__all__ = ["PursuitConfig", "PursuitError", "Setpoint", "STOP", "pure_pursuit",
            "SetpointShaper", "unicycle_step"]
 
 
-class TrackerError(OmplSocialError, ValueError):
+class PursuitError(OmplSocialError, ValueError):
     """A tracker setting out of range."""
 
 
 @dataclass(frozen=True, kw_only=True)
-class TrackerConfig:
+class PursuitConfig:
     """Tracker gains and the vehicle's limits.
 
     Parameters
@@ -71,13 +72,13 @@ class TrackerConfig:
     def __post_init__(self) -> None:
         r = self.min_turn_radius
         if not (isinstance(r, (int, float)) and math.isfinite(r) and r >= 0):
-            raise TrackerError(f"tracker min_turn_radius must be a finite number >= 0, got "
+            raise PursuitError(f"tracker min_turn_radius must be a finite number >= 0, got "
                                f"{r!r}")
         for name in ("lookahead", "max_speed", "max_yaw_rate", "max_accel", "max_yaw_accel",
                      "goal_tolerance", "turn_in_place", "heading_gain", "heading_tolerance"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise TrackerError(f"tracker {name} must be a positive finite number, got {v!r}")
+                raise PursuitError(f"tracker {name} must be a positive finite number, got {v!r}")
 
 
 @dataclass(frozen=True)
@@ -96,7 +97,7 @@ STOP = Setpoint(0.0, 0.0)
 
 
 def pure_pursuit(path: NDArray[np.float64], pose: tuple[float, float, float],
-                 cfg: TrackerConfig, final_heading: float | None = None) -> Setpoint:
+                 cfg: PursuitConfig, final_heading: float | None = None) -> Setpoint:
     """Pure-pursuit command towards a polyline.
 
     Parameters
@@ -105,7 +106,7 @@ def pure_pursuit(path: NDArray[np.float64], pose: tuple[float, float, float],
         Waypoints in the world frame, metres; the robot drives towards the last one.
     pose : tuple of float
         Robot (x, y, heading).
-    cfg : TrackerConfig
+    cfg : PursuitConfig
         Gains and limits (speeds here are not yet rate-limited).
     final_heading : float, optional
         Heading (rad) to turn to in place once at the goal (an OOP's required heading).
@@ -127,7 +128,7 @@ def pure_pursuit(path: NDArray[np.float64], pose: tuple[float, float, float],
     if dist_goal <= cfg.goal_tolerance:
         if final_heading is None or not math.isfinite(final_heading) or cfg.min_turn_radius:
             return STOP
-        err = math.atan2(math.sin(final_heading - th), math.cos(final_heading - th))
+        err = wrap_angle(final_heading - th)
         if abs(err) <= cfg.heading_tolerance:
             return STOP
         return Setpoint(0.0, float(np.clip(cfg.heading_gain * err, -cfg.max_yaw_rate,
@@ -154,7 +155,7 @@ def pure_pursuit(path: NDArray[np.float64], pose: tuple[float, float, float],
             cur = b[j]
     dx, dy = target - p
     alpha = math.atan2(dy, dx) - th
-    alpha = math.atan2(math.sin(alpha), math.cos(alpha))
+    alpha = wrap_angle(alpha)
     if cfg.min_turn_radius > 0:
         return _ackermann(alpha, math.hypot(dx, dy), dist_goal, cfg)
     if abs(alpha) > cfg.turn_in_place:
@@ -168,7 +169,7 @@ def pure_pursuit(path: NDArray[np.float64], pose: tuple[float, float, float],
     return Setpoint(v, v * curvature)
 
 
-def _ackermann(alpha: float, ld: float, dist_goal: float, cfg: TrackerConfig) -> Setpoint:
+def _ackermann(alpha: float, ld: float, dist_goal: float, cfg: PursuitConfig) -> Setpoint:
     """Pure pursuit for a base with a minimum turning radius: curvature clamped to
     1 / min_turn_radius, never a turn on the spot (a target behind is circled towards)."""
     k_max = 1.0 / cfg.min_turn_radius
@@ -187,11 +188,11 @@ class SetpointShaper:
 
     Parameters
     ----------
-    cfg : TrackerConfig
+    cfg : PursuitConfig
         Limits.
     """
 
-    def __init__(self, cfg: TrackerConfig) -> None:
+    def __init__(self, cfg: PursuitConfig) -> None:
         self.cfg = cfg
         self.last = STOP
 
@@ -230,5 +231,5 @@ def unicycle_step(pose: tuple[float, float, float], sp: Setpoint, dt: float
     (1.0, 0.0, 0.0)
     """
     x, y, th = pose
-    th = math.atan2(math.sin(th + sp.yaw_rate * dt), math.cos(th + sp.yaw_rate * dt))
+    th = wrap_angle(th + sp.yaw_rate * dt)
     return (x + sp.forward * math.cos(th) * dt, y + sp.forward * math.sin(th) * dt, th)

@@ -21,8 +21,9 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from ompl_social.arrays import FloatArray
 from ompl_social.errors import PlanningError
 from ompl_social.model.geometry import Circle, Polygon, segment_point_distance
 from ompl_social.model.params import SocialParams
@@ -46,7 +47,6 @@ LAZY_AREA = 400.0
 #: out beyond 4.5 m, where it is below 1e-3 of its largest value on the personal circle.
 LAZY_TAIL = 1e-3
 
-FloatArray = NDArray[np.float64]
 #: A raw gaze disc: centre x, centre y, radius and the group's label (0-based).
 GazeDisc = tuple[float, float, float, int]
 

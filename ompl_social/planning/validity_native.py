@@ -13,7 +13,7 @@ an invalid motion in pieces of at most 1 cm and reports the end of the valid pre
 
 :func:`validity_checker` and :func:`motion_validator` build the callbacks of either
 backend (``"native"`` by default when the extension loads, else ``"python"``:
-:mod:`ompl_social.objectives.native`).
+:mod:`ompl_social.objectives.backend`).
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ompl_social.errors import PlanningError
-from ompl_social.objectives.native import native_module, resolve_backend
+from ompl_social.objectives.backend import native_module, resolve_backend
 from ompl_social.planning.validity import (
     FreeSpace,
     SocialMotionValidator,
@@ -31,7 +31,7 @@ from ompl_social.planning.validity import (
 )
 
 if TYPE_CHECKING:
-    from ompl_social.planning.scene import PlanningScene
+    from ompl_social.planning.planning_scene import PlanningScene
 
 __all__ = ["NativeValidityChecker", "NativeMotionValidator", "native_free_space",
            "validity_checker", "motion_validator"]

@@ -15,8 +15,8 @@ from ompl import geometric as og
 
 from ompl_social.model.params import SocialParams
 from ompl_social.model.proxemics import ProxemicsField
+from ompl_social.objectives.backend import resolve_backend
 from ompl_social.objectives.inner import InnerObjectivePlanner
-from ompl_social.objectives.native import resolve_backend
 from ompl_social.objectives.vmd import CostGrid, VMDObjective
 from ompl_social.objectives.vmd_native import make_objective
 
@@ -67,7 +67,7 @@ class VMDRRTstar(InnerObjectivePlanner):  # type: ignore[misc]
         Defaults to "VMDRRTstar" / "VMDRRTstar-uninformed".
     backend : str, optional
         ``"native"`` (the objective's callbacks in C++; the default when the native core
-        loads) or ``"python"`` (:mod:`ompl_social.objectives.native`). Same costs, same
+        loads) or ``"python"`` (:mod:`ompl_social.objectives.backend`). Same costs, same
         plans for a seed and an iteration budget.
 
     Notes

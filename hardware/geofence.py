@@ -1,6 +1,6 @@
 """Geofence for the bridge; the path tracker itself is shared with the simulation.
 
-:mod:`ompl_social.cruising.tracker` holds pure pursuit and setpoint shaping (re-exported
+:mod:`ompl_social.cruising.pursuit` holds pure pursuit and setpoint shaping (re-exported
 here), so the simulated cruise runs what the robot runs.
 """
 
@@ -9,18 +9,18 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ompl_social.cruising.tracker import (
+from ompl_social.cruising.pursuit import (
     STOP,
+    PursuitConfig,
     Setpoint,
     SetpointShaper,
-    TrackerConfig,
     pure_pursuit,
     unicycle_step,
 )
 
 from .errors import BridgeError
 
-__all__ = ["TrackerConfig", "Setpoint", "Geofence", "pure_pursuit", "SetpointShaper", "STOP",
+__all__ = ["PursuitConfig", "Setpoint", "Geofence", "pure_pursuit", "SetpointShaper", "STOP",
            "unicycle_step"]
 
 

@@ -9,19 +9,19 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ompl_social.cruising.tracker import TrackerError
+from ompl_social.cruising.pursuit import PursuitError
 from ompl_social.errors import OmplSocialError
 from ompl_social.hardware.errors import BridgeError
-from ompl_social.hardware.tracker import (
+from ompl_social.hardware.geofence import (
     STOP,
     Geofence,
+    PursuitConfig,
     Setpoint,
     SetpointShaper,
-    TrackerConfig,
     pure_pursuit,
 )
 
-CFG = TrackerConfig(max_speed=0.5, max_yaw_rate=1.0, max_accel=0.5)
+CFG = PursuitConfig(max_speed=0.5, max_yaw_rate=1.0, max_accel=0.5)
 
 
 def test_straight_ahead_goes_full_speed_without_turning():
@@ -90,8 +90,8 @@ def test_geofence_refuses_a_setpoint_that_would_leave_and_allows_turning():
 
 def test_configs_validate():
     # the tracker is shared with the simulated cruise: its own error, still a user error
-    with pytest.raises(TrackerError, match="max_speed") as exc:
-        TrackerConfig(max_speed=-1.0)
+    with pytest.raises(PursuitError, match="max_speed") as exc:
+        PursuitConfig(max_speed=-1.0)
     assert isinstance(exc.value, OmplSocialError)
     with pytest.raises(BridgeError, match="bounds"):
         Geofence(bounds=(0.0, 0.0, math.nan, 1.0))
@@ -114,7 +114,7 @@ def test_at_the_goal_a_final_heading_turns_in_place_then_stops():
     assert pure_pursuit(path, start, CFG, final_heading=2.0) == pure_pursuit(path, start, CFG)
 
 
-ACKERMANN = TrackerConfig(max_speed=0.5, max_yaw_rate=1.0, max_accel=0.5, min_turn_radius=0.8)
+ACKERMANN = PursuitConfig(max_speed=0.5, max_yaw_rate=1.0, max_accel=0.5, min_turn_radius=0.8)
 
 
 def test_default_base_still_turns_on_the_spot_for_a_target_behind():
@@ -136,7 +136,7 @@ def test_ackermann_never_turns_tighter_than_its_radius(bearing, dist):
 
 
 def test_ackermann_reaches_a_goal_behind_it_on_a_circle():
-    from ompl_social.hardware.tracker import unicycle_step
+    from ompl_social.hardware.geofence import unicycle_step
 
     pose, goal = (0.0, 0.0, 0.0), np.array([[-2.0, 0.5]])
     shaper = SetpointShaper(ACKERMANN)
@@ -150,5 +150,5 @@ def test_ackermann_reaches_a_goal_behind_it_on_a_circle():
 
 def test_ackermann_radius_must_be_finite_and_non_negative():
     for bad in (-0.1, math.nan, math.inf):
-        with pytest.raises(TrackerError, match="min_turn_radius"):
-            TrackerConfig(min_turn_radius=bad)
+        with pytest.raises(PursuitError, match="min_turn_radius"):
+            PursuitConfig(min_turn_radius=bad)

@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from ompl_social.arrays import FloatArray
 from ompl_social.errors import PlanningError
 from ompl_social.scene.analysis import SceneAnalysis
 
@@ -35,8 +36,6 @@ if TYPE_CHECKING:
 
 __all__ = ["PlanLike", "PathPlan", "PathPlanner", "ScenePlanner", "escape_point",
            "planner_from_options", "relax_gaze", "remaining_path"]
-
-FloatArray = NDArray[np.float64]
 
 
 class PlanLike(Protocol):
