@@ -22,7 +22,7 @@ import time
 
 from ompl_social.planning import PlanFailure, PlanningScene, parse_goal, plan_path
 from ompl_social.scene.analysis import analyse_scene
-from ompl_social.scene.scenario import load_scenario
+from ompl_social.scene.loader import load_scenario
 
 ROWS = (("VMDRRTstar", "VMDRRTstar", False),
         ("VMDRRTstar + VMD simplification", "VMDRRTstar", True),

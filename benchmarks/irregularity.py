@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from ompl_social.cruising import CruiseOptions, cruise
 from ompl_social.cruising.path_planner import planner_from_options
-from ompl_social.scene.scenario import load_scenario
+from ompl_social.scene.loader import load_scenario
 
 #: (label, simplify, warm_start)
 VARIANTS = (("plain", False, False), ("simplify", True, False), ("warm", False, True),

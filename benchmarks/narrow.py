@@ -32,7 +32,7 @@ from ompl_social.model.geometry import obstacle_clearance, segment_point_distanc
 from ompl_social.objectives.backend import resolve_backend
 from ompl_social.planning import PlanningScene, plan_path
 from ompl_social.scene.analysis import SceneAnalysis, analyse_scene
-from ompl_social.scene.scenario import load_scenario
+from ompl_social.scene.loader import load_scenario
 
 BLOCKED = Path(__file__).resolve().parents[1] / "tests" / "data" / "corridor_blocked.yaml"
 

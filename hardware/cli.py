@@ -218,7 +218,7 @@ def add_sim_vehicle_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 
 def _load_scenario(name: str) -> Any:
-    from ompl_social.scene.scenario import load_scenario
+    from ompl_social.scene.loader import load_scenario
 
     return load_scenario(name)
 

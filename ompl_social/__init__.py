@@ -41,14 +41,8 @@ from ompl_social.model.observation import (
 from ompl_social.model.params import SocialParams
 from ompl_social.model.proxemics import ProxemicsField
 from ompl_social.scene.analysis import GazeSpace, SceneAnalysis, analyse_scene
-from ompl_social.scene.scenario import (
-    Person,
-    Robot,
-    Scenario,
-    Waypoint,
-    builtin_scenarios,
-    load_scenario,
-)
+from ompl_social.scene.loader import builtin_scenarios, load_scenario
+from ompl_social.scene.scenario import Person, Robot, Scenario, Waypoint
 
 __version__ = "0.1.0"
 

@@ -144,7 +144,7 @@ def test_cli_bad_file_one_line_exit_2_nothing_written(tmp_path):
 
 
 def test_scenario_file_with_a_crowd_key(tmp_path):
-    from ompl_social.scene.scenario import load_scenario
+    from ompl_social.scene.loader import load_scenario
 
     y = tmp_path / "street.yaml"
     y.write_text(f"""name: street
@@ -176,7 +176,7 @@ people:
 ])
 def test_crowd_key_errors(tmp_path, crowd, message):
     from ompl_social.errors import ScenarioError
-    from ompl_social.scene.scenario import load_scenario
+    from ompl_social.scene.loader import load_scenario
 
     write(tmp_path, "ok.txt", ["0 1 0 0", "10 1 1 0", "20 1 2 0"])
     write(tmp_path, "bad.txt", ["0 1 0 0", "10 1 x 0"])

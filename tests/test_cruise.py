@@ -21,7 +21,7 @@ from ompl_social.cruising import (
     subgoal_on_circle,
 )
 from ompl_social.errors import PlanningError
-from ompl_social.scene.scenario import load_scenario, parse_scenario
+from ompl_social.scene.loader import load_scenario, parse_scenario
 
 
 def straight_line_planner(analysis, start_xy, goal_xy, seed, target):  # noqa: ARG001

@@ -12,7 +12,7 @@ from ompl_social.cruising import CruiseOptions, ScenePlanner, cruise
 from ompl_social.cruising.path_planner import planner_from_options, remaining_path
 from ompl_social.planning import PlanningScene, VMDCostModel
 from ompl_social.scene.analysis import analyse_scene
-from ompl_social.scene.scenario import load_scenario
+from ompl_social.scene.loader import load_scenario
 
 #: machine-independent budget: the same seed gives the same raw plan
 BUDGET = {"iterations": 600}

@@ -9,7 +9,7 @@ import pytest
 
 from ompl_social.cruising import CruiseOptions, CruisePolicy, cruise
 from ompl_social.cruising.world import SimWorld
-from ompl_social.scene.scenario import load_scenario, parse_scenario
+from ompl_social.scene.loader import load_scenario, parse_scenario
 
 #: deterministic budgets for the real planner (same seed, same cruise on any machine)
 REPRO = CruiseOptions(plan_iterations=400, plan_time=5.0)

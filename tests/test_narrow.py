@@ -26,7 +26,7 @@ from ompl_social.errors import PlanningError
 from ompl_social.model.geometry import obstacle_clearance, segment_point_distance
 from ompl_social.planning import PlanningScene, plan_path
 from ompl_social.scene.analysis import analyse_scene
-from ompl_social.scene.scenario import load_scenario, parse_scenario
+from ompl_social.scene.loader import load_scenario, parse_scenario
 
 BLOCKED = Path(__file__).parent / "data" / "corridor_blocked.yaml"
 #: deterministic budgets: the same seed gives the same plan or cruise on any machine

@@ -19,8 +19,8 @@ from ompl_social.planning.query import build_setup
 from ompl_social.planning.tiles import LazyCostGrid
 from ompl_social.planning.validity_native import NativeMotionValidator, NativeValidityChecker
 from ompl_social.scene.analysis import analyse_scene
+from ompl_social.scene.loader import load_scenario
 from ompl_social.scene.plaza import plaza
-from ompl_social.scene.scenario import load_scenario
 
 
 def test_the_extension_loads_into_the_ompl_wheel():

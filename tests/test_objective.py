@@ -11,7 +11,7 @@ from ompl import base as ob
 from ompl_social.model.proxemics import ProxemicsField
 from ompl_social.objectives.vmd import CostGrid, VMDObjective, kappa
 from ompl_social.scene.analysis import analyse_scene
-from ompl_social.scene.scenario import load_scenario
+from ompl_social.scene.loader import load_scenario
 
 
 @pytest.fixture(scope="module")

@@ -38,7 +38,7 @@ from ompl_social.planning import (
     resolve_planner_name,
 )
 from ompl_social.scene.analysis import analyse_scene
-from ompl_social.scene.scenario import builtin_scenarios, load_scenario, parse_scenario
+from ompl_social.scene.loader import builtin_scenarios, load_scenario, parse_scenario
 
 TOL = 1e-6
 

@@ -21,8 +21,8 @@ from ompl_social.planning.planning_scene import LAZY_TAIL, PlanningScene
 from ompl_social.planning.tiles import TILE, LazyCostGrid
 from ompl_social.planning.validity import GRID_CAP, clearance_points
 from ompl_social.scene.analysis import analyse_scene
+from ompl_social.scene.loader import load_scenario
 from ompl_social.scene.plaza import PlazaError, plaza, plaza_groups
-from ompl_social.scene.scenario import load_scenario
 
 REPO = Path(__file__).resolve().parents[1]
 

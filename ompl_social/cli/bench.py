@@ -48,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
     if not args.out:
         raise ValueError("--out DIR is required (or use --throughput)")
     from ompl_social.experiments.benchmark import run_benchmark
-    from ompl_social.scene.scenario import builtin_scenarios
+    from ompl_social.scene.loader import builtin_scenarios
 
     scenarios = args.scenarios or list(builtin_scenarios())
     run_benchmark(scenarios, args.planners, runs=args.runs, time=args.time, out_dir=args.out,

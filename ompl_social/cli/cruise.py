@@ -117,7 +117,7 @@ def run(args: argparse.Namespace) -> int:
     from ompl_social.cruising import cruise
     from ompl_social.outputs import Outputs, save_figure, write_text
     from ompl_social.planning import resolve_planner_name
-    from ompl_social.scene.scenario import load_scenario
+    from ompl_social.scene.loader import load_scenario
 
     outputs = Outputs([args.scenario])
     json_path = outputs.file("--json", args.json, stdout_ok=True)

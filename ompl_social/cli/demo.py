@@ -25,7 +25,7 @@ def run(args: argparse.Namespace) -> int:
     from ompl_social.cruising import CruiseOptions, cruise
     from ompl_social.outputs import Outputs, save_figure, write_text
     from ompl_social.scene.analysis import analyse_scene
-    from ompl_social.scene.scenario import load_scenario
+    from ompl_social.scene.loader import load_scenario
     from ompl_social.viz import scene as plotting
     from ompl_social.viz.cruise import cruise_figure
 

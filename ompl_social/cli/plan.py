@@ -65,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
         resolve_planner_name,
     )
     from ompl_social.scene.analysis import analyse_scene
-    from ompl_social.scene.scenario import load_scenario
+    from ompl_social.scene.loader import load_scenario
 
     outputs = Outputs([args.scenario])
     json_path = outputs.file("--json", args.json, stdout_ok=True)

@@ -80,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
         ("scenario", args.scenario), ("drive", args.drive), ("planner", args.planner),
         ("plan_iterations", args.iterations), ("mcap", args.mcap)) if value is not None}
     if args.scenario is not None:
-        from ompl_social.scene.scenario import load_scenario
+        from ompl_social.scene.loader import load_scenario
 
         load_scenario(args.scenario)  # a bad file: one line before ROS starts
     status = run_node(params, args.ros_args, duration=args.duration)

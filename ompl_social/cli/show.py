@@ -27,7 +27,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 def run(args: argparse.Namespace) -> int:
     from ompl_social.outputs import Outputs, save_figure
     from ompl_social.scene.analysis import analyse_scene
-    from ompl_social.scene.scenario import load_scenario
+    from ompl_social.scene.loader import load_scenario
 
     outputs = Outputs([args.scenario])
     fig_path = outputs.file("--out", args.out, kind="figure")

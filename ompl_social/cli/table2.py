@@ -94,7 +94,7 @@ def write_outputs(out: str, stem: str, md: str, csv_text: str, header: str) -> N
 def run(args: argparse.Namespace) -> int:
     from ompl_social.experiments.tables import table2, table2_markdown, trials_csv
     from ompl_social.planning import resolve_planner_name
-    from ompl_social.scene.scenario import load_scenario
+    from ompl_social.scene.loader import load_scenario
 
     workers = check_common(args)
     apply_backend(args)

@@ -38,7 +38,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from ompl_social.experiments.tables import table3, table3_markdown, trials_csv
     from ompl_social.planning import resolve_planner_name
-    from ompl_social.scene.scenario import load_scenario
+    from ompl_social.scene.loader import load_scenario
 
     workers = check_common(args)
     apply_backend(args)

@@ -67,7 +67,7 @@ def bench_query(scenario: str, group: int | None = None) -> tuple[BenchQuery, An
     """The query of ``scenario`` (default: the group with the farthest OOP) and its scene."""
     from ompl_social.planning.planning_scene import PlanningScene
     from ompl_social.scene.analysis import analyse_scene
-    from ompl_social.scene.scenario import load_scenario
+    from ompl_social.scene.loader import load_scenario
 
     sc = load_scenario(scenario)
     an = analyse_scene(sc)

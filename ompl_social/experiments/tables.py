@@ -76,7 +76,7 @@ class Trial:
 def _run_one(task: tuple[str, float, CruiseOptions]) -> Trial:
     """Worker: one cruise (top-level so it pickles)."""
     from ompl_social.cruising import cruise
-    from ompl_social.scene.scenario import load_scenario
+    from ompl_social.scene.loader import load_scenario
 
     name, r_rob, opts = task
     sc = load_scenario(name)

@@ -50,7 +50,7 @@ def measure_throughput(time: float = 2.0, seed: int = 1, first_seeds: int = 21,
     from ompl_social.planning.query import plan_path
     from ompl_social.planning.registry import PLANNERS
     from ompl_social.planning.vmd_rrtstar import DEFAULT_RANGE
-    from ompl_social.scene.scenario import load_scenario
+    from ompl_social.scene.loader import load_scenario
 
     query, scene = bench_query(scenario)
     backend = resolve_backend(backend)

@@ -412,7 +412,7 @@ def plan(scenario: Scenario | str, goal: Any, planner: str = "vmdrrtstar", time:
     (True, 0, 2)
     """
     from ompl_social.scene.analysis import analyse_scene
-    from ompl_social.scene.scenario import load_scenario
+    from ompl_social.scene.loader import load_scenario
 
     sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
     resolve_planner_name(planner)

@@ -206,7 +206,7 @@ def _scenario(name: str | None) -> Any:
     if not name:
         return None
     from ompl_social.errors import OmplSocialError
-    from ompl_social.scene.scenario import load_scenario
+    from ompl_social.scene.loader import load_scenario
 
     try:
         return load_scenario(name)

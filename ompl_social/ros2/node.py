@@ -58,7 +58,8 @@ from ompl_social.model.geometry import Polygon
 from ompl_social.ros2 import messages as m
 from ompl_social.ros2.carry import carried_path
 from ompl_social.ros2.config import PARAMETERS, NodeConfig, Ros2Error
-from ompl_social.scene.scenario import Scenario, load_scenario
+from ompl_social.scene.loader import load_scenario
+from ompl_social.scene.scenario import Scenario
 
 __all__ = ["SocialNavNode", "to_ros", "grid_obstacles", "TOPICS"]
 

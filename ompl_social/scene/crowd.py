@@ -52,7 +52,6 @@ from collections import Counter
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -65,7 +64,7 @@ from ompl_social.scene.fields import quote
 from ompl_social.scene.scenario import MAX_PEOPLE, Person, Robot, Scenario, Waypoint
 
 __all__ = ["FORMATS", "SLOW", "Track", "Recording", "read_recording", "parse_lines",
-           "guess_format", "parse_crowd_scenario"]
+           "guess_format"]
 
 #: Accepted ``format`` names.
 FORMATS = ("obsmat", "txt", "trajnet", "csv")
@@ -484,11 +483,3 @@ def _track(pid: str, t: FloatArray, xy: FloatArray, v_file: FloatArray,
             heading[i] = last
     return Track(pid, t, xy, v, heading, from_file)
 
-
-def parse_crowd_scenario(data: Any, source: str = "<scenario>",
-                         base_dir: Path | None = None) -> Scenario:
-    """A scenario file with a ``crowd:`` key as a Scenario
-    (:func:`ompl_social.scene.crowd_file.parse_crowd_file`)."""
-    from ompl_social.scene.crowd_file import parse_crowd_file
-
-    return parse_crowd_file(data, source, base_dir).scenario

@@ -17,6 +17,15 @@ from ompl_social.model.geometry import Obstacle
 from ompl_social.scene.crowd import FORMATS, Recording, read_recording
 from ompl_social.scene.fields import Ctx, as_list, as_mapping, as_number, line_of, read_yaml
 from ompl_social.scene.scenario import Scenario
+from ompl_social.scene.schema import (
+    params_inputs,
+    parse_bounds,
+    parse_header,
+    parse_obstacle,
+    parse_params,
+    parse_people,
+    parse_robot,
+)
 
 __all__ = ["CrowdFile", "parse_crowd_file", "load_crowd_file"]
 
@@ -59,11 +68,9 @@ def load_crowd_file(path: str | Path) -> CrowdFile:
 def parse_crowd_file(data: Any, source: str = "<scenario>",
                      base_dir: Path | None = None) -> CrowdFile:
     """Validate a document with a ``crowd:`` key: the recording, window and scenario."""
-    from ompl_social.scene import loader
-
     ctx = Ctx(source)
     top = as_mapping(ctx, data, "", getattr(data, "line", 1), _CROWD_TOP)
-    name = loader._parse_header(ctx, top)
+    name = parse_header(ctx, top)
     cline = line_of(top, "crowd")
     cm = as_mapping(ctx, top["crowd"], "crowd", cline, _CROWD_KEYS)
     rec = _crowd_recording(ctx, cm, base_dir)
@@ -72,28 +79,28 @@ def parse_crowd_file(data: Any, source: str = "<scenario>",
     if not start < end <= rec.duration + rec.dt:
         raise ctx.fail(f"expected 0 <= start < end <= {rec.duration:g} s (the recording's "
                        f"length), got [{start:g}, {end:g}]", "crowd", cline)
-    bounds = loader._parse_bounds(ctx, top) if "map" in top else rec.bounds
+    bounds = parse_bounds(ctx, top) if "map" in top else rec.bounds
     obstacles: list[Obstacle] = []
     if top.get("obstacles") is not None:
         olist = as_list(ctx, top, "obstacles", "obstacles")
-        obstacles = [loader._parse_obstacle(ctx, item, f"obstacles[{i}]", line_of(olist, i))
+        obstacles = [parse_obstacle(ctx, item, f"obstacles[{i}]", line_of(olist, i))
                      for i, item in enumerate(olist)]
-    robot = loader._parse_robot(ctx, top)
+    robot = parse_robot(ctx, top)
     xmin, ymin, xmax, ymax = bounds
     if not (xmin + robot.radius <= robot.x <= xmax - robot.radius
             and ymin + robot.radius <= robot.y <= ymax - robot.radius):
         raise ctx.fail(f"the robot's disc (radius {robot.radius:g} m at ({robot.x:g}, "
                        f"{robot.y:g})) is not inside the map bounds {list(bounds)}", "robot",
                        line_of(top["robot"], "x"))
-    own = loader._parse_people(ctx, top) if top.get("people") is not None else []
-    params = loader._parse_params(ctx, top, base_dir)
+    own = parse_people(ctx, top) if top.get("people") is not None else []
+    params = parse_params(ctx, top, base_dir)
     sc = rec.to_scenario(start, end, robot, obstacles, params, bounds)
     clash = sorted({p.id for p in own} & set(sc.ids))
     if clash:
         raise ctx.fail(f"person id {clash[0]!r} is also in the recording; rename it", "people",
                        line_of(top, "people"))
     scenario = Scenario(name, bounds, tuple(obstacles), tuple(own) + sc.people, robot, params,
-                        source=source, inputs=(rec.source, *loader.params_inputs(top, base_dir)))
+                        source=source, inputs=(rec.source, *params_inputs(top, base_dir)))
     windowed = Recording(rec.name, rec.source, rec.tracks, rec.dt, bounds)
     return CrowdFile(windowed, start, end, scenario)
 

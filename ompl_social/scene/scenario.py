@@ -2,9 +2,9 @@
 
 A :class:`Scenario` is frozen; :meth:`Scenario.poses` and :meth:`Scenario.velocities` give
 everyone's state at a scene time. Files are parsed at the edge by
-:mod:`ompl_social.scene.loader` (schema in ``docs/scenario.md``), whose public names
-(:func:`load_scenario`, :func:`builtin_scenarios`, :func:`parse_scenario`) are re-exported
-here; nothing else in the library reads files.
+:mod:`ompl_social.scene.loader` (:func:`~ompl_social.scene.loader.load_scenario`,
+:func:`~ompl_social.scene.loader.parse_scenario`; schema in ``docs/scenario.md``); nothing
+else in the library reads scenario files.
 
 Examples
 --------
@@ -33,9 +33,6 @@ __all__ = [
     "Robot",
     "Scenario",
     "Waypoint",
-    "load_scenario",
-    "builtin_scenarios",
-    "parse_scenario",
     "MAX_MAP_SIDE",
     "MAX_PEOPLE",
 ]
@@ -260,10 +257,3 @@ def _velocity_state(p: Person, velocity: tuple[float, float], t: float,
     stopped = (x != p.x + vx * t) or (y != p.y + vy * t)
     return (x, y, math.atan2(vy, vx)), ((0.0, 0.0) if stopped else (vx, vy))
 
-
-# The loader builds the classes above, so it is imported once they exist.
-from ompl_social.scene.loader import (  # noqa: E402
-    builtin_scenarios,
-    load_scenario,
-    parse_scenario,
-)
