@@ -5,14 +5,14 @@ a subclass of OMPL's own ``ompl::base::OptimizationObjective``) with the plain P
 :class:`~ompl_social.objectives.vmd.VMDObjective`. Its ``motionCost`` is
 :func:`~ompl_social.objectives.vmd._batch_motion_cost_fn` line for line (same midpoint sums
 over the same padded tables, the same reverse-edge answers in RRT*'s call order,
-:func:`~ompl_social.objectives.vmd._edge_pair`'s arithmetic where the Python uses it), so
+:func:`~ompl_social.objectives.vmd.edge_pair`'s arithmetic where the Python uses it), so
 both backends return the same costs and, given a seed and an iteration budget, the same
 plans (tests/test_native.py). ``isSymmetric`` is false; ``motionCostHeuristic`` is
 ``kappa (|s1 s2| + max(0, |s2 g| - r_goal))`` with a goal, ``motionCostBestEstimate``
 ``kappa |s1 s2|``.
 
 No OMPL callback enters Python: the tables are the numpy arrays of
-:meth:`~ompl_social.objectives.vmd.CostGrid.native_tables`, handed over once and read in
+:meth:`~ompl_social.objectives.vmd_cost.CostGrid.native_tables`, handed over once and read in
 place. The one Python entry left is a lazy grid's tile fill
 (:class:`~ompl_social.planning.tiles.LazyCostGrid`): when a sum meets an unfilled (NaN)
 cell, the C++ acquires the GIL, calls ``grid.ensure_segment`` once for the edge (the
@@ -38,7 +38,8 @@ from ompl_social.errors import PlanningError
 from ompl_social.model.params import SocialParams
 from ompl_social.model.proxemics import ProxemicsField
 from ompl_social.objectives.backend import native_module, resolve_backend
-from ompl_social.objectives.vmd import CostGrid, VMDObjective, edge_terms, kappa, path_cost_terms
+from ompl_social.objectives.vmd import VMDObjective
+from ompl_social.objectives.vmd_cost import CostGrid, edge_terms, kappa, path_cost_terms
 
 __all__ = ["NativeVMDObjective", "make_objective"]
 

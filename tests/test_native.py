@@ -12,7 +12,8 @@ from ompl import base as ob
 from ompl import geometric as og
 
 from ompl_social.objectives.backend import native_module, resolve_backend
-from ompl_social.objectives.vmd import CostGrid, VMDObjective
+from ompl_social.objectives.vmd import VMDObjective
+from ompl_social.objectives.vmd_cost import CostGrid
 from ompl_social.objectives.vmd_native import NativeVMDObjective
 from ompl_social.planning import PlanningScene, plan_path
 from ompl_social.planning.query import build_setup
@@ -332,7 +333,7 @@ def test_informed_sampling_reaches_the_native_objective():
 
 
 def test_native_clearance_grid_is_the_pythons_bit_for_bit():
-    from ompl_social.planning.validity import GRID_CAP, _disc_clearance_grid
+    from ompl_social.planning.free_space import GRID_CAP, _disc_clearance_grid
 
     rng = np.random.default_rng(9)
     for n, side in ((12, 14.0), (200, 35.0)):

@@ -9,7 +9,8 @@ import pytest
 from ompl import base as ob
 
 from ompl_social.model.proxemics import ProxemicsField
-from ompl_social.objectives.vmd import CostGrid, VMDObjective, kappa
+from ompl_social.objectives.vmd import VMDObjective
+from ompl_social.objectives.vmd_cost import CostGrid, kappa
 from ompl_social.scene.analysis import analyse_scene
 from ompl_social.scene.loader import load_scenario
 

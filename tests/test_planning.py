@@ -160,7 +160,7 @@ def test_informed_sampling_is_active(default):
     sc, an = default
     scene = PlanningScene.from_analysis(an, target=0)
     start, goal = sc.robot_pose[:2], an.oops[0][0].position
-    from ompl_social.objectives.vmd import kappa
+    from ompl_social.objectives.vmd_cost import kappa
 
     k = kappa(an.params)
     frac = {}

@@ -15,11 +15,11 @@ from ompl_social.model.grouping import cluster_groups
 from ompl_social.model.observation import oop_residual
 from ompl_social.model.params import SocialParams
 from ompl_social.model.proxemics import DEFAULT_TAIL, ProxemicsField, cutoff_radius
-from ompl_social.objectives.vmd import CostGrid
+from ompl_social.objectives.vmd_cost import CostGrid
 from ompl_social.planning import plan_path
+from ompl_social.planning.free_space import GRID_CAP, clearance_points
 from ompl_social.planning.planning_scene import LAZY_TAIL, PlanningScene
 from ompl_social.planning.tiles import TILE, LazyCostGrid
-from ompl_social.planning.validity import GRID_CAP, clearance_points
 from ompl_social.scene.analysis import analyse_scene
 from ompl_social.scene.loader import load_scenario
 from ompl_social.scene.plaza import PlazaError, plaza, plaza_groups
@@ -242,7 +242,7 @@ def test_scale_benchmark_prints_its_table():
 
 
 def test_a_segment_fills_the_tiles_its_sums_read_and_fewer_than_its_box():
-    from ompl_social.objectives.vmd import _edge_pair
+    from ompl_social.objectives.vmd_cost import edge_pair
 
     sc = plaza(100, seed=3)
     an = analyse_scene(sc)
@@ -259,7 +259,7 @@ def test_a_segment_fills_the_tiles_its_sums_read_and_fewer_than_its_box():
         stride, pa, pz = grid.padded_tables(params)
         todo = set(grid._todo)
         grid._todo.clear()  # sum without filling anything more
-        fwd, bwd = _edge_pair(grid, a, bx, by, stride, pa, pz, 10.0, *p[0], *p[1])
+        fwd, bwd = edge_pair(grid, a, bx, by, stride, pa, pz, 10.0, *p[0], *p[1])
         grid._todo.update(todo)
         assert math.isfinite(fwd) and math.isfinite(bwd)
         box = LazyCostGrid.build(an.field.with_tail(LAZY_TAIL), sc.bounds)

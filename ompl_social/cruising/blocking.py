@@ -68,8 +68,8 @@ class Reachability:
 
     def __post_init__(self) -> None:
         # importing the planning package loads OMPL: only when a diagnosis is made
+        from ompl_social.planning.free_space import clearance_points
         from ompl_social.planning.planning_scene import free_space
-        from ompl_social.planning.validity import clearance_points
 
         an = self.analysis
         sc = an.scenario

@@ -27,29 +27,81 @@ Modules, in the order a query uses them:
     the VMD cost (``plan_path(simplify=True)``).
 """
 
-from ompl_social.planning.cost import VMDCostModel
-from ompl_social.planning.planning_scene import PlanningScene
-from ompl_social.planning.query import (
-    build_setup,
-    parse_goal,
-    path_array,
-    plan,
-    plan_path,
-)
-from ompl_social.planning.registry import (
-    PLANNERS,
-    VMD_PLANNERS,
-    PlannerFactory,
-    make_planner,
-    planner_names,
-    quiet_ompl,
-    resolve_planner_name,
-    seed_ompl,
-)
-from ompl_social.planning.status import PlanFailure, PlanResult, PlanStatus
-from ompl_social.planning.tiles import LazyCostGrid
-from ompl_social.planning.validity import FreeSpace, SocialMotionValidator, SocialValidityChecker
-from ompl_social.planning.vmd_rrtstar import DEFAULT_PLAN_SPACING, DEFAULT_RANGE, VMDRRTstar
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from ompl_social.planning.cost import VMDCostModel
+    from ompl_social.planning.free_space import FreeSpace
+    from ompl_social.planning.planning_scene import PlanningScene
+    from ompl_social.planning.query import (
+        build_setup,
+        parse_goal,
+        path_array,
+        plan,
+        plan_path,
+    )
+    from ompl_social.planning.registry import (
+        PLANNERS,
+        VMD_PLANNERS,
+        PlannerFactory,
+        make_planner,
+        planner_names,
+        quiet_ompl,
+        resolve_planner_name,
+        seed_ompl,
+    )
+    from ompl_social.planning.status import PlanFailure, PlanResult, PlanStatus
+    from ompl_social.planning.tiles import LazyCostGrid
+    from ompl_social.planning.validity import SocialMotionValidator, SocialValidityChecker
+    from ompl_social.planning.vmd_rrtstar import DEFAULT_PLAN_SPACING, DEFAULT_RANGE, VMDRRTstar
+
+#: Where each public name lives. They are imported on first use (PEP 562), so that the
+#: OMPL-free modules (``planning_scene``, ``free_space``, ``tiles``, ``cost``) can be
+#: imported without loading OMPL.
+_HOMES = {
+    "VMDCostModel": "ompl_social.planning.cost",
+    "FreeSpace": "ompl_social.planning.free_space",
+    "PlanningScene": "ompl_social.planning.planning_scene",
+    "build_setup": "ompl_social.planning.query",
+    "parse_goal": "ompl_social.planning.query",
+    "path_array": "ompl_social.planning.query",
+    "plan": "ompl_social.planning.query",
+    "plan_path": "ompl_social.planning.query",
+    "PLANNERS": "ompl_social.planning.registry",
+    "VMD_PLANNERS": "ompl_social.planning.registry",
+    "PlannerFactory": "ompl_social.planning.registry",
+    "make_planner": "ompl_social.planning.registry",
+    "planner_names": "ompl_social.planning.registry",
+    "quiet_ompl": "ompl_social.planning.registry",
+    "resolve_planner_name": "ompl_social.planning.registry",
+    "seed_ompl": "ompl_social.planning.registry",
+    "PlanFailure": "ompl_social.planning.status",
+    "PlanResult": "ompl_social.planning.status",
+    "PlanStatus": "ompl_social.planning.status",
+    "LazyCostGrid": "ompl_social.planning.tiles",
+    "SocialMotionValidator": "ompl_social.planning.validity",
+    "SocialValidityChecker": "ompl_social.planning.validity",
+    "DEFAULT_PLAN_SPACING": "ompl_social.planning.vmd_rrtstar",
+    "DEFAULT_RANGE": "ompl_social.planning.vmd_rrtstar",
+    "VMDRRTstar": "ompl_social.planning.vmd_rrtstar",
+}
+
+
+def __getattr__(name: str) -> object:
+    home = _HOMES.get(name)
+    if home is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(home), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_HOMES))
+
 
 __all__ = [
     "PlanningScene",

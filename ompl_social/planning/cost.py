@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 from numpy.typing import ArrayLike
 
 from ompl_social.model.params import SocialParams
-from ompl_social.objectives.vmd import CostGrid, kappa, path_cost_terms
+from ompl_social.objectives.vmd_cost import CostGrid, kappa, path_cost_terms
 
 if TYPE_CHECKING:
     from ompl_social.planning.planning_scene import PlanningScene

@@ -8,7 +8,7 @@ the robot radius. The target group's own gaze space is *not* grown and is open (
 R_k - ``gaze_tol``), so its OOP, which lies on the gaze circle, is reachable.
 
 A :class:`PlanningScene` is immutable: :meth:`PlanningScene.from_analysis` assembles the
-forbidden sets and builds the :class:`~ompl_social.planning.validity.FreeSpace` (with its
+forbidden sets and builds the :class:`~ompl_social.planning.free_space.FreeSpace` (with its
 clearance grid) before the scene is constructed; :meth:`PlanningScene.with_target`
 builds a new scene. People are carried with their ids (``person_ids``), which name the
 personal discs in error messages.
@@ -28,9 +28,9 @@ from ompl_social.errors import PlanningError
 from ompl_social.model.geometry import Circle, Polygon, segment_point_distance
 from ompl_social.model.params import SocialParams
 from ompl_social.model.proxemics import ProxemicsField
-from ompl_social.objectives.vmd import CostGrid
+from ompl_social.objectives.vmd_cost import CostGrid
+from ompl_social.planning.free_space import Box, Disc, FreeSpace, Vertices
 from ompl_social.planning.tiles import LazyCostGrid
-from ompl_social.planning.validity import Box, Disc, FreeSpace, Vertices
 
 if TYPE_CHECKING:
     from ompl_social.scene.analysis import SceneAnalysis

@@ -1,6 +1,6 @@
 """A VMD cost grid filled tile by tile where the planner goes.
 
-:class:`LazyCostGrid` is a :class:`~ompl_social.objectives.vmd.CostGrid` whose cells start
+:class:`LazyCostGrid` is a :class:`~ompl_social.objectives.vmd_cost.CostGrid` whose cells start
 unknown (NaN). The first time an edge, a path report or a lookup reaches a tile of
 :data:`TILE` x :data:`TILE` cells, the field is sampled at that tile's coarse nodes and
 refined as the whole grid would be (same nodes, same arithmetic, so the same values), and
@@ -34,7 +34,7 @@ from numpy.typing import NDArray
 from ompl_social.arrays import FloatArray
 from ompl_social.model.params import SocialParams
 from ompl_social.model.proxemics import ProxemicsField
-from ompl_social.objectives.vmd import CostGrid
+from ompl_social.objectives.vmd_cost import CostGrid, grid_shape
 
 __all__ = ["LazyCostGrid", "TILE"]
 
@@ -61,13 +61,9 @@ class LazyCostGrid(CostGrid):  # type: ignore[misc]
     def build(cls, vfield: ProxemicsField, bounds: tuple[float, float, float, float],
               resolution: float = 0.05, coarse: float = 0.1) -> LazyCostGrid:
         """An empty grid of ``vfield`` over ``bounds``: every tile still to fill."""
-        xmin, ymin, xmax, ymax = (float(b) for b in bounds)
-        if resolution <= 0 or coarse <= 0:
-            raise ValueError("CostGrid resolutions must be > 0")
-        nx = max(1, int(math.ceil((xmax - xmin) / resolution)))
-        ny = max(1, int(math.ceil((ymax - ymin) / resolution)))
+        box, nx, ny = grid_shape(bounds, resolution, coarse)
         nan = [math.nan] * (nx * ny)
-        grid = cls((xmin, ymin, xmax, ymax), float(resolution), nx, ny, nan, nan[:], nan[:],
+        grid = cls(box, float(resolution), nx, ny, nan, nan[:], nan[:],
                    coarse=float(coarse), vfield=vfield)
         grid._todo.update((tx, ty) for tx in range(-(-nx // TILE))
                           for ty in range(-(-ny // TILE)))

@@ -2,7 +2,7 @@
 
 :class:`NativeValidityChecker` and :class:`NativeMotionValidator` are the C++
 ``osn::ValidityChecker`` / ``osn::MotionValidator`` (native/src/free_space.hpp: a port of
-:class:`~ompl_social.planning.validity.FreeSpace`'s ``is_valid``, ``clearance`` and
+:class:`~ompl_social.planning.free_space.FreeSpace`'s ``is_valid``, ``clearance`` and
 ``segment_valid``, operation for operation), subclasses of OMPL's own bound
 ``StateValidityChecker`` / ``MotionValidator``, so OMPL calls them without entering Python.
 They read the free space's clearance grid in place (:attr:`FreeSpace.clear_array`); the
@@ -24,11 +24,8 @@ import numpy as np
 
 from ompl_social.errors import PlanningError
 from ompl_social.objectives.backend import native_module, resolve_backend
-from ompl_social.planning.validity import (
-    FreeSpace,
-    SocialMotionValidator,
-    SocialValidityChecker,
-)
+from ompl_social.planning.free_space import FreeSpace
+from ompl_social.planning.validity import SocialMotionValidator, SocialValidityChecker
 
 if TYPE_CHECKING:
     from ompl_social.planning.planning_scene import PlanningScene

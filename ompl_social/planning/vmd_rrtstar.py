@@ -17,7 +17,8 @@ from ompl_social.model.params import SocialParams
 from ompl_social.model.proxemics import ProxemicsField
 from ompl_social.objectives.backend import resolve_backend
 from ompl_social.objectives.inner import InnerObjectivePlanner
-from ompl_social.objectives.vmd import CostGrid, VMDObjective
+from ompl_social.objectives.vmd import VMDObjective
+from ompl_social.objectives.vmd_cost import CostGrid
 from ompl_social.objectives.vmd_native import make_objective
 
 __all__ = ["VMDRRTstar", "DEFAULT_RANGE", "DEFAULT_PLAN_SPACING", "PRUNE_THRESHOLD"]
@@ -55,7 +56,7 @@ class VMDRRTstar(InnerObjectivePlanner):  # type: ignore[misc]
     informed : bool
         InformedRRTstar (informed sampling, pruning) when True, plain RRTstar else.
     grid : CostGrid, optional
-        Precomputed field grid (see :class:`~ompl_social.objectives.vmd.CostGrid`).
+        Precomputed field grid (see :class:`~ompl_social.objectives.vmd_cost.CostGrid`).
     range : float
         RRT* steering range (m); 0 lets OMPL choose (0.2 x the map's diagonal).
     spacing : float
