@@ -18,6 +18,7 @@ __all__ = [
     "Circle",
     "Polygon",
     "Obstacle",
+    "Workspace",
     "signed_distance",
     "obstacle_clearance",
     "segment_point_distance",
@@ -136,3 +137,34 @@ def obstacle_clearance(
     for ob in obstacles:
         out = np.minimum(out, ob.signed_distance(p) - ob.margin)
     return out
+
+
+@dataclass(frozen=True)
+class Workspace:
+    """Where the robot may stand: the map's bounds, its obstacles and the robot's radius.
+
+    The part of a scene that the model's admissibility filters need (eqs 13-19: an OOP must
+    hold the robot's disc), without the people or the rest of a scenario.
+
+    Examples
+    --------
+    >>> ws = Workspace((0.0, 0.0, 4.0, 3.0), (Circle(2.0, 1.5, 0.5),), robot_radius=0.25)
+    >>> ws.holds_robot([[0.2, 1.0], [1.0, 1.0], [2.0, 0.6]]).tolist()
+    [False, True, False]
+    """
+
+    bounds: tuple[float, float, float, float]
+    obstacles: tuple[Obstacle, ...] = ()
+    robot_radius: float = 0.0
+
+    def holds_robot(self, points: ArrayLike) -> NDArray[np.bool_]:
+        """Whether the robot's disc at each point (m, 2) lies inside the map and clear of
+        every obstacle's reactive boundary."""
+        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        r = self.robot_radius
+        xmin, ymin, xmax, ymax = self.bounds
+        ok: NDArray[np.bool_] = ((p[:, 0] >= xmin + r) & (p[:, 0] <= xmax - r)
+                                 & (p[:, 1] >= ymin + r) & (p[:, 1] <= ymax - r))
+        if self.obstacles:
+            ok &= obstacle_clearance(p, self.obstacles) >= r
+        return ok

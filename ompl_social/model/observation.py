@@ -27,18 +27,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ompl_social.arrays import FloatArray
-from ompl_social.model.geometry import obstacle_clearance
+from ompl_social.model.geometry import Workspace
 from ompl_social.model.params import SocialParams
 from ompl_social.model.proxemics import ProxemicsField
-
-if TYPE_CHECKING:
-    from ompl_social.scene.scenario import Scenario
 
 __all__ = [
     "OOP",
@@ -375,7 +371,7 @@ def observation_positions(
     labels: ArrayLike,
     params: SocialParams | None = None,
     robot: ArrayLike | None = None,
-    scenario: Scenario | None = None,
+    workspace: Workspace | None = None,
     roots: list[list[tuple[FloatArray, float]]] | None = None,
 ) -> list[list[OOP]]:
     """Candidate OOPs of every group, ranked for the robot (eqs 13-19).
@@ -388,12 +384,14 @@ def observation_positions(
         Group label of each person (e.g. from :func:`~ompl_social.cluster_groups`),
         labels 0..G-1.
     params : SocialParams, optional
-        Defaults to ``scenario.params`` when a scenario is given.
+        Table I's defaults when None.
     robot : array_like of shape (2,) or (3,), optional
-        Robot position used to rank candidates (nearest first); defaults to the
-        scenario's robot. Without either, candidates are ranked by distance to the group.
-    scenario : Scenario, optional
-        Supplies map bounds, obstacles and the robot radius for the admissibility filters.
+        Robot position used to rank candidates (nearest first); without it, candidates are
+        ranked by distance to the group.
+    workspace : Workspace, optional
+        Map bounds, obstacles and the robot radius for the admissibility filters (a
+        scenario's :attr:`~ompl_social.scene.scenario.Scenario.workspace`); without it only
+        the people are checked, with a robot of radius 0.
     roots : list of list of (ndarray, float), optional
         Each group's roots of eq 13 as :func:`group_roots` returns them (e.g. kept from an
         earlier perception of the same members); computed when None.
@@ -414,7 +412,7 @@ def observation_positions(
     removing first from groups that have alternatives.
     """
     if params is None:
-        params = scenario.params if scenario is not None else SocialParams()
+        params = SocialParams()
     p = np.asarray(poses, dtype=float).reshape(-1, 3)
     lab = np.asarray(labels).astype(int).reshape(-1)
     if len(lab) != len(p):
@@ -422,10 +420,8 @@ def observation_positions(
     if not np.all(np.isfinite(p)):
         bad = int(np.argwhere(~np.isfinite(p))[0, 0])
         raise ValueError(f"poses must be finite; row {bad} is {p[bad].tolist()}")
-    if robot is None and scenario is not None:
-        robot = scenario.robot_pose
     robot_xy = None if robot is None else np.asarray(robot, dtype=float)[:2]
-    robot_r = scenario.robot.radius if scenario is not None else 0.0
+    robot_r = workspace.robot_radius if workspace is not None else 0.0
     n_groups = int(lab.max()) + 1 if len(lab) else 0
 
     members = [np.flatnonzero(lab == k) for k in range(n_groups)]
@@ -433,7 +429,7 @@ def observation_positions(
         roots = group_roots(p, lab, params)
     elif len(roots) != n_groups:
         raise ValueError(f"roots has {len(roots)} entries for {n_groups} groups")
-    cands = [_group_candidates(k, members[k], p, params, scenario, robot_xy, robot_r,
+    cands = [_group_candidates(k, members[k], p, params, workspace, robot_xy, robot_r,
                                roots[k]) for k in range(n_groups)]
     return _exclude_gaze_conflicts(cands, robot_r)
 
@@ -459,7 +455,7 @@ def group_roots(poses: ArrayLike, labels: ArrayLike,
 
 
 def _group_candidates(k: int, members: NDArray[np.intp], poses: FloatArray,
-                      params: SocialParams, scenario: Scenario | None,
+                      params: SocialParams, workspace: Workspace | None,
                       robot_xy: FloatArray | None, robot_r: float,
                       roots: list[tuple[FloatArray, float]]) -> list[OOP]:
     """Statically admissible OOPs of group ``k``, nearest to the robot (or group) first."""
@@ -467,7 +463,7 @@ def _group_candidates(k: int, members: NDArray[np.intp], poses: FloatArray,
     centre = gaze_centre(gp, params)
     found = []
     for o, res in roots:
-        if not _static_admissible(o, poses, params, scenario, robot_r):
+        if not _static_admissible(o, poses, params, workspace, robot_r):
             continue
         xi = damping(o, gp[:, :2], params)
         heading = float(np.arctan2(-xi[1], -xi[0]))
@@ -520,13 +516,8 @@ def _inside_other_gaze(kept: list[list[OOP]], robot_r: float) -> list[list[bool]
 
 
 def _static_admissible(o: FloatArray, poses: FloatArray, params: SocialParams,
-                       scenario: Scenario | None, robot_r: float) -> bool:
+                       workspace: Workspace | None, robot_r: float) -> bool:
     d = np.hypot(poses[:, 0] - o[0], poses[:, 1] - o[1])
     if np.any(d < params.personal_radius + robot_r):
         return False
-    if scenario is not None:
-        if not scenario.in_bounds(o[None, :], pad=robot_r)[0]:
-            return False
-        if scenario.obstacles and obstacle_clearance(o[None, :], scenario.obstacles)[0] < robot_r:
-            return False
-    return True
+    return workspace is None or bool(workspace.holds_robot(o[None, :])[0])

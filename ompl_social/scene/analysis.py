@@ -124,7 +124,7 @@ def analyse_scene(
     roots, reused = reused_roots(p, labels, params, previous, reuse_tol)
     oops = observation_positions(p, labels, params,
                                  robot=scenario.robot_pose if robot is None else robot,
-                                 scenario=scenario, roots=roots)
+                                 workspace=scenario.workspace, roots=roots)
     gaze = tuple(GazeSpace(k, c[0].gaze_centre, c[0].gaze_radius)
                  for k, c in enumerate(oops) if c)
     return SceneAnalysis(scenario, float(t), params, p, v, labels, kinds, field, oops, gaze,

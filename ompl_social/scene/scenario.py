@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ompl_social.errors import ScenarioError
-from ompl_social.model.geometry import Obstacle
+from ompl_social.model.geometry import Obstacle, Workspace
 from ompl_social.model.params import SocialParams
 
 __all__ = [
@@ -182,6 +182,11 @@ class Scenario:
     def robot_pose(self) -> NDArray[np.float64]:
         """The robot's start pose (x, y, heading)."""
         return np.array([self.robot.x, self.robot.y, self.robot.heading])
+
+    @property
+    def workspace(self) -> Workspace:
+        """The map bounds, obstacles and robot radius (what the model's OOP filters use)."""
+        return Workspace(self.bounds, self.obstacles, self.robot.radius)
 
     def in_bounds(self, points: ArrayLike, pad: float = 0.0) -> NDArray[np.bool_]:
         """Whether each point (m, 2) lies inside the map shrunk by ``pad``."""
