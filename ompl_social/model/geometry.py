@@ -149,7 +149,7 @@ class Workspace:
     Examples
     --------
     >>> ws = Workspace((0.0, 0.0, 4.0, 3.0), (Circle(2.0, 1.5, 0.5),), robot_radius=0.25)
-    >>> ws.holds_robot([[0.2, 1.0], [1.0, 1.0], [2.0, 0.6]]).tolist()
+    >>> ws.holds_robot([[0.2, 1.0], [1.0, 1.0], [2.0, 0.8]]).tolist()
     [False, True, False]
     """
 
