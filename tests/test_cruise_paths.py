@@ -9,7 +9,7 @@ import pytest
 from support import run_cli
 
 from ompl_social.cruising import CruiseOptions, ScenePlanner, cruise
-from ompl_social.cruising.path_planner import planner_from_options, remaining_path
+from ompl_social.cruising.path_planner import planner_from_options, warm_start_path
 from ompl_social.planning import PlanningScene, VMDCostModel
 from ompl_social.scene.analysis import analyse_scene
 from ompl_social.scene.loader import load_scenario
@@ -85,12 +85,12 @@ def test_warm_start_ignores_other_goals_and_far_starts(default_query):
     warm(an, start, other, 2, 0)  # another target: nothing to warm-start from
     assert warm.warm_kept == 0
     path = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0]])
-    assert remaining_path(path, np.array([1.0, 1.0])) is None  # 1 m off the path
-    np.testing.assert_allclose(remaining_path(path, np.array([1.0, 0.1])),
+    assert warm_start_path(path, np.array([1.0, 1.0])) is None  # 1 m off the path
+    np.testing.assert_allclose(warm_start_path(path, np.array([1.0, 0.1])),
                                [[1.0, 0.1], [1.0, 0.0], [2.0, 0.0], [2.0, 2.0]])
-    np.testing.assert_allclose(remaining_path(path, np.array([2.0, 0.0])),
+    np.testing.assert_allclose(warm_start_path(path, np.array([2.0, 0.0])),
                                [[2.0, 0.0], [2.0, 2.0]])
-    assert remaining_path(path, np.array([2.0, 2.0])) is None  # nothing left
+    assert warm_start_path(path, np.array([2.0, 2.0])) is None  # nothing left
 
 
 def test_cruise_with_simplify_and_warm_start_succeeds_on_default():

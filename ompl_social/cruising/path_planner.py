@@ -11,7 +11,7 @@ With ``simplify`` a VMD planner's path is post-processed under the VMD objective
 (:func:`~ompl_social.planning.simplify.vmd_simplify`: shortcuts and vertex moves kept only
 when valid and cheaper, issue #11 item 6). With ``warm_start`` the rest of the previous
 path to the same OOP, from the point nearest the robot, is a second candidate
-(:func:`remaining_path`): OMPL 2.0.1's RRT* cannot be seeded with a path, so the candidate
+(:func:`warm_start_path`): OMPL 2.0.1's RRT* cannot be seeded with a path, so the candidate
 is compared with the new plan under the VMD cost (eqs 20-24) and kept when it is still
 valid in the current scene and cheaper.
 """
@@ -35,7 +35,7 @@ if TYPE_CHECKING:
     from ompl_social.planning import PlanningScene
 
 __all__ = ["PlanLike", "PathPlan", "PathPlanner", "ScenePlanner", "escape_point",
-           "planner_from_options", "relax_gaze", "remaining_path"]
+           "planner_from_options", "relax_gaze", "warm_start_path"]
 
 
 class PlanLike(Protocol):
@@ -156,7 +156,7 @@ class ScenePlanner:
         last = self._last
         if last is None or last[0] != target or np.hypot(*(last[1] - goal)) > 1e-6:
             return res
-        cand = remaining_path(last[2], start)
+        cand = warm_start_path(last[2], start)
         if cand is None or not all(scene.segment_valid(*a, *b)
                                    for a, b in zip(cand[:-1], cand[1:], strict=True)):
             return res
@@ -173,7 +173,7 @@ class ScenePlanner:
             gaze_length=scene.length_in_gaze(cand))
 
 
-def remaining_path(path: FloatArray, start: FloatArray, tol: float = 0.3) -> FloatArray | None:
+def warm_start_path(path: FloatArray, start: FloatArray, tol: float = 0.3) -> FloatArray | None:
     """``start`` then the part of polyline ``path`` after its point nearest ``start``.
 
     None when that point is further than ``tol`` m from ``start`` (the robot left the
