@@ -28,33 +28,13 @@ import numpy as np
 from ompl_social.cruising.blocking import Reachability
 from ompl_social.cruising.path_planner import relax_gaze
 from ompl_social.errors import PlanningError
-from ompl_social.model.geometry import obstacle_clearance, segment_point_distance
+from ompl_social.experiments.audit import path_violations
 from ompl_social.objectives.backend import resolve_backend
 from ompl_social.planning import PlanningScene, plan_path
 from ompl_social.scene.analysis import SceneAnalysis, analyse_scene
 from ompl_social.scene.loader import load_scenario
 
 BLOCKED = Path(__file__).resolve().parents[1] / "tests" / "data" / "corridor_blocked.yaml"
-
-
-def violations(an: SceneAnalysis, target: int, path: np.ndarray, step: float = 0.005
-               ) -> list[str]:
-    """Why the polyline ``path`` is invalid, by plain geometry (empty when it is valid)."""
-    sc = an.scenario
-    rr, pr = sc.robot.radius, an.params.personal_radius
-    discs = [(q, pr + rr, "person") for q in an.poses[:, :2]]
-    discs += [(g.centre, g.radius - 1e-3 if g.group == target else g.radius + rr,
-               f"gaze G{g.group + 1}") for g in an.gaze_spaces]
-    bad = []
-    for a, b in zip(path[:-1], path[1:], strict=True):
-        bad += [what for c, r, what in discs if segment_point_distance(a, b, c) < r - 1e-6]
-        n = max(2, int(np.ceil(np.linalg.norm(b - a) / step)) + 1)
-        pts = a + np.linspace(0, 1, n)[:, None] * (b - a)
-        if sc.obstacles and obstacle_clearance(pts, sc.obstacles).min() < rr - 1e-3:
-            bad.append("obstacle")
-        if not sc.in_bounds(pts, pad=rr - 1e-6).all():
-            bad.append("bounds")
-    return bad
 
 
 def queries() -> list[tuple[str, SceneAnalysis, int, np.ndarray]]:
@@ -97,7 +77,7 @@ def run(label: str, an: SceneAnalysis, target: int, start: np.ndarray, budget: f
             continue
         solve.append(_time.perf_counter() - t0)
         found += 1
-        valid += not violations(an, target, res.path)
+        valid += not path_violations(an, target, res.path)
     f = f"{np.median(first):.4f} / {max(first):.4f}" if first else "-"
     return (f"| {label} | {'yes' if sealed else 'no'} ({proof * 1e3:.0f} ms) | "
             f"{found}/{len(seeds)} | {valid}/{len(seeds)} | {f} | "

@@ -23,7 +23,7 @@ from ompl_social.cruising import (
 from ompl_social.cruising.blocking import Reachability
 from ompl_social.cruising.path_planner import relax_gaze
 from ompl_social.errors import PlanningError
-from ompl_social.model.geometry import obstacle_clearance, segment_point_distance
+from ompl_social.experiments.audit import path_violations
 from ompl_social.planning import PlanningScene, plan_path
 from ompl_social.scene.analysis import analyse_scene
 from ompl_social.scene.loader import load_scenario, parse_scenario
@@ -32,27 +32,6 @@ BLOCKED = Path(__file__).parent / "data" / "corridor_blocked.yaml"
 #: deterministic budgets: the same seed gives the same plan or cruise on any machine
 ITERATIONS = 1500
 REPRO = CruiseOptions(plan_iterations=400, plan_time=5.0)
-
-
-def violations(an, target, path, step=0.005):
-    """Every reason the polyline ``path`` is invalid, by plain geometry (empty when valid)."""
-    sc = an.scenario
-    rr, pr = sc.robot.radius, an.params.personal_radius
-    discs = [(q, pr + rr, "person") for q in an.poses[:, :2]]
-    discs += [(g.centre, g.radius - 1e-3 if g.group == target else g.radius + rr,
-               f"gaze G{g.group + 1}") for g in an.gaze_spaces]
-    bad = []
-    for a, b in zip(path[:-1], path[1:], strict=True):
-        for c, r, what in discs:
-            if segment_point_distance(a, b, c) < r - 1e-6:
-                bad.append((what, a, b))
-        n = max(2, int(np.ceil(np.linalg.norm(b - a) / step)) + 1)
-        pts = a + np.linspace(0, 1, n)[:, None] * (b - a)
-        if obstacle_clearance(pts, sc.obstacles).min() < rr - 1e-3:
-            bad.append(("obstacle", a, b))
-        if not sc.in_bounds(pts, pad=rr - 1e-6).all():
-            bad.append(("bounds", a, b))
-    return bad
 
 
 # --- the built-in narrow scenes -------------------------------------------------------------
@@ -67,7 +46,7 @@ def test_vmd_rrt_star_finds_a_valid_way_through(name, group, seed):
     res = plan_path(scene, sc.robot_pose[:2], planner="VMDRRTstar", time=60.0, seed=seed,
                     iterations=ITERATIONS)
     assert res.status.exact
-    assert violations(an, group, res.path) == []
+    assert path_violations(an, group, res.path) == []
     assert res.gaze_length == 0.0
     wall_x = 8.0 if name == "corridor" else 7.0   # the path goes through the narrow part
     i = int(np.argmax(res.path[:, 0] > wall_x))
