@@ -1,4 +1,4 @@
-"""Narrow places (issue #11 item 7): does VMD-RRT* find a valid way through within 1 s?
+"""Narrow places (the paper's "further work"): does VMD-RRT* find a valid way through within 1 s?
 
 Run: ``python benchmarks/narrow.py [TIME_S [SEEDS]]`` (defaults 1 s, seeds 0-9). For each
 query (the built-in ``corridor`` robot -> G2 past the pair in the 1.6 m corridor;

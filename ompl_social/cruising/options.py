@@ -100,7 +100,7 @@ class CruiseOptions:
     track_groups : bool
         Take groups from a :class:`~ompl_social.model.group_tracking.GroupTracker` fed every
         perception (hysteresis on joining and leaving, stable identities) instead of each
-        frame's clustering; on by default (issue 10). False clusters every perception
+        frame's clustering; on by default. False clusters every perception
         afresh. The 0.30 m of ``fig14`` (seed 2, 400 iterations) once seen with it on came
         from the simulated world, not from the tracker: a walker paused by Assumption 2
         walked on into the robot standing at its OOP

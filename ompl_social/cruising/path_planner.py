@@ -9,7 +9,7 @@ a forbidden margin (:func:`escape_point`).
 
 With ``simplify`` a VMD planner's path is post-processed under the VMD objective
 (:func:`~ompl_social.planning.simplify.vmd_simplify`: shortcuts and vertex moves kept only
-when valid and cheaper, issue #11 item 6). With ``warm_start`` the rest of the previous
+when valid and cheaper). With ``warm_start`` the rest of the previous
 path to the same OOP, from the point nearest the robot, is a second candidate
 (:func:`warm_start_path`): OMPL 2.0.1's RRT* cannot be seeded with a path, so the candidate
 is compared with the new plan under the VMD cost (eqs 20-24) and kept when it is still

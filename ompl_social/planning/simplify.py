@@ -1,4 +1,4 @@
-"""Shortcuts and smoothing of a returned path under the VMD objective (issue #11, item 6).
+"""Shortcuts and smoothing of a returned path under the VMD objective.
 
 OMPL's ``PathSimplifier`` shortens paths (fewer, straighter edges); under the VMD cost a
 shorter path can be dearer (it cuts closer to people), so :func:`vmd_shortcuts` accepts a

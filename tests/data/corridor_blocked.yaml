@@ -1,4 +1,4 @@
-# A variant of the built-in "corridor" (issue #11 item 7): the pair talks *across* the
+# A variant of the built-in "corridor": the pair talks *across* the
 # corridor, 0.96 m apart and face to face, as two colleagues do who meet in a passage. Their
 # gaze space (R = 1.8 m) and personal discs fill the corridor's width, so the only way to
 # the pair in the far room passes between them. At t = 20 s they walk on together through

@@ -1,4 +1,4 @@
-# Built-in scenario "corridor" (issue #11 item 7, the paper's "further work": narrow places).
+# Built-in scenario "corridor" (the paper's "further work": narrow places).
 # Two rooms joined by a corridor 8 m long and 1.6 m wide (walls with 0.1 m reactive
 # margins). A pair talks in the corridor, standing by its north wall face to face and turned
 # a little towards the free side, as people do who stop to chat in a passage. Their

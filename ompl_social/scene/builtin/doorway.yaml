@@ -1,4 +1,4 @@
-# Built-in scenario "doorway" (issue #11 item 7, the paper's "further work": narrow places).
+# Built-in scenario "doorway" (the paper's "further work": narrow places).
 # Two rooms separated by a 0.2 m wall with a 1 m door (y 4.5-5.5 m; 0.1 m reactive margins,
 # so the robot's centre passes in a band 0.3 m wide). Just inside the east room a trio
 # stands in a closed circle beside the door, one member with the door at their back; a
