@@ -15,13 +15,15 @@ from ompl_social.scene.loader import load_scenario, parse_scenario
 REPRO = CruiseOptions(plan_iterations=400, plan_time=5.0)
 
 
-def corridor(waypoints):
-    """One walker on ``waypoints`` (t, x, y) in an empty 12 m room, robot at (1, 1)."""
+def corridor(waypoints, robot=(1.0, 1.0), others=()):
+    """One walker on ``waypoints`` (t, x, y) in an empty 12 m room (and ``others``), robot at
+    ``robot``."""
     return parse_scenario({
         "name": "corridor", "angle_unit": "deg", "map": {"bounds": [0, 0, 12, 12]},
-        "robot": {"x": 1.0, "y": 1.0, "heading": 0, "radius": 0.25},
+        "robot": {"x": robot[0], "y": robot[1], "heading": 0, "radius": 0.25},
         "people": [{"id": "w", "x": waypoints[0][1], "y": waypoints[0][2], "heading": 0,
-                    "waypoints": [{"t": t, "x": x, "y": y} for t, x, y in waypoints]}],
+                    "waypoints": [{"t": t, "x": x, "y": y} for t, x, y in waypoints]},
+                   *others],
     })
 
 
@@ -83,15 +85,60 @@ def test_without_assumption_2_nobody_waits():
     assert world.state()[0][0, 0] == pytest.approx(2.8)
 
 
-def test_fig14_seed_2_is_safe_with_tracked_groups():
-    """The run that kept tracking off: the robot visits q3 while it walks from G1 to G2
-    (q3 waits for it), and q3 used to walk on into the robot standing at its OOP (0.30 m)."""
-    sc = load_scenario("fig14")
-    # the plans of that run: without the warm start (added later), which changes the route
-    res = cruise(sc, options=CruiseOptions(plan_iterations=400, plan_time=5.0, seed=2,
-                                           warm_start=False))
+#: a walker crossing the room along y = 6 at 0.5 m/s (t = 0 to 20 s), the robot below them
+CROSSING = [(0, 1.0, 6.0), (20, 11.0, 6.0)]
+#: someone standing 4.5 m to the side of the walker's line, facing it
+BESIDE = {"id": "s", "x": 6.0, "y": 10.5, "heading": 270}
+
+
+def _visit(res, sc, opts):
+    """Where the walker and the robot were when the robot visited the walker."""
+    (arrival,) = [a for a in res.arrivals if a.visited and a.group == ("w",)]
+    k = int(np.argmin(np.abs(res.times - arrival.time)))
+    walker, robot = res.people[k, sc.ids.index("w"), :2], res.robot[k, :2]
+    # the case under test: a walker's OOP lies ahead of them on their line, so the robot
+    # visits them standing in their way, within the distance at which they wait for it
+    ahead, lateral = robot[0] - walker[0], abs(robot[1] - walker[1])
+    assert 0 < ahead < opts.wait_distance
+    assert lateral < sc.robot.radius + sc.params.d_thres
+    return walker
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_visited_walker_never_walks_into_the_robot_at_its_oop(seed, monkeypatch):
+    """fig14's case (seed 2 once, with tracked groups: 0.30 m), built so that it must happen
+    whatever the plans: the robot visits a lone walker at the OOP ahead of them, and they
+    wait for it (Assumption 2) while it stands in their way; released when the visit ended,
+    as the world did before, they walked on into it."""
+    sc = corridor(CROSSING, robot=(10.0, 2.0))
+    opts = CruiseOptions(plan_iterations=400, plan_time=5.0, seed=seed, max_time=40.0)
+    res = cruise(sc, options=opts)
     assert res.options.track_groups
-    assert ("q3",) in res.visited  # the walker was visited: the case under test
+    assert res.visited == (("w",),)
+    walker = _visit(res, sc, opts)
+    # nothing else to visit: the robot stays at the OOP, and the walker keeps waiting
+    np.testing.assert_allclose(res.people[-1, 0, :2], walker)
+    assert res.min_distance >= sc.params.d_thres
+    assert res.success
+    # the world of the bug: a walker who waited goes on as soon as the visit ends
+    monkeypatch.setattr(SimWorld, "_in_way",
+                        lambda self, *_: np.zeros(self.n, dtype=bool))
+    old = cruise(sc, options=opts)
+    assert old.visited == (("w",),)
+    assert old.min_distance < sc.params.d_thres
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_visited_walker_goes_on_once_the_robot_has_left_their_way(seed):
+    """The same walker, and someone beside their line to visit next: the robot leaves the
+    walker's line, the walker walks on to the end of their schedule, and nobody comes
+    within D_thres of the robot."""
+    sc = corridor(CROSSING, robot=(10.0, 2.0), others=[BESIDE])
+    opts = CruiseOptions(plan_iterations=400, plan_time=5.0, seed=seed, max_time=40.0)
+    res = cruise(sc, options=opts)
+    assert res.visited == (("w",), ("s",))
+    _visit(res, sc, opts)
+    np.testing.assert_allclose(res.people[-1, 0, :2], CROSSING[-1][1:])  # went on to its end
     assert res.min_distance >= sc.params.d_thres
     assert res.success
 
