@@ -9,10 +9,25 @@ from __future__ import annotations
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 REPO = Path(__file__).resolve().parents[1]
 #: The labelled recordings (data/README.md), inside the repository.
 DATA = REPO / "data"
+
+
+def space_information(bounds: tuple[float, float, float, float]) -> tuple[Any, Any]:
+    """An OMPL plane ``(x0, y0, x1, y1)``: its RealVectorStateSpace and a SpaceInformation on
+    it (keep the space while the SpaceInformation is used)."""
+    from ompl import base as ob
+
+    space = ob.RealVectorStateSpace(2)
+    box = ob.RealVectorBounds(2)
+    for axis in (0, 1):
+        box.setLow(axis, float(bounds[axis]))
+        box.setHigh(axis, float(bounds[axis + 2]))
+    space.setBounds(box)
+    return space, ob.SpaceInformation(space)
 
 
 def run_cli(

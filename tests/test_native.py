@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 from ompl import base as ob
 from ompl import geometric as og
+from support import space_information
 
 from ompl_social.objectives.backend import native_module, resolve_backend
 from ompl_social.objectives.vmd import VMDObjective
-from ompl_social.objectives.vmd_cost import CostGrid
 from ompl_social.objectives.vmd_native import NativeVMDObjective
 from ompl_social.planning import PlanningScene, plan_path
 from ompl_social.planning.query import build_setup
@@ -32,21 +32,6 @@ def test_the_extension_loads_into_the_ompl_wheel():
     assert issubclass(nat.ValidityChecker, ob.StateValidityChecker)
     assert issubclass(nat.MotionValidator, ob.MotionValidator)
     assert resolve_backend(None) == "native"
-
-
-@pytest.fixture(scope="module")
-def default():
-    sc = load_scenario("default")
-    an = analyse_scene(sc)
-    space = ob.RealVectorStateSpace(2)
-    b = ob.RealVectorBounds(2)
-    b.setLow(0.0)
-    b.setHigh(14.0)
-    space.setBounds(b)
-    si = ob.SpaceInformation(space)
-    grid = CostGrid.build(an.field, sc.bounds)
-    yield sc, an, si, grid
-    del si, space
 
 
 def _state(si, x, y):
@@ -72,8 +57,8 @@ def _rel(a, b):
     return abs(a - b) / max(1.0, abs(b))
 
 
-def test_same_edge_costs_as_the_python_objective(default):
-    sc, an, si, grid = default
+def test_same_edge_costs_as_the_python_objective(default_space):
+    sc, an, si, grid = default_space
     py = VMDObjective(si, an.field, an.params, grid=grid)
     nat = NativeVMDObjective(si, an.field, an.params, grid=grid)
     assert not nat.isSymmetric() and nat.stateCost(_state(si, 1, 1)).value() == 0.0
@@ -91,8 +76,8 @@ def test_same_edge_costs_as_the_python_objective(default):
     assert nat.path_cost(path) == pytest.approx(py.path_cost(path), rel=1e-12)
 
 
-def test_same_heuristics_and_goal_handling(default):
-    sc, an, si, grid = default
+def test_same_heuristics_and_goal_handling(default_space):
+    sc, an, si, grid = default_space
     goal = (11.0, 9.0, 0.1)
     py = VMDObjective(si, an.field, an.params, grid=grid, goal=goal)
     nat = NativeVMDObjective(si, an.field, an.params, grid=grid, goal=goal)
@@ -121,14 +106,7 @@ def test_a_lazy_grid_fills_its_tiles_from_the_native_sums():
     an = analyse_scene(sc)
     lazy_py = LazyCostGrid.build(an.field.with_tail(1e-3), sc.bounds)
     lazy_nat = LazyCostGrid.build(an.field.with_tail(1e-3), sc.bounds)
-    space = ob.RealVectorStateSpace(2)
-    b = ob.RealVectorBounds(2)
-    b.setLow(0, sc.bounds[0])
-    b.setLow(1, sc.bounds[1])
-    b.setHigh(0, sc.bounds[2])
-    b.setHigh(1, sc.bounds[3])
-    space.setBounds(b)
-    si = ob.SpaceInformation(space)
+    space, si = space_information(sc.bounds)
     py = VMDObjective(si, an.field, an.params, grid=lazy_py)
     nat = NativeVMDObjective(si, an.field, an.params, grid=lazy_nat)
     rng = np.random.default_rng(6)
@@ -281,8 +259,8 @@ def test_unknown_backend_is_a_planning_error():
         resolve_backend("gpu")
 
 
-def test_native_objective_drives_ompl_planners_directly(default):
-    sc, an, si0, grid = default
+def test_native_objective_drives_ompl_planners_directly(default_space):
+    sc, an, si0, grid = default_space
     ss = og.SimpleSetup(si0.getStateSpace())
     si = ss.getSpaceInformation()
     scene = PlanningScene.from_analysis(an, target=1)

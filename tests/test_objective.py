@@ -6,29 +6,18 @@ import math
 
 import numpy as np
 import pytest
-from ompl import base as ob
 
 from ompl_social.model.proxemics import ProxemicsField
 from ompl_social.objectives.vmd import VMDObjective
-from ompl_social.objectives.vmd_cost import CostGrid, kappa
-from ompl_social.scene.analysis import analyse_scene
-from ompl_social.scene.loader import load_scenario
+from ompl_social.objectives.vmd_cost import kappa
 
 
 @pytest.fixture(scope="module")
-def setup():
-    sc = load_scenario("default")
-    an = analyse_scene(sc)
-    space = ob.RealVectorStateSpace(2)
-    b = ob.RealVectorBounds(2)
-    b.setLow(0.0)
-    b.setHigh(14.0)
-    space.setBounds(b)
-    si = ob.SpaceInformation(space)
-    grid = CostGrid.build(an.field, sc.bounds)
+def setup(default_space):
+    sc, an, si, grid = default_space
     obj = VMDObjective(si, an.field, an.params, grid=grid)
     yield sc, an, si, obj
-    del obj, si, space
+    del obj
 
 
 def _states(si, a, b):
