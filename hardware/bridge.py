@@ -15,6 +15,12 @@ only once the heartbeat reports the mode it asked for and arming; a later mode o
 change it did not command latches a stop that only a restart clears, and a stop ends in
 HOLD confirmed by the heartbeat (``BridgeStatus.hold`` says when it was not).
 
+How a run stands and ends is typed: ``BridgeStatus.state`` is a
+:class:`~ompl_social.hardware.settings.BridgeState`, ``reason`` a
+:class:`~ompl_social.hardware.settings.StopReason` and ``hold`` a
+:class:`~ompl_social.hardware.settings.HoldOutcome`; ``message`` and ``hold_message`` carry
+the human lines (the numbers, the vehicle's own words).
+
 The planner is a :class:`~ompl_social.hardware.navigation.Navigator` (by default
 :class:`~ompl_social.hardware.navigation.CruiseNavigator`: the online cruise, the same policy
 as the simulated cruise); its answers are :class:`~ompl_social.cruising.policy.Command`.
@@ -22,6 +28,7 @@ as the simulated cruise); its answers are :class:`~ompl_social.cruising.policy.C
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import threading
@@ -53,7 +60,15 @@ from ompl_social.hardware.navigation import (
 )
 from ompl_social.hardware.poses import PoseSample, PoseSnapshot, PoseSource
 from ompl_social.hardware.safety import EStop, SafetyConfig
-from ompl_social.hardware.settings import BridgeConfig, BridgeStatus, format_status, px4_velocity
+from ompl_social.hardware.settings import (
+    BridgeConfig,
+    BridgeState,
+    BridgeStatus,
+    HoldOutcome,
+    StopReason,
+    format_status,
+    px4_velocity,
+)
 from ompl_social.hardware.supervision import (
     HoldRequester,
     VehicleSupervisor,
@@ -74,6 +89,9 @@ __all__ = [
 ]
 
 log = logging.getLogger(__name__)
+
+#: A stop: why (typed) and the line that says it.
+Stop = tuple[StopReason, str]
 
 
 class Bridge:
@@ -119,8 +137,9 @@ class Bridge:
         self.estop = estop or EStop()
         self.on_status = on_status
         self.shaper = SetpointShaper(self.pursuit)
-        self.state = "starting"
-        self.reason: str | None = None
+        self.state = BridgeState.STARTING
+        self.reason: StopReason | None = None
+        self.message: str | None = None
         self.fence_stops = 0
         self.autopilot: str | None = None
         self.status: BridgeStatus | None = None
@@ -135,7 +154,7 @@ class Bridge:
         self.holder: HoldRequester | None = None
         self.takeover: str | None = None
         self._disarm_sent = False
-        self._stop_reason: str | None = None
+        self._stop_reason: Stop | None = None
         #: What the vehicle's pre-arm checks reported before GUIDED (ArduPilot).
         self.preflight: list[str] = []
         self._people_expired = 0
@@ -178,7 +197,7 @@ class Bridge:
         run stops meanwhile."""
         while (self._stream_started is None
                or time.monotonic() - self._stream_started < seconds):
-            if self._stop_requested.wait(0.05) or self.state == "stopped":
+            if self._stop_requested.wait(0.05) or self.state is BridgeState.STOPPED:
                 return False
         return True
 
@@ -205,7 +224,7 @@ class Bridge:
                 res = self.link.set_mode(ROVER_MODES["GUIDED"], **kw)
                 what = "GUIDED mode"
             if res.accepted and self.config.arm:
-                if self.state == "stopped":
+                if self.state is BridgeState.STOPPED:
                     return
                 since = time.monotonic()
                 res, what = self.link.arm(True, **kw), "arming"
@@ -230,47 +249,51 @@ class Bridge:
         self.holder.start()
 
     # loop -------------------------------------------------------------------------------
-    def _fault(self, now: float, snap: PoseSnapshot, worker: NavigatorWorker) -> str | None:
+    def _fault(self, now: float, snap: PoseSnapshot, worker: NavigatorWorker) -> Stop | None:
+        safety = self.safety
         if self.estop.tripped:
-            return f"e-stop ({self.estop.reason})"
+            return StopReason.ESTOP, f"e-stop ({self.estop.reason})"
         if self.link is not None:
             if self.link.error:
-                return str(self.link.error)
-            if self.link.vehicle_age() > self.safety.vehicle_timeout:
-                return f"vehicle silent for > {self.safety.vehicle_timeout:g} s"
-        if snap.robot_age(now) > self.safety.mocap_timeout:
-            return f"mocap stale (robot pose > {self.safety.mocap_timeout:g} s old)"
+                return StopReason.LINK_FAILED, str(self.link.error)
+            if self.link.vehicle_age() > safety.vehicle_timeout:
+                return (StopReason.VEHICLE_SILENT,
+                        f"vehicle silent for > {safety.vehicle_timeout:g} s")
+        if snap.robot_age(now) > safety.mocap_timeout:
+            return (StopReason.MOCAP_STALE,
+                    f"mocap stale (robot pose > {safety.mocap_timeout:g} s old)")
         since = worker.answered_at if worker.answered_at is not None else self._t_engage
-        if now - since > self.safety.planner_timeout:
-            return f"planner silent for > {self.safety.planner_timeout:g} s"
+        if now - since > safety.planner_timeout:
+            return StopReason.PLANNER_SILENT, f"planner silent for > {safety.planner_timeout:g} s"
         if self._command_error:
-            return self._command_error
+            return StopReason.COMMAND_FAILED, self._command_error
         return None
 
-    def _supervise(self, now: float) -> str | None:
+    def _supervise(self, now: float) -> Stop | None:
         """Drive only in the confirmed mode; a mode / arming change not commanded is a
         takeover (latched, no HOLD: the vehicle is the operator's)."""
         sup = self.supervisor
         if sup is None:
             return None
-        if self.state == "starting" and self._engaged.is_set():
+        if self.state is BridgeState.STARTING and self._engaged.is_set():
             if sup.engaged_at is None:
                 sup.engaged(self._engaged_at or now)
             ok, fault = sup.confirm(now)
             if ok:
-                self.state = "driving"
-            return None if fault is None else str(fault)
-        if self.state == "driving":
+                self.state = BridgeState.DRIVING
+            return None if fault is None else (StopReason.UNCONFIRMED, fault)
+        if self.state is BridgeState.DRIVING:
             taken = sup.takeover()
             if taken is not None:
-                self.takeover = str(taken)
-                return self.takeover
+                self.takeover = taken
+                return StopReason.TAKEOVER, taken
         return None
 
-    def _enter_stop(self, reason: str, now: float) -> None:
-        if self.state != "stopped":
-            log.warning("stopping the base: %s", reason)
-            self.state, self.reason, self.stopped_at = "stopped", reason, now
+    def _enter_stop(self, stop: Stop, now: float) -> None:
+        if self.state is not BridgeState.STOPPED:
+            log.warning("stopping the base: %s", stop[1])
+            self.state, self.stopped_at = BridgeState.STOPPED, now
+            self.reason, self.message = stop
 
     def _send(self, sp: Setpoint, heading: float | None = None) -> None:
         """Send ``sp``: BODY_NED speed and yaw rate, or for a PX4 rover the world velocity
@@ -287,11 +310,14 @@ class Bridge:
         except ValueError:  # non-finite: never on the wire
             link.send_velocity(0.0, 0.0)
 
-    def request_stop(self, reason: str | None = None) -> None:
-        """Ask :meth:`run` to stop the base and return (thread-safe); ``reason`` is recorded
-        as the way the run ended (e.g. "terminated (SIGTERM)")."""
+    def request_stop(self, reason: StopReason | None = None, message: str | None = None
+                     ) -> None:
+        """Ask :meth:`run` to stop the base and return (thread-safe); ``reason`` (and
+        ``message``, by default the reason's own words) is recorded as the way the run ended,
+        e.g. ``StopReason.TERMINATED, "terminated (SIGTERM)"``; without one it is
+        ``RUN_ENDED`` unless a fault stopped the run first."""
         if reason is not None and self._stop_reason is None:
-            self._stop_reason = reason
+            self._stop_reason = reason, message or str(reason)
         self._stop_requested.set()
 
     @property
@@ -300,7 +326,7 @@ class Bridge:
         return self._worker is not None
 
     def interrupt(self) -> None:
-        """Like :meth:`request_stop`, recorded as "interrupted" (a Ctrl-C handler calls it).
+        """Like :meth:`request_stop`, recorded as ``INTERRUPTED`` (a Ctrl-C handler calls it).
 
         Safe from a signal handler: it only sets events, so no lock can be left held, which
         a KeyboardInterrupt raised at an arbitrary point of the loop could do.
@@ -328,8 +354,8 @@ class Bridge:
         -------
         BridgeStatus
             The last status: ``state`` and ``reason`` say how the run ended (a refused mode
-            or arming is state "stopped" with the vehicle's reasons), ``hold`` whether HOLD
-            was confirmed.
+            or arming is ``STOPPED`` for ``COMMAND_FAILED``, ``message`` quoting the
+            vehicle), ``hold`` whether HOLD was confirmed.
 
         Raises
         ------
@@ -361,10 +387,12 @@ class Bridge:
                     self._tick(now, now - last_tick, worker)
                 except Exception as exc:  # never "run ended" for a crash of the loop
                     log.exception("setpoint loop failed")
-                    self._enter_stop(f"bridge error: {type(exc).__name__}: {exc}", now)
+                    self._enter_stop((StopReason.BRIDGE_ERROR,
+                                      f"bridge error: {type(exc).__name__}: {exc}"), now)
                     break
                 last_tick = now
-                if self.state == "done" or (self.state == "stopped" and self._command_error):
+                if self.state is BridgeState.DONE or (self.state is BridgeState.STOPPED
+                                                      and self._command_error):
                     break
                 next_tick += period
                 delay = next_tick - time.monotonic()
@@ -397,17 +425,19 @@ class Bridge:
         if robot is not None and fresh:
             worker.submit(robot, self._people(snap, now))
         # the loop's own watchdog first: after a freeze every input looks stale too
-        fault = f"setpoint loop stalled for {dt:.1f} s" if dt > self.safety.loop_timeout \
-            else self._fault(now, snap, worker)
+        fault: Stop | None = (StopReason.LOOP_STALLED, f"setpoint loop stalled for {dt:.1f} s") \
+            if dt > self.safety.loop_timeout else self._fault(now, snap, worker)
         if fault is None:
             fault = self._supervise(now)
         if fault is not None:
             self._enter_stop(fault, now)
-        if self.supervisor is None and self.state == "starting" and self._engaged.is_set():
-            self.state = "driving"  # dry run: nothing to confirm
-        sp = self._setpoint(worker, robot, dt) if self.state == "driving" and robot is not None \
-            else self.shaper.stop()
-        if self.state == "stopped" and now - (self.stopped_at or now) >= self.safety.hold_after:
+        if self.supervisor is None and self.state is BridgeState.STARTING \
+                and self._engaged.is_set():
+            self.state = BridgeState.DRIVING  # dry run: nothing to confirm
+        sp = self._setpoint(worker, robot, dt) \
+            if self.state is BridgeState.DRIVING and robot is not None else self.shaper.stop()
+        stopped_for = now - (self.stopped_at or now)
+        if self.state is BridgeState.STOPPED and stopped_for >= self.safety.hold_after:
             self._request_hold()
             if self.config.estop_disarm and self.estop.tripped and not self._disarm_sent:
                 self._disarm()
@@ -441,8 +471,11 @@ class Bridge:
         """This tick's setpoint for the newest command: track, fence, or stop when done."""
         cmd = worker.answer
         if cmd is not None and cmd.kind in (CommandKind.IDLE, CommandKind.END):
-            self.state, self.reason = ("done", "planner: nothing left to do") \
-                if self.config.exit_when_done else ("driving", "waiting for a target")
+            if self.config.exit_when_done:
+                self.state, self.reason = BridgeState.DONE, StopReason.FINISHED
+                self.message = "planner: nothing left to do"
+            else:
+                self.message = "waiting for a target"
             return self.shaper.stop()
         if cmd is None:
             return STOP  # no answer yet
@@ -465,37 +498,40 @@ class Bridge:
         since = worker.answered_at if worker.answered_at is not None else self._t_engage
         v = link.vehicle if link is not None else None
         self.status = BridgeStatus(
-            t=now, state=self.state, reason=self.reason,
+            t=now, state=self.state, reason=self.reason, message=self.message,
             pose=None if robot is None else (robot.x, robot.y, robot.heading), setpoint=sp,
             vehicle_age=link.vehicle_age() if link is not None else math.nan,
             mocap_age=snap.robot_age(now), planner_age=now - since, accepted=snap.accepted,
             rejected=snap.rejected, fence_stops=self.fence_stops,
             armed=None if v is None else v.armed, people=self._n_people,
             people_expired=self._people_expired,
-            hold=None if self.holder is None else self.holder.outcome)
+            hold=None if self.holder is None else self.holder.outcome,
+            hold_message=None if self.holder is None else self.holder.message)
         if self.on_status is not None:
             self.on_status(self.status)
 
-    def _hold_outcome(self) -> str | None:
-        """Request HOLD until confirmed or ``hold_timeout``; the outcome (None: no link)."""
+    def _hold_outcome(self) -> tuple[HoldOutcome, str] | None:
+        """Request HOLD until confirmed or ``hold_timeout``; the outcome and its line (None:
+        no link)."""
         if self.link is None:
             return None
         if self.takeover is not None:
-            return "HOLD not requested: the vehicle was taken over"
+            return HoldOutcome.OPERATOR, "HOLD not requested: the vehicle was taken over"
         self._request_hold()
         assert self.holder is not None
-        return str(self.holder.finish(self.config.hold_timeout))
+        outcome = self.holder.finish(self.config.hold_timeout)
+        return outcome, self.holder.message or str(outcome)
 
     def _shutdown(self, interrupted: bool, worker: NavigatorWorker) -> None:
         """Leave the base stopped: zero setpoints for ``hold_after``, then a confirmed HOLD."""
         if interrupted:
-            self._enter_stop("interrupted", time.monotonic())
+            self._enter_stop((StopReason.INTERRUPTED, "interrupted"), time.monotonic())
         elif self._stop_reason is not None:
             self._enter_stop(self._stop_reason, time.monotonic())
-        elif self.state in ("starting", "driving"):
-            self._enter_stop("run ended", time.monotonic())
+        elif self.state in (BridgeState.STARTING, BridgeState.DRIVING):
+            self._enter_stop((StopReason.RUN_ENDED, "run ended"), time.monotonic())
         worker.close()
-        hold = None
+        hold: tuple[HoldOutcome, str] | None = None
         if self.link is not None:
             t_end = time.monotonic() + self.safety.hold_after
             while True:
@@ -524,7 +560,8 @@ class Bridge:
             if self.link.tlog is not None:
                 self.link.tlog.flush()
         if self.status is not None:
-            self.status = BridgeStatus(**{**self.status.__dict__, "state": self.state,
-                                          "reason": self.reason, "setpoint": STOP,
-                                          "hold": hold})
+            self.status = dataclasses.replace(
+                self.status, state=self.state, reason=self.reason, message=self.message,
+                setpoint=STOP, hold=None if hold is None else hold[0],
+                hold_message=None if hold is None else hold[1])
 

@@ -18,16 +18,39 @@ import stat
 import sys
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from ompl_social.cruising.pursuit import PursuitConfig
+from ompl_social.hardware.bridge import Bridge
 from ompl_social.hardware.errors import BridgeError
+from ompl_social.hardware.mavlink_link import MavlinkLink
+from ompl_social.hardware.mocap import MOCAP_BACKENDS
+from ompl_social.hardware.navigation import CruiseNavigator, Navigator
+from ompl_social.hardware.poses import PoseSource, open_pose_source
+from ompl_social.hardware.safety import EStop, KeyEStopListener, SafetyConfig, UdpEStopListener
+from ompl_social.hardware.samples import FrameConvention, SampleValidator
+from ompl_social.hardware.settings import (
+    BridgeConfig,
+    BridgeStatus,
+    HoldOutcome,
+    StopReason,
+    format_status,
+)
+from ompl_social.hardware.sim_vehicle import SimVehicle, SimVehicleConfig
+from ompl_social.outputs import Outputs
 from ompl_social.ranges import Parser, integer, real
+from ompl_social.scene.loader import load_scenario
+from ompl_social.scene.scenario import Scenario
 
 __all__ = ["add_bridge_parser", "add_sim_vehicle_parser", "main"]
 
 log = logging.getLogger(__name__)
 
+
+#: What the bridge calls with each tick's status.
+StatusCallback = Callable[[BridgeStatus], None]
 
 #: Longest timeout (s) and run (s) the options accept: an hour, a year.
 MAX_TIMEOUT, MAX_DURATION = 3600.0, 3.2e7
@@ -217,15 +240,7 @@ def add_sim_vehicle_parser(subparsers: Any) -> argparse.ArgumentParser:
     return p
 
 
-def _load_scenario(name: str) -> Any:
-    from ompl_social.scene.loader import load_scenario
-
-    return load_scenario(name)
-
-
-def _load_planner(spec: str | None, scenario: Any) -> Any:
-    from ompl_social.hardware.bridge import CruiseNavigator
-
+def _load_planner(spec: str | None, scenario: Scenario) -> Navigator:
     if spec is None:
         return CruiseNavigator(scenario)
     path, _, factory = spec.rpartition(":")
@@ -242,10 +257,8 @@ def _load_planner(spec: str | None, scenario: Any) -> Any:
         raise BridgeError(f"--planner {spec!r}: {exc}") from exc
 
 
-def _open_source(args: argparse.Namespace, frame: Any) -> Any:
+def _open_source(args: argparse.Namespace, frame: FrameConvention) -> PoseSource:
     """The pose source of ``--mocap`` (files and UDP streams with the age check)."""
-    from ompl_social.hardware.poses import MOCAP_BACKENDS, SampleValidator, open_pose_source
-
     validator = None
     if args.mocap.split(":", 1)[0] not in MOCAP_BACKENDS:
         validator = SampleValidator(max_age=args.mocap_max_age or None)
@@ -253,13 +266,11 @@ def _open_source(args: argparse.Namespace, frame: Any) -> Any:
                             validator=validator)
 
 
-def _status_printer(args: argparse.Namespace, tty: bool) -> Any:
+def _status_printer(args: argparse.Namespace, tty: bool) -> StatusCallback:
     """A status callback: one refreshed line on a terminal, a line a second otherwise."""
-    from ompl_social.hardware.bridge import format_status
-
     last_print = [0.0]
 
-    def show(st: Any) -> None:
+    def show(st: BridgeStatus) -> None:
         if args.quiet or st.t - last_print[0] < (0.2 if tty else 1.0):
             return
         last_print[0] = st.t
@@ -274,35 +285,24 @@ def _status_printer(args: argparse.Namespace, tty: bool) -> Any:
 
 #: ``bridge`` exit statuses besides 0 (done) and 2 (bad input).
 EXIT_FAULT, EXIT_HOLD_UNCONFIRMED, EXIT_INTERRUPTED, EXIT_TERMINATED = 1, 3, 130, 143
-TERMINATED = "terminated (SIGTERM)"
 
 
-def hold_unconfirmed(final: Any) -> bool:
-    """HOLD was needed and the heartbeat never reported it."""
-    hold = final.hold
-    return hold is not None and hold != "confirmed" and not hold.startswith(
-        "HOLD not requested")
-
-
-def _exit_status(final: Any, estop_tripped: bool) -> int:
-    """3 HOLD not confirmed, 130 Ctrl-C, 143 SIGTERM, 1 stopped by a fault, 0 otherwise."""
-    if hold_unconfirmed(final):
+def exit_status(final: BridgeStatus, estop_tripped: bool) -> int:
+    """3 HOLD not confirmed, 130 Ctrl-C, 143 SIGTERM, 1 stopped by a fault (or an e-stop
+    tripped at any time), 0 otherwise (done, or the run ended as asked)."""
+    if final.hold is HoldOutcome.NOT_CONFIRMED:
         return EXIT_HOLD_UNCONFIRMED
-    if final.reason == "interrupted":
+    if final.reason is StopReason.INTERRUPTED:
         return EXIT_INTERRUPTED
-    if final.reason == TERMINATED:
+    if final.reason is StopReason.TERMINATED:
         return EXIT_TERMINATED
-    return EXIT_FAULT if estop_tripped or (final.state == "stopped" and final.reason not in (
-        "run ended", None)) else 0
+    fault = final.reason is not None and final.reason.is_fault
+    return EXIT_FAULT if estop_tripped or fault else 0
 
 
-def _configs(args: argparse.Namespace) -> tuple[Any, Any, Any, Any]:
+def _configs(args: argparse.Namespace
+             ) -> tuple[PursuitConfig, SafetyConfig, BridgeConfig, FrameConvention]:
     """Tracker, safety, bridge and frame settings from the ``bridge`` arguments."""
-    from ompl_social.hardware.bridge import BridgeConfig
-    from ompl_social.hardware.geofence import PursuitConfig
-    from ompl_social.hardware.poses import FrameConvention
-    from ompl_social.hardware.safety import SafetyConfig
-
     pursuit = PursuitConfig(max_speed=args.max_speed, max_yaw_rate=args.max_yaw_rate,
                             max_accel=args.max_accel, min_turn_radius=args.min_turn_radius)
     safety = SafetyConfig(mocap_timeout=args.mocap_timeout,
@@ -320,22 +320,20 @@ def _configs(args: argparse.Namespace) -> tuple[Any, Any, Any, Any]:
     return pursuit, safety, config, frame
 
 
-def _report(final: Any) -> None:
+def _report(final: BridgeStatus) -> None:
     """The closing lines: HOLD's outcome, then how the run ended."""
     if final.hold is not None:
-        warn = "WARNING: " if hold_unconfirmed(final) else ""
+        warn = final.hold is HoldOutcome.NOT_CONFIRMED
         tail = ": the vehicle may still be in GUIDED / OFFBOARD and armed" if warn else ""
-        hold = "HOLD confirmed" if final.hold == "confirmed" else final.hold
-        print(f"bridge: {warn}{hold}{tail}", file=sys.stderr)
-    print(f"bridge: {final.state}" + (f" ({final.reason})" if final.reason else ""),
+        line = final.hold_message or f"HOLD {final.hold}"
+        print(f"bridge: {'WARNING: ' if warn else ''}{line}{tail}", file=sys.stderr)
+    print(f"bridge: {final.state}" + (f" ({final.message})" if final.message else ""),
           file=sys.stderr)
 
 
-def _check_outputs(args: argparse.Namespace) -> tuple[Any, Path | None, str | None]:
+def _check_outputs(args: argparse.Namespace) -> tuple[Outputs, Path | None, str | None]:
     """The tlog (None in a dry run) and MCAP paths, checked before anything runs: never an
     input, never a folder, in a writable place."""
-    from ompl_social.outputs import Outputs
-
     # a replay source names its file after the scheme ("replay:poses.csv")
     outputs = Outputs([args.scenario, args.mocap, args.mocap.split(":", 1)[-1]])
     tlog = None if args.dry_run else (
@@ -405,15 +403,11 @@ def _close_all(closers: list[Any], link: Any, tlog: Path | None, failed: bool) -
 
 
 def run_bridge(args: argparse.Namespace) -> int:
-    """``bridge`` entry point; exit status as :func:`_exit_status` (2: bad input)."""
-    from ompl_social.hardware.bridge import Bridge
-    from ompl_social.hardware.mavlink_link import MavlinkLink
-    from ompl_social.hardware.safety import EStop, KeyEStopListener, UdpEStopListener
-
+    """``bridge`` entry point; exit status as :func:`exit_status` (2: bad input)."""
     if not args.dry_run and not args.connect:
         raise BridgeError("--connect URL is required (or give --dry-run)")
     outputs, tlog, mcap_path = _check_outputs(args)
-    scenario = _load_scenario(args.scenario)
+    scenario = load_scenario(args.scenario)
     outputs.add_inputs(scenario.inputs)
     planner = _load_planner(args.planner, scenario)
     pursuit, safety, config, frame = _configs(args)
@@ -427,7 +421,7 @@ def run_bridge(args: argparse.Namespace) -> int:
     def on_term(_signum: int, _frame: Any) -> None:
         stop_now.set()
         if bridge_box:
-            bridge_box[0].request_stop(TERMINATED)
+            bridge_box[0].request_stop(StopReason.TERMINATED, "terminated (SIGTERM)")
 
     interrupted_early = threading.Event()
 
@@ -466,7 +460,7 @@ def run_bridge(args: argparse.Namespace) -> int:
         if interrupted_early.is_set():
             bridge.interrupt()
         elif stop_now.is_set():
-            bridge.request_stop(TERMINATED)
+            bridge.request_stop(StopReason.TERMINATED, "terminated (SIGTERM)")
         final = _run_recorded(bridge, args.duration, recorder, mcap_path)
         if tty and not args.quiet:
             print(file=sys.stderr)
@@ -474,7 +468,7 @@ def run_bridge(args: argparse.Namespace) -> int:
             print(f"bridge: tlog {tlog}", file=sys.stderr)
         _report(final)
         ok = True
-        return _exit_status(final, estop.tripped)
+        return exit_status(final, estop.tripped)
     finally:
         try:
             _close_all(closers, link, tlog, failed=not ok)
@@ -485,12 +479,10 @@ def run_bridge(args: argparse.Namespace) -> int:
 
 def run_sim_vehicle(args: argparse.Namespace) -> int:
     """``sim-vehicle`` entry point: serves until Ctrl-C / SIGTERM / --duration, returns 0."""
-    from ompl_social.hardware.sim_vehicle import SimVehicle, SimVehicleConfig
-
     start = args.start
     people = None
     if args.scenario is not None:
-        sc = _load_scenario(args.scenario)
+        sc = load_scenario(args.scenario)
         if start is None:
             start = (sc.robot.x, sc.robot.y, sc.robot.heading)
         ids = sc.ids

@@ -1,17 +1,70 @@
 """The bridge's settings and status: :class:`BridgeConfig`, :class:`BridgeStatus` (one
-tick, for the status line and for tests), and the setpoint form a PX4 rover follows.
+tick, for the status line and for tests) with its vocabulary (:class:`BridgeState`,
+:class:`StopReason`, :class:`HoldOutcome`), and the setpoint form a PX4 rover follows.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from enum import Enum
 
 from ompl_social.hardware.errors import BridgeError
 from ompl_social.hardware.geofence import Setpoint
 from ompl_social.hardware.mavlink_link import mavlink
 
-__all__ = ["BridgeConfig", "BridgeStatus", "format_status", "px4_velocity"]
+__all__ = ["BridgeConfig", "BridgeState", "BridgeStatus", "HoldOutcome", "StopReason",
+           "format_status", "px4_velocity"]
+
+
+class _Word(str, Enum):
+    """An enum whose members are their values as text (JSON, f-strings, ``print``)."""
+
+    def __str__(self) -> str:
+        return str(self.value)
+
+
+class BridgeState(_Word):
+    """Where the run is: engaging, driving, stopped by a fault or a request, done."""
+
+    STARTING = "starting"
+    DRIVING = "driving"
+    STOPPED = "stopped"
+    DONE = "done"
+
+
+class StopReason(_Word):
+    """Why the run stopped (or, for ``FINISHED``, ended as done); the human message, with
+    the numbers and the vehicle's words, is :attr:`BridgeStatus.message`."""
+
+    ESTOP = "e-stop"
+    LINK_FAILED = "link failed"
+    VEHICLE_SILENT = "vehicle silent"
+    MOCAP_STALE = "mocap stale"
+    PLANNER_SILENT = "planner silent"
+    LOOP_STALLED = "loop stalled"
+    COMMAND_FAILED = "command failed"  # a refused mode / arming, or one never sent
+    UNCONFIRMED = "unconfirmed"  # acknowledged, but the heartbeat never reported it
+    TAKEOVER = "takeover"  # RC, ground station or failsafe changed mode or arming
+    BRIDGE_ERROR = "bridge error"  # an exception inside the setpoint loop
+    INTERRUPTED = "interrupted"  # Ctrl-C
+    TERMINATED = "terminated"  # SIGTERM
+    RUN_ENDED = "run ended"  # asked to stop, or the duration ran out
+    FINISHED = "finished"  # the planner has nothing left to do
+
+    @property
+    def is_fault(self) -> bool:
+        """A stop the run did not ask for (exit status 1)."""
+        return self not in (StopReason.INTERRUPTED, StopReason.TERMINATED,
+                            StopReason.RUN_ENDED, StopReason.FINISHED)
+
+
+class HoldOutcome(_Word):
+    """What became of HOLD at the end of a run."""
+
+    CONFIRMED = "confirmed"  # acknowledged, and a later heartbeat reported it
+    NOT_CONFIRMED = "not confirmed"  # needed, never reported: the vehicle may still drive
+    OPERATOR = "operator"  # not requested (again): the vehicle is the operator's
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -99,8 +152,8 @@ class BridgeStatus:
     """One tick's state, for the status line and for tests."""
 
     t: float
-    state: str  # starting | driving | stopped | done
-    reason: str | None
+    state: BridgeState
+    reason: StopReason | None
     pose: tuple[float, float, float] | None
     setpoint: Setpoint
     vehicle_age: float
@@ -112,7 +165,11 @@ class BridgeStatus:
     armed: bool | None = None
     people: int = 0
     people_expired: int = 0
-    hold: str | None = None
+    hold: HoldOutcome | None = None
+    #: The human line for ``reason`` (or a note while driving, "waiting for a target").
+    message: str | None = None
+    #: The human line for ``hold`` ("HOLD not confirmed after 3 attempt(s): ...").
+    hold_message: str | None = None
 
 
 def format_status(s: BridgeStatus) -> str:
@@ -123,7 +180,7 @@ def format_status(s: BridgeStatus) -> str:
     def age(a: float) -> str:
         return "  -  " if not math.isfinite(a) else f"{a:4.1f}s"
 
-    reason = f" [{s.reason}]" if s.reason else ""
+    reason = f" [{s.message}]" if s.message else ""
     expired = f" ({s.people_expired} expired)" if s.people_expired else ""
     return (f"{s.state:8s}{reason} pose {pose} v {s.setpoint.forward:4.2f} "
             f"w {s.setpoint.yaw_rate:+5.2f} | vehicle {age(s.vehicle_age)} mocap "

@@ -28,15 +28,15 @@ from ompl_social.hardware.mavlink_link import (
     mode_name,
     px4_custom_mode,
 )
+from ompl_social.hardware.settings import HoldOutcome
 
 __all__ = ["check_vehicle_type", "drive_mode", "hold_mode", "VehicleSupervisor",
-           "HoldRequester", "HOLD_CONFIRMED", "ROVER_TYPES", "refusal_message", "preflight_report"]
+           "HoldRequester", "ROVER_TYPES", "refusal_message", "preflight_report"]
 
 log = logging.getLogger(__name__)
 
 #: MAV_TYPEs that run ArduPilot's Rover firmware, whose custom modes the bridge uses.
 ROVER_TYPES = (mavlink.MAV_TYPE_GROUND_ROVER, mavlink.MAV_TYPE_SURFACE_BOAT)
-HOLD_CONFIRMED = "confirmed"
 
 
 def _type_name(t: int) -> str:
@@ -199,7 +199,8 @@ class HoldRequester:
     """Requests HOLD until the vehicle acknowledges it and its heartbeat reports it.
 
     :meth:`start` runs the attempts in a thread; :meth:`finish` gives them a deadline and
-    waits. :attr:`outcome` is ``"confirmed"``, or says why not.
+    waits. :attr:`outcome` is a :class:`~ompl_social.hardware.settings.HoldOutcome` (None
+    while undecided) and :attr:`message` says it in words.
 
     Parameters
     ----------
@@ -215,7 +216,8 @@ class HoldRequester:
                  report_timeout: float = 1.6) -> None:
         self.link, self.autopilot = link, autopilot
         self.ack_timeout, self.report_timeout = ack_timeout, report_timeout
-        self.outcome: str | None = None
+        self.outcome: HoldOutcome | None = None
+        self.message: str | None = None
         self.attempts = 0
         self._deadline = math.inf
         self._thread: threading.Thread | None = None
@@ -223,7 +225,7 @@ class HoldRequester:
 
     @property
     def confirmed(self) -> bool:
-        return self.outcome == HOLD_CONFIRMED
+        return self.outcome is HoldOutcome.CONFIRMED
 
     def start(self) -> None:
         """Start the attempts (idempotent)."""
@@ -232,15 +234,20 @@ class HoldRequester:
                 self._thread = threading.Thread(target=self._run, name="hold", daemon=True)
                 self._thread.start()
 
-    def finish(self, timeout: float) -> str:
+    def finish(self, timeout: float) -> HoldOutcome:
         """Give the attempts ``timeout`` more seconds, wait for them, return the outcome."""
         self._deadline = time.monotonic() + timeout
         self.start()
         assert self._thread is not None
         self._thread.join(timeout + self.ack_timeout + self.report_timeout + 1.0)
         if self.outcome is None:
-            self.outcome = "HOLD not confirmed (vehicle did not answer in time)"
+            self._decide(HoldOutcome.NOT_CONFIRMED,
+                         "HOLD not confirmed (vehicle did not answer in time)")
+        assert self.outcome is not None
         return self.outcome
+
+    def _decide(self, outcome: HoldOutcome, message: str) -> None:
+        self.message, self.outcome = message, outcome  # the message first: readers poll
 
     def _reported(self, since: float) -> bool:
         v = self.link.vehicle
@@ -280,15 +287,16 @@ class HoldRequester:
             end = acked + self.report_timeout
             while time.monotonic() < end:
                 if self._reported(sent):
-                    self.outcome = HOLD_CONFIRMED
+                    self._decide(HoldOutcome.CONFIRMED, "HOLD confirmed")
                     log.info("HOLD confirmed after %d attempt(s)", self.attempts)
                     return
                 other = self._operator_mode(acked)
                 if other is not None:
-                    self.outcome = (f"HOLD not requested again: the vehicle was switched to "
-                                    f"{other} after it (operator)")
+                    self._decide(HoldOutcome.OPERATOR, "HOLD not requested again: the "
+                                 f"vehicle was switched to {other} after it (operator)")
                     return
                 time.sleep(0.05)
             last = "acknowledged, but the heartbeat did not report HOLD"
-        self.outcome = f"HOLD not confirmed after {self.attempts} attempt(s): {last}"
-        log.warning("%s", self.outcome)
+        self._decide(HoldOutcome.NOT_CONFIRMED,
+                     f"HOLD not confirmed after {self.attempts} attempt(s): {last}")
+        log.warning("%s", self.message)

@@ -303,7 +303,10 @@ class BridgeRecorder:
 
     def _status(self, status: Any) -> dict[str, Any]:
         c = self.cruise
-        return {"state": status.state, "reason": status.reason,
+        # "reason" is the line a person reads, as on the node's /social_status; the
+        # bridge's typed reason (a StopReason value, or None) is "stop_reason"
+        return {"state": status.state, "reason": status.message,
+                "stop_reason": status.reason,
                 "target": None if c.target is None else "+".join(c.target),
                 "visited": ["+".join(k) for k in c.visited],
                 "oops_visited": [list(p) for p in c.oops_visited],

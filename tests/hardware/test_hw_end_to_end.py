@@ -35,6 +35,7 @@ from ompl_social.hardware.geofence import PursuitConfig
 from ompl_social.hardware.mavlink_link import MavlinkLink, mavlink
 from ompl_social.hardware.poses import UdpPoseSource
 from ompl_social.hardware.safety import ESTOP_MESSAGE, EStop, SafetyConfig, UdpEStopListener
+from ompl_social.hardware.settings import BridgeState, StopReason
 from ompl_social.hardware.sim_vehicle import SimVehicle, SimVehicleConfig
 
 BOUNDS = (0.0, 0.0, 6.0, 6.0)
@@ -123,7 +124,7 @@ def test_cruise_to_waypoints_through_mavproxy(rig):
     t0 = time.time()
     rig.start(planner, forward_pose="vision")
     final = rig.join(40.0)
-    assert final.state == "done", final
+    assert final.state is BridgeState.DONE and final.reason is StopReason.FINISHED, final
     traj = rig.obs.since(0.0)
     for wp in wps:  # passed every waypoint
         assert np.min(np.hypot(traj[:, 1] - wp[0], traj[:, 2] - wp[1])) < 0.3
@@ -187,7 +188,7 @@ def test_real_cruise_visits_every_oop_through_mavproxy(tmp_path):
         rig.start(planner, duration=90.0, bounds=sc.bounds,
                   safety=dataclasses.replace(SAFETY, planner_timeout=2.0))
         final = rig.join(100.0)
-        assert final.state == "done", final
+        assert final.state is BridgeState.DONE, final
         cruise = planner._cruise
         assert len(cruise.visited) == 2, cruise.visited
         # visited means A_r >= 0.9 (eq 25): position and heading, turned to on arrival
@@ -221,10 +222,11 @@ def test_vehicle_link_lost_vehicle_stops_and_bridge_stops(rig):
     assert lat < GUID_TIMEOUT + 1.0
     # the published status (a snapshot per loop tick, what an operator sees), not the
     # bridge's live attribute, which changes a tick before the status says so
-    assert wait_until(lambda: rig.bridge.status.state == "stopped",
+    assert wait_until(lambda: rig.bridge.status.state is BridgeState.STOPPED,
                       SAFETY.vehicle_timeout + 1.5), rig.bridge.status
     t_stopped = time.time()
-    assert "vehicle silent" in rig.bridge.reason
+    assert rig.bridge.reason is StopReason.VEHICLE_SILENT
+    assert rig.bridge.message == f"vehicle silent for > {SAFETY.vehicle_timeout:g} s"
     assert rig.bridge.status.vehicle_age > SAFETY.vehicle_timeout
     time.sleep(0.5)
     assert rig.error is None and rig._thread.is_alive()
@@ -245,7 +247,8 @@ def test_stale_mocap_stops_the_base_within_1s(rig):
     rig.relay.paused.set()  # mocap goes silent for the bridge
     lat = stop_latency(rig, t_fault, 1.0)
     assert lat < 1.0
-    assert rig.bridge.state == "stopped" and "mocap stale" in rig.bridge.reason
+    assert rig.bridge.state is BridgeState.STOPPED
+    assert rig.bridge.reason is StopReason.MOCAP_STALE and "mocap stale" in rig.bridge.message
     assert wait_until(lambda: rig.sim.mode == 4, 1.5)  # then HOLD
     msgs = rig.messages()
     zero = [m for m in setpoints(msgs, t_wall) if m.vx == 0.0]
@@ -272,7 +275,7 @@ def test_malformed_and_nan_mocap_are_rejected_and_never_reach_the_wire(rig):
         time.sleep(0.05)
     assert wait_until(lambda: sum(rig.bridge.status.rejected.values()) >= 25, 2.0), \
         rig.bridge.status.rejected
-    assert rig.bridge.state == "driving" and rig.obs.speed() > 0.3
+    assert rig.bridge.state is BridgeState.DRIVING and rig.obs.speed() > 0.3
     # now only garbage
     t_fault = time.monotonic()
     rig.relay.paused.set()
@@ -292,7 +295,7 @@ def test_malformed_and_nan_mocap_are_rejected_and_never_reach_the_wire(rig):
         stop_evt.set()
         th.join()
     assert lat < 1.0
-    assert "mocap stale" in rig.bridge.reason
+    assert rig.bridge.reason is StopReason.MOCAP_STALE
     rej = rig.bridge.status.rejected
     assert rej.get("malformed", 0) >= 10 and rej.get("nan", 0) >= 5
     assert rej.get("out_of_range", 0) >= 5 and rej.get("stale", 0) >= 5
@@ -314,7 +317,7 @@ def test_setpoint_leaving_the_geofence_is_replaced_by_a_stop(rig):
     traj = rig.obs.since(0.0)
     assert traj[:, 1].max() < bounds[2] - 0.2  # never crossed the 0.2 m margin
     assert traj[-1, 1] > bounds[2] - 1.0  # and got close to it
-    assert rig.bridge.state == "driving"  # a fence stop is per setpoint, not a fault
+    assert rig.bridge.state is BridgeState.DRIVING  # a fence stop is per setpoint, not a fault
     msgs = rig.messages()
     sps = setpoints(msgs)
     # the first refused setpoint: a moving command is followed by an immediate zero
@@ -339,9 +342,10 @@ def test_udp_emergency_stop_is_latched(rig):
             s.sendto(ESTOP_MESSAGE, ("127.0.0.1", listener.port))
         lat = stop_latency(rig, t_fault, 1.0)
         assert lat < 1.0
-        assert rig.estop.tripped and "e-stop" in rig.bridge.reason
+        assert rig.estop.tripped and rig.bridge.reason is StopReason.ESTOP
+        assert rig.bridge.message.startswith("e-stop (udp message from 127.0.0.1:")
         time.sleep(1.0)  # the planner keeps answering, yet nothing moves again
-        assert rig.bridge.state == "stopped" and rig.obs.speed(0.5) < STOP_EPS
+        assert rig.bridge.state is BridgeState.STOPPED and rig.obs.speed(0.5) < STOP_EPS
         msgs = rig.messages()
         after = setpoints(msgs, t_wall + 0.15)
         assert after and all(m.vx == 0.0 and m.yaw_rate == 0.0 for m in after)
@@ -360,7 +364,8 @@ def test_stale_planner_stops_the_base(rig):
     planner.hang.set()  # the next planner call never returns
     lat = stop_latency(rig, t_fault, SAFETY.planner_timeout + 1.0)
     assert lat < SAFETY.planner_timeout + 1.0
-    assert "planner silent" in rig.bridge.reason
+    assert rig.bridge.reason is StopReason.PLANNER_SILENT
+    assert rig.bridge.message == f"planner silent for > {SAFETY.planner_timeout:g} s"
     assert rig.bridge.status.planner_age > SAFETY.planner_timeout
     assert_clean_stream(rig.messages())
     print(f"stale planner: base stopped {lat:.2f} s after the planner hung "

@@ -203,6 +203,7 @@ def test_bridge_reports_a_vehicle_that_refuses_to_arm(tmp_path):
     """Pre-arm failure: the bridge never drives, leaves the base stopped, and says why."""
     from ompl_social.hardware.bridge import Bridge
     from ompl_social.hardware.poses import UdpPoseSource
+    from ompl_social.hardware.settings import BridgeState, HoldOutcome, StopReason
 
     port = free_udp_port()
     src = UdpPoseSource("127.0.0.1", 0).start()
@@ -213,11 +214,12 @@ def test_bridge_reports_a_vehicle_that_refuses_to_arm(tmp_path):
         bridge = Bridge(link, src, lambda _robot, _people: np.array([[3.0, 0.0]]),
                         bounds=(-5, -5, 5, 5))
         final = bridge.run(duration=10.0)  # a fault (exit 1), not bad input
-        assert final.state == "stopped"
-        assert final.reason.startswith("vehicle refused arming: MAV_RESULT_FAILED")
-        assert "vehicle says: PreArm: emulator pre-arm check failed" in final.reason
-        assert final.hold == "confirmed" and sim.mode == 4
-        assert bridge.state == "stopped" and sim.speed == 0.0 and not sim.armed
+        assert final.state is BridgeState.STOPPED and final.reason is StopReason.COMMAND_FAILED
+        assert final.message.startswith("vehicle refused arming: MAV_RESULT_FAILED")
+        assert "vehicle says: PreArm: emulator pre-arm check failed" in final.message
+        assert final.hold is HoldOutcome.CONFIRMED and sim.mode == 4
+        assert final.hold_message == "HOLD confirmed"
+        assert bridge.state is BridgeState.STOPPED and sim.speed == 0.0 and not sim.armed
         link.tlog.flush()
         sps = [m for m in read_tlog(tmp_path / "r.tlog")
                if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED"]

@@ -25,6 +25,7 @@ from ompl_social.hardware.bridge import Bridge, BridgeConfig
 from ompl_social.hardware.errors import BridgeError
 from ompl_social.hardware.mavlink_link import MavlinkLink
 from ompl_social.hardware.poses import UdpPoseSource, encode_frame
+from ompl_social.hardware.settings import BridgeState, StopReason
 
 
 class Px4Autopilot:
@@ -108,9 +109,10 @@ def test_offboard_after_streaming_arming_and_setpoints_accepted(px4):
     result = {}
     th = threading.Thread(target=lambda: result.setdefault("s", bridge.run(duration=3.5)))
     th.start()
-    assert wait_until(lambda: bridge.state == "driving", 6.0), bridge.status
+    assert wait_until(lambda: bridge.state is BridgeState.DRIVING, 6.0), bridge.status
     th.join(10)
-    assert not th.is_alive() and result["s"].state == "stopped"
+    assert not th.is_alive() and result["s"].state is BridgeState.STOPPED
+    assert result["s"].reason is StopReason.RUN_ENDED
 
     offboard = [t for t, m in ap.modes if m == FlightMode.OFFBOARD]
     assert offboard, ap.modes

@@ -10,6 +10,7 @@ Topology (loopback, free ports)::
 
 from __future__ import annotations
 
+import json
 import math
 import time
 
@@ -24,13 +25,15 @@ from hw_helpers import (
     wait_until,
 )
 
+from ompl_social.cruising.pursuit import STOP
 from ompl_social.hardware.bridge import Bridge, BridgeConfig, format_status
-from ompl_social.hardware.cli import _exit_status
+from ompl_social.hardware.cli import exit_status
 from ompl_social.hardware.errors import BridgeError
 from ompl_social.hardware.geofence import PursuitConfig
 from ompl_social.hardware.mavlink_link import MavlinkLink, mavlink, px4_custom_mode
 from ompl_social.hardware.poses import UdpPoseSource
 from ompl_social.hardware.safety import EStop, SafetyConfig
+from ompl_social.hardware.settings import BridgeState, BridgeStatus, HoldOutcome, StopReason
 from ompl_social.hardware.sim_vehicle import SimVehicle, SimVehicleConfig
 
 BOUNDS = (0.0, 0.0, 6.0, 6.0)
@@ -102,23 +105,25 @@ def test_rc_takeover_latches_a_stop_that_a_return_to_guided_does_not_clear(make_
     rig.wait_driving()
     t_wall = time.time()
     rig.sim.rc_mode("MANUAL")  # the driver flips the RC mode switch
-    assert wait_until(lambda: rig.bridge.state == "stopped", 3.0), rig.bridge.status
-    assert "switched to MANUAL" in rig.bridge.reason and "takeover" in rig.bridge.reason
+    assert wait_until(lambda: rig.bridge.state is BridgeState.STOPPED, 3.0), rig.bridge.status
+    assert rig.bridge.reason is StopReason.TAKEOVER
+    assert "switched to MANUAL" in rig.bridge.message and "takeover" in rig.bridge.message
     rig.sim.rc_mode("GUIDED")  # ...and back: the bridge must not drive on by itself
     t_back = time.monotonic()
     time.sleep(2.0)
     assert rig.obs.since(t_back)[:, 0].size > 20
     x = rig.obs.since(t_back)[:, 1]
     assert x.max() - x.min() < 0.02, "drove again after the return to GUIDED"
-    assert rig.bridge.state == "stopped"
+    assert rig.bridge.state is BridgeState.STOPPED
     rig.bridge.request_stop()
     final = rig.join()
-    assert final.hold == "HOLD not requested: the vehicle was taken over"
+    assert final.hold is HoldOutcome.OPERATOR
+    assert final.hold_message == "HOLD not requested: the vehicle was taken over"
     msgs = rig.messages()
     late = sent(msgs, "SET_POSITION_TARGET_LOCAL_NED", t_wall + 1.5)
     assert late and all(m.vx == 0.0 and m.yaw_rate == 0.0 for m in late)
     assert not hold_commands(msgs, t_wall)  # the vehicle is the driver's: no HOLD forced
-    assert rig.sim.mode == 15 and _exit_status(final, False) == 1
+    assert rig.sim.mode == 15 and exit_status(final, False) == 1
 
 
 def test_disarm_by_someone_else_stops_the_setpoints(make_rig):
@@ -127,14 +132,14 @@ def test_disarm_by_someone_else_stops_the_setpoints(make_rig):
     rig.wait_driving()
     t_wall = time.time()
     rig.sim.rc_disarm()
-    assert wait_until(lambda: rig.bridge.state == "stopped", 3.0), rig.bridge.status
-    assert "disarmed" in rig.bridge.reason
+    assert wait_until(lambda: rig.bridge.state is BridgeState.STOPPED, 3.0), rig.bridge.status
+    assert rig.bridge.reason is StopReason.TAKEOVER and "disarmed" in rig.bridge.message
     time.sleep(0.5)
     late = sent(rig.messages(), "SET_POSITION_TARGET_LOCAL_NED", time.time() - 0.4)
     assert late and all(m.vx == 0.0 for m in late)
     rig.sim.armed = True  # re-armed in GUIDED: still nothing moves
     time.sleep(1.0)
-    assert rig.obs.speed(0.8) < STOP_EPS and rig.bridge.state == "stopped"
+    assert rig.obs.speed(0.8) < STOP_EPS and rig.bridge.state is BridgeState.STOPPED
     assert sent(rig.messages(), "SET_POSITION_TARGET_LOCAL_NED", t_wall)
 
 
@@ -153,7 +158,8 @@ def test_hold_is_retried_until_the_heartbeat_reports_it(make_rig):
     assert wait_until(lambda: rig.sim.mode == 4, 6.0), "HOLD never reached the vehicle"
     rig.bridge.request_stop()
     final = rig.join()
-    assert final.hold == "confirmed"
+    assert final.hold is HoldOutcome.CONFIRMED and final.hold_message == "HOLD confirmed"
+    assert final.reason is StopReason.ESTOP and exit_status(final, True) == 1
     assert rig.bridge.holder.attempts >= 3
 
 
@@ -164,9 +170,10 @@ def test_hold_not_confirmed_is_reported_and_exits_3(make_rig):
     rig.relay.down.set()  # the router dies; the run is then ended
     rig.bridge.request_stop()
     final = rig.join()
-    assert final.hold.startswith("HOLD not confirmed after")
+    assert final.hold is HoldOutcome.NOT_CONFIRMED
+    assert final.hold_message.startswith("HOLD not confirmed after")
     assert rig.sim.mode == 15  # honestly reported: the vehicle was left in GUIDED
-    assert _exit_status(final, False) == 3
+    assert exit_status(final, False) == 3
 
 
 # 3. vehicle type -------------------------------------------------------------------------
@@ -195,11 +202,11 @@ def test_px4_rover_steers_along_the_velocity_vector(make_rig):
     wps = [(2.5, 1.0), (2.5, 2.8)]
     rig.start(StraightLinePlanner(wps, tol=0.25), duration=40.0)
     final = rig.join(45.0)
-    assert final.state == "done", final
+    assert final.state is BridgeState.DONE, final
     traj = rig.obs.since(0.0)
     for wp in wps:
         assert np.min(np.hypot(traj[:, 1] - wp[0], traj[:, 2] - wp[1])) < 0.3
-    assert rig.sim.mode == px4_custom_mode(4, 3) and final.hold == "confirmed"
+    assert rig.sim.mode == px4_custom_mode(4, 3) and final.hold is HoldOutcome.CONFIRMED
     sps = sent(rig.messages(), "SET_POSITION_TARGET_LOCAL_NED")
     assert sps and all(m.type_mask == 3527 and m.coordinate_frame == 1 for m in sps)
 
@@ -256,8 +263,9 @@ def test_no_position_estimate_is_refused_with_the_vehicle_reasons(make_rig):
     rig = make_rig(needs_position=True)
     rig.start(StraightLinePlanner([(5.0, 1.0)]))
     final = rig.join()
-    assert final.state == "stopped" and _exit_status(final, False) == 1
-    r = final.reason
+    assert final.state is BridgeState.STOPPED and exit_status(final, False) == 1
+    assert final.reason is StopReason.COMMAND_FAILED
+    r = final.message
     assert r.startswith("vehicle refused GUIDED mode: MAV_RESULT_FAILED")
     assert "requires position" in r and "EKF origin not set" in r
     assert "--ekf-origin" in r and "--forward-pose" in r
@@ -281,6 +289,37 @@ def test_ekf_origin_and_external_navigation_let_it_drive(make_rig):
 
 
 # 7. smaller --------------------------------------------------------------------------------
+def _final(state, reason, hold=None, message=None):
+    return BridgeStatus(t=0.0, state=state, reason=reason, pose=None, setpoint=STOP,
+                        vehicle_age=0.0, mocap_age=0.0, planner_age=0.0, accepted=0,
+                        hold=hold, message=message)
+
+
+@pytest.mark.parametrize(("state", "reason", "hold", "estop", "expected"), [
+    (BridgeState.DONE, StopReason.FINISHED, HoldOutcome.CONFIRMED, False, 0),
+    (BridgeState.STOPPED, StopReason.RUN_ENDED, HoldOutcome.CONFIRMED, False, 0),
+    (BridgeState.STOPPED, StopReason.RUN_ENDED, None, False, 0),  # dry run: no HOLD
+    (BridgeState.STOPPED, StopReason.RUN_ENDED, HoldOutcome.CONFIRMED, True, 1),
+    (BridgeState.STOPPED, StopReason.MOCAP_STALE, HoldOutcome.CONFIRMED, False, 1),
+    (BridgeState.STOPPED, StopReason.TAKEOVER, HoldOutcome.OPERATOR, False, 1),
+    (BridgeState.STOPPED, StopReason.ESTOP, HoldOutcome.OPERATOR, True, 1),
+    (BridgeState.STOPPED, StopReason.INTERRUPTED, HoldOutcome.CONFIRMED, False, 130),
+    (BridgeState.STOPPED, StopReason.TERMINATED, HoldOutcome.CONFIRMED, False, 143),
+    (BridgeState.STOPPED, StopReason.TERMINATED, HoldOutcome.NOT_CONFIRMED, False, 3),
+    (BridgeState.DONE, StopReason.FINISHED, HoldOutcome.NOT_CONFIRMED, False, 3),
+])
+def test_exit_status_follows_the_typed_state(state, reason, hold, estop, expected):
+    assert exit_status(_final(state, reason, hold), estop) == expected
+
+
+def test_status_values_read_as_words_in_json_and_the_status_line():
+    st = _final(BridgeState.STOPPED, StopReason.MOCAP_STALE, HoldOutcome.CONFIRMED,
+                "mocap stale (robot pose > 0.5 s old)")
+    assert json.loads(json.dumps({"state": st.state, "reason": st.reason, "hold": st.hold})) \
+        == {"state": "stopped", "reason": "mocap stale", "hold": "confirmed"}
+    assert format_status(st).startswith("stopped  [mocap stale (robot pose > 0.5 s old)] pose -")
+
+
 def test_an_exception_in_the_loop_is_named_not_run_ended(make_rig):
     rig = make_rig()
     calls = [0]
@@ -293,8 +332,9 @@ def test_an_exception_in_the_loop_is_named_not_run_ended(make_rig):
     rig.start(StraightLinePlanner([(5.0, 1.0)]))
     rig.bridge.on_status = on_status
     final = rig.join()
-    assert final.reason == "bridge error: RuntimeError: status sink broke"
-    assert _exit_status(final, False) == 1 and final.hold == "confirmed"
+    assert final.reason is StopReason.BRIDGE_ERROR
+    assert final.message == "bridge error: RuntimeError: status sink broke"
+    assert exit_status(final, False) == 1 and final.hold is HoldOutcome.CONFIRMED
 
 
 def test_estop_disarm(make_rig):
@@ -318,8 +358,9 @@ def test_px4_offboard_loss_failsafe_is_seen_as_a_takeover(make_rig):
     rig.relay.down.set()
     assert wait_until(lambda: rig.sim.mode == px4_custom_mode(4, 3), 3.0)
     rig.relay.down.clear()
-    assert wait_until(lambda: rig.bridge.state == "stopped", 4.0), rig.bridge.status
-    assert "switched to AUTO.LOITER" in rig.bridge.reason
+    assert wait_until(lambda: rig.bridge.state is BridgeState.STOPPED, 4.0), rig.bridge.status
+    assert rig.bridge.reason is StopReason.TAKEOVER
+    assert "switched to AUTO.LOITER" in rig.bridge.message
 
 
 def test_px4_rover_refuses_offboard_without_a_setpoint_stream():

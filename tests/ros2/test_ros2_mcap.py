@@ -113,6 +113,7 @@ def test_bridge_recorder_writes_a_bridge_run(tmp_path):
     from ompl_social.cruising.pursuit import STOP, PursuitConfig, pure_pursuit, unicycle_step
     from ompl_social.hardware.bridge import BridgeStatus, CruiseNavigator
     from ompl_social.hardware.poses import PoseSample
+    from ompl_social.hardware.settings import BridgeState
     from ompl_social.ros2.figures import load_run, segments
     from ompl_social.ros2.mcap import BridgeRecorder
 
@@ -130,7 +131,7 @@ def test_bridge_recorder_writes_a_bridge_run(tmp_path):
                                  received=now), people)
         sp = pure_pursuit(cmd.path, pose, cfg, cmd.heading) \
             if cmd.kind is CommandKind.FOLLOW else STOP
-        status = BridgeStatus(t=now, state="driving", reason=None, pose=pose, setpoint=sp,
+        status = BridgeStatus(t=now, state=BridgeState.DRIVING, reason=None, pose=pose, setpoint=sp,
                               vehicle_age=0.0, mocap_age=0.0, planner_age=0.0, accepted=1)
         rec(status)
         pose = unicycle_step(pose, sp, 0.1)
