@@ -10,7 +10,7 @@ Modules: :mod:`.poses` (pose sources, frame conventions, sample validation),
 (the ``bridge`` and ``sim-vehicle`` subcommands). See ``hardware/README.md``.
 """
 
-from ompl_social.hardware.bridge import (
+from .bridge import (
     Bridge,
     BridgeConfig,
     BridgeStatus,
@@ -18,16 +18,16 @@ from ompl_social.hardware.bridge import (
     Navigator,
     as_command,
 )
-from ompl_social.hardware.errors import BridgeError
-from ompl_social.hardware.geofence import (
+from .errors import BridgeError
+from .geofence import (
     Geofence,
     PursuitConfig,
     Setpoint,
     SetpointShaper,
     pure_pursuit,
 )
-from ompl_social.hardware.mavlink_link import MavlinkLink, TlogWriter
-from ompl_social.hardware.poses import (
+from .mavlink_link import MavlinkLink, TlogWriter
+from .poses import (
     FrameConvention,
     MotionCapturePoseSource,
     PoseSample,
@@ -38,8 +38,8 @@ from ompl_social.hardware.poses import (
     UdpPoseSource,
     open_pose_source,
 )
-from ompl_social.hardware.safety import EStop, SafetyConfig, UdpEStopListener
-from ompl_social.hardware.sim_vehicle import SimVehicle, SimVehicleConfig
+from .safety import EStop, SafetyConfig, UdpEStopListener
+from .sim_vehicle import SimVehicle, SimVehicleConfig
 
 __all__ = [
     "Bridge",

@@ -2,6 +2,6 @@
 
 import sys
 
-from ompl_social.hardware.cli import main
+from .cli import main
 
 sys.exit(main())

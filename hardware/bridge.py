@@ -37,8 +37,9 @@ from collections.abc import Callable
 from typing import cast
 
 from ompl_social.cruising.policy import CommandKind
-from ompl_social.hardware.errors import BridgeError
-from ompl_social.hardware.geofence import (
+
+from .errors import BridgeError
+from .geofence import (
     STOP,
     Geofence,
     PursuitConfig,
@@ -46,21 +47,21 @@ from ompl_social.hardware.geofence import (
     SetpointShaper,
     pure_pursuit,
 )
-from ompl_social.hardware.mavlink_link import (
+from .mavlink_link import (
     PX4_OFFBOARD,
     ROVER_MODES,
     MavlinkLink,
     mavlink,
 )
-from ompl_social.hardware.navigation import (
+from .navigation import (
     CruiseNavigator,
     Navigator,
     NavigatorWorker,
     as_command,
 )
-from ompl_social.hardware.poses import PoseSample, PoseSnapshot, PoseSource
-from ompl_social.hardware.safety import EStop, SafetyConfig
-from ompl_social.hardware.settings import (
+from .poses import PoseSample, PoseSnapshot, PoseSource
+from .safety import EStop, SafetyConfig
+from .settings import (
     BridgeConfig,
     BridgeState,
     BridgeStatus,
@@ -69,7 +70,7 @@ from ompl_social.hardware.settings import (
     format_status,
     px4_velocity,
 )
-from ompl_social.hardware.supervision import (
+from .supervision import (
     HoldRequester,
     VehicleSupervisor,
     check_vehicle_type,
@@ -204,7 +205,7 @@ class Bridge:
     def _command_sequence(self) -> None:
         """Commander thread: mode change and arming, while the loop keeps streaming."""
         assert self.link is not None
-        kw = {"timeout": self.config.command_timeout}
+        timeout = self.config.command_timeout
         try:
             if self.config.ekf_origin is not None:  # no GPS: the EKF needs an origin
                 for _ in range(3):
@@ -214,20 +215,20 @@ class Bridge:
                 if not self._wait_streaming(self.config.px4_prestream):
                     return
                 since = time.monotonic()
-                res = self.link.set_mode(*PX4_OFFBOARD, **kw)
+                res = self.link.set_mode(*PX4_OFFBOARD, timeout=timeout)
                 what = "OFFBOARD mode"
             else:
                 if self.config.forward_pose and not self._wait_streaming(0.5):
                     return  # the EKF needs external navigation before GUIDED
                 self.preflight = preflight_report(self.link)
                 since = time.monotonic()
-                res = self.link.set_mode(ROVER_MODES["GUIDED"], **kw)
+                res = self.link.set_mode(ROVER_MODES["GUIDED"], timeout=timeout)
                 what = "GUIDED mode"
             if res.accepted and self.config.arm:
                 if self.state is BridgeState.STOPPED:
                     return
                 since = time.monotonic()
-                res, what = self.link.arm(True, **kw), "arming"
+                res, what = self.link.arm(True, timeout=timeout), "arming"
             if not res.accepted:
                 time.sleep(0.2)  # STATUSTEXT reasons may trail the ACK
                 self._command_error = str(refusal_message(self.link, self.autopilot, what, res,

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import functools
 import importlib.util
 import logging
 import math
@@ -20,29 +21,32 @@ import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from types import FrameType
+from typing import Any, Protocol
 
 from ompl_social.cruising.pursuit import PursuitConfig
-from ompl_social.hardware.bridge import Bridge
-from ompl_social.hardware.errors import BridgeError
-from ompl_social.hardware.mavlink_link import MavlinkLink
-from ompl_social.hardware.mocap import MOCAP_BACKENDS
-from ompl_social.hardware.navigation import CruiseNavigator, Navigator
-from ompl_social.hardware.poses import PoseSource, open_pose_source
-from ompl_social.hardware.safety import EStop, KeyEStopListener, SafetyConfig, UdpEStopListener
-from ompl_social.hardware.samples import FrameConvention, SampleValidator
-from ompl_social.hardware.settings import (
+from ompl_social.outputs import Outputs
+from ompl_social.ranges import Parser, integer, real
+from ompl_social.ros2.mcap import BridgeRecorder
+from ompl_social.scene.loader import load_scenario
+from ompl_social.scene.scenario import Scenario
+
+from .bridge import Bridge
+from .errors import BridgeError
+from .mavlink_link import MavlinkLink
+from .mocap import MOCAP_BACKENDS
+from .navigation import CruiseNavigator, Navigator
+from .poses import PoseSource, open_pose_source
+from .safety import EStop, KeyEStopListener, SafetyConfig, UdpEStopListener
+from .samples import FrameConvention, SampleValidator
+from .settings import (
     BridgeConfig,
     BridgeStatus,
     HoldOutcome,
     StopReason,
     format_status,
 )
-from ompl_social.hardware.sim_vehicle import SimVehicle, SimVehicleConfig
-from ompl_social.outputs import Outputs
-from ompl_social.ranges import Parser, integer, real
-from ompl_social.scene.loader import load_scenario
-from ompl_social.scene.scenario import Scenario
+from .sim_vehicle import SimVehicle, SimVehicleConfig
 
 __all__ = ["add_bridge_parser", "add_sim_vehicle_parser", "main"]
 
@@ -52,15 +56,19 @@ log = logging.getLogger(__name__)
 #: What the bridge calls with each tick's status.
 StatusCallback = Callable[[BridgeStatus], None]
 
+
+class _Closeable(Protocol):
+    def close(self) -> None: ...
+
 #: Longest timeout (s) and run (s) the options accept: an hour, a year.
 MAX_TIMEOUT, MAX_DURATION = 3600.0, 3.2e7
 
 
-def _positive(hi: float, unit: str) -> Any:
+def _positive(hi: float, unit: str) -> Callable[[str], float]:
     return real(0, hi, lo_open=True, unit=unit)
 
 
-def _seconds(hi: float = MAX_TIMEOUT) -> Any:
+def _seconds(hi: float = MAX_TIMEOUT) -> Callable[[str], float]:
     return real(0, hi, lo_open=True, unit="s")
 
 
@@ -76,12 +84,13 @@ def _host_port(text: str) -> tuple[str, int]:
 
 
 def _triple(text: str) -> tuple[float, float, float]:
-    vals = _floats(3, "X,Y,HEADING (m, m, rad) with |X|, |Y| <= 1e4 m and |HEADING| <= 2 pi",
-                   (1e4, 1e4, math.tau))(text)
-    return vals  # type: ignore[return-value]
+    x, y, heading = _floats(3, "X,Y,HEADING (m, m, rad) with |X|, |Y| <= 1e4 m and "
+                            "|HEADING| <= 2 pi", (1e4, 1e4, math.tau))(text)
+    return x, y, heading
 
 
-def _floats(n: int, what: str, most: tuple[float, ...] | None = None) -> Any:
+def _floats(n: int, what: str, most: tuple[float, ...] | None = None
+            ) -> Callable[[str], tuple[float, ...]]:
     """A ``type=`` for ``n`` comma-separated finite numbers, each of magnitude <= ``most``."""
     limits = most or (1e4,) * n
 
@@ -116,7 +125,7 @@ def _rc_events(text: str) -> tuple[tuple[float, str], ...]:
 
 def add_bridge_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Add ``bridge``: run the online cruise on live poses and stream setpoints."""
-    p = subparsers.add_parser(
+    p: argparse.ArgumentParser = subparsers.add_parser(
         "bridge", help="drive a real (or emulated) robot: live poses -> cruise -> MAVLink",
         description="Run the online cruise on live poses and send velocity setpoints over "
         "MAVLink. E-stop: SIGUSR1, a line starting with 'e' on the console, or a UDP "
@@ -208,7 +217,7 @@ def add_bridge_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 def add_sim_vehicle_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Add ``sim-vehicle``: an ArduPilot-Rover-like MAVLink emulator with a mocap stream."""
-    p = subparsers.add_parser(
+    p: argparse.ArgumentParser = subparsers.add_parser(
         "sim-vehicle", help="MAVLink rover emulator that publishes its pose as mocap",
         description="Emulate an ArduPilot Rover over MAVLink (modes, arming, GUID_TIMEOUT, "
         "unicycle model, telemetry) and publish its true pose as a UDP JSON mocap stream.")
@@ -252,7 +261,8 @@ def _load_planner(spec: str | None, scenario: Scenario) -> Navigator:
     module = importlib.util.module_from_spec(mod_spec)
     try:
         mod_spec.loader.exec_module(module)
-        return getattr(module, factory)(scenario)
+        planner: Navigator = getattr(module, factory)(scenario)
+        return planner
     except (AttributeError, ImportError, SyntaxError) as exc:
         raise BridgeError(f"--planner {spec!r}: {exc}") from exc
 
@@ -349,23 +359,22 @@ def _check_outputs(args: argparse.Namespace) -> tuple[Outputs, Path | None, str 
     return outputs, tlog, mcap
 
 
-def _recording(show: Any, mcap_path: str | None, planner: Any) -> tuple[Any, Any]:
+def _recording(show: StatusCallback, mcap_path: str | None, planner: Navigator
+               ) -> tuple[StatusCallback, BridgeRecorder | None]:
     """The status callback, recording every status to ``mcap_path`` too when given."""
     if not mcap_path:
         return show, None
-    from ompl_social.ros2.mcap import BridgeRecorder
-
     recorder = BridgeRecorder(mcap_path, planner)
 
-    def on_status(st: Any) -> None:
+    def on_status(st: BridgeStatus) -> None:
         show(st)
         recorder(st)
 
     return on_status, recorder
 
 
-def _run_recorded(bridge: Any, duration: float | None, recorder: Any,
-                  mcap_path: str | None) -> Any:
+def _run_recorded(bridge: Bridge, duration: float | None, recorder: BridgeRecorder | None,
+                  mcap_path: str | None) -> BridgeStatus:
     """``bridge.run``, closing the MCAP recording (if any) whatever happens; a failed
     write (a full disk, ``/dev/full``) is an error unless the run already failed."""
     try:
@@ -376,12 +385,12 @@ def _run_recorded(bridge: Any, duration: float | None, recorder: Any,
                 recorder.close(bridge.status)
         raise
     if recorder is not None:
-        _close_output(lambda: recorder.close(bridge.status), "--mcap", mcap_path)
+        _close_output(functools.partial(recorder.close, bridge.status), "--mcap", mcap_path)
         print(f"wrote {mcap_path}", file=sys.stderr)
     return final
 
 
-def _close_output(close: Any, option: str, path: Any) -> None:
+def _close_output(close: Callable[[], object], option: str, path: object) -> None:
     """Call ``close`` (it flushes an output file); an OSError becomes one BridgeError."""
     try:
         close()
@@ -389,7 +398,8 @@ def _close_output(close: Any, option: str, path: Any) -> None:
         raise BridgeError(f"{option} {path}: cannot write ({exc.strerror or exc})") from None
 
 
-def _close_all(closers: list[Any], link: Any, tlog: Path | None, failed: bool) -> None:
+def _close_all(closers: list[_Closeable], link: MavlinkLink | None, tlog: Path | None,
+               failed: bool) -> None:
     """Close every resource, the last opened first. The link flushes the tlog: its failed
     write is reported (once every other resource is closed) unless the run already failed."""
     error: BridgeError | None = None
@@ -412,20 +422,20 @@ def run_bridge(args: argparse.Namespace) -> int:
     planner = _load_planner(args.planner, scenario)
     pursuit, safety, config, frame = _configs(args)
     estop = EStop()
-    closers: list[Any] = []
-    link: Any = None
+    closers: list[_Closeable] = []
+    link: MavlinkLink | None = None
     ok = False
     stop_now = threading.Event()
     bridge_box: list[Bridge] = []
 
-    def on_term(_signum: int, _frame: Any) -> None:
+    def on_term(_signum: int, _frame: FrameType | None) -> None:
         stop_now.set()
         if bridge_box:
             bridge_box[0].request_stop(StopReason.TERMINATED, "terminated (SIGTERM)")
 
     interrupted_early = threading.Event()
 
-    def on_int(_signum: int, _frame: Any) -> None:
+    def on_int(_signum: int, _frame: FrameType | None) -> None:
         # Ctrl-C while connecting: nothing is streamed yet, abort at once. Once the setpoint
         # loop runs: a flag it reads every tick, never an exception mid-tick (which could
         # leave a lock held and the base without its stop sequence)
@@ -453,7 +463,7 @@ def run_bridge(args: argparse.Namespace) -> int:
             KeyEStopListener(estop)
         tty = sys.stderr.isatty()
         on_status, recorder = _recording(_status_printer(args, tty), mcap_path, planner)
-        bridge = Bridge(link, source, planner, bounds=tuple(scenario.bounds), pursuit=pursuit,
+        bridge = Bridge(link, source, planner, bounds=scenario.bounds, pursuit=pursuit,
                         safety=safety, config=config, estop=estop,
                         geofence_margin=args.fence_margin, on_status=on_status)
         bridge_box.append(bridge)
@@ -500,7 +510,7 @@ def run_sim_vehicle(args: argparse.Namespace) -> int:
         if (action == "OFFBOARD") != (args.personality == "px4-rover") and action in (
                 "GUIDED", "OFFBOARD"):
             raise BridgeError(f"--rc-events {action}: not a mode of the {args.personality}")
-        rc = sim.rc_disarm if action == "DISARM" else (lambda a=action: sim.rc_mode(a))
+        rc = sim.rc_disarm if action == "DISARM" else functools.partial(sim.rc_mode, action)
         timer = threading.Timer(when, rc)
         timer.daemon = True
         timer.start()

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ompl_social.hardware.errors import BridgeError
+from .errors import BridgeError
 
 # MAVLink 2 from the first byte: COMMAND_ACK's target fields are v2 extensions. Must be
 # set before pymavlink picks its dialect (pymavlink also switches on hearing a v2 peer).
@@ -37,6 +37,8 @@ __all__ = [
     "PX4_HOLD",
     "px4_custom_mode",
     "mode_name",
+    "mavlink",
+    "mavlink_connection",
 ]
 
 log = logging.getLogger(__name__)
@@ -86,6 +88,12 @@ def mode_name(autopilot: str | None, custom_mode: int) -> str:
         1: "ACRO", 3: "STEERING", 5: "LOITER", 6: "FOLLOW", 7: "SIMPLE", 10: "AUTO", 11: "RTL",
         12: "SMART_RTL", 16: "INITIALISING"}
     return names.get(custom_mode, f"mode {custom_mode}")
+
+def mavlink_connection(device: str, **kw: Any) -> Any:
+    """``pymavlink.mavutil.mavlink_connection`` speaking MAVLink 2 (this module sets that up
+    before pymavlink loads): a connection, or a tlog reader for a file name."""
+    return mavutil.mavlink_connection(device, **kw)
+
 
 _NET = re.compile(r"^(udpin|udpout|udp|udpbcast|tcp|tcpin):([\w.-]*):(\d{1,5})$")
 _SERIAL = re.compile(r"^(/dev/[\w./-]+|COM\d+)(,\d+)?$")
@@ -162,7 +170,7 @@ class CommandResult:
 
     @property
     def accepted(self) -> bool:
-        return self.result == mavlink.MAV_RESULT_ACCEPTED
+        return self.result == int(mavlink.MAV_RESULT_ACCEPTED)
 
 
 @dataclass(frozen=True)
@@ -207,7 +215,7 @@ class MavlinkLink:
         try:
             # TCP: autoreconnect, otherwise pymavlink spins on a closed socket; a failed
             # reconnect raises in the receive thread, which records it as a link error.
-            self.conn: Any = mavutil.mavlink_connection(
+            self.conn: Any = mavlink_connection(
                 device, baud=baud, source_system=source_system,
                 source_component=source_component, autoreconnect=device.startswith("tcp:"),
                 retries=1, reconnect_delay=0.2)

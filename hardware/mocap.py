@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import logging
 import multiprocessing as mp
 import queue
@@ -10,9 +11,9 @@ import time
 from collections.abc import Mapping
 from typing import Any
 
-from ompl_social.hardware.errors import BridgeError
-from ompl_social.hardware.poses import PoseSource
-from ompl_social.hardware.samples import SampleValidator
+from .errors import BridgeError
+from .poses import PoseSource
+from .samples import SampleValidator
 
 __all__ = ["MOCAP_BACKENDS", "MotionCapturePoseSource"]
 
@@ -29,7 +30,8 @@ def _mocap_worker(backend: str, cfg: dict[str, str], out: Any, stop: Any) -> Non
     they block (the Vicon backend waits forever for an absent server).
     """
     try:
-        import motioncapture
+        # the optional ``hardware`` extra (no type information: a module of Any)
+        motioncapture = importlib.import_module("motioncapture")
         mc = motioncapture.connect(backend, cfg)
     except Exception as exc:
         out.put(("error", f"cannot connect to {backend} motion capture: {exc}"))

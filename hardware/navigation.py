@@ -21,7 +21,8 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numpy as np
 
 from ompl_social.cruising.policy import Command, CommandKind
-from ompl_social.hardware.poses import PoseSample
+
+from .poses import PoseSample
 
 if TYPE_CHECKING:
     from ompl_social.cruising.online import OnlineCruise

@@ -32,8 +32,10 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
-from ompl_social.hardware.errors import BridgeError
-from ompl_social.hardware.samples import (
+from ompl_social.inputs import read_text
+
+from .errors import BridgeError
+from .samples import (
     FrameConvention,
     PoseSample,
     PoseSnapshot,
@@ -42,8 +44,7 @@ from ompl_social.hardware.samples import (
     encode_frame,
     number_field,
 )
-from ompl_social.hardware.udp import bind_udp
-from ompl_social.inputs import read_text
+from .udp import bind_udp
 
 __all__ = [
     "FrameConvention",
@@ -395,4 +396,4 @@ def open_pose_source(spec: str, *, robot: str = "robot",
 
 # motion capture lives in its own module (child-process worker); imported last because it
 # builds on PoseSource
-from ompl_social.hardware.mocap import MOCAP_BACKENDS, MotionCapturePoseSource  # noqa: E402
+from .mocap import MOCAP_BACKENDS, MotionCapturePoseSource  # noqa: E402

@@ -12,8 +12,8 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from ompl_social.hardware.errors import BridgeError
-from ompl_social.hardware.udp import bind_udp
+from .errors import BridgeError
+from .udp import bind_udp
 
 __all__ = ["SafetyConfig", "EStop", "UdpEStopListener", "KeyEStopListener", "ESTOP_MESSAGE"]
 

@@ -18,7 +18,8 @@ from typing import Any
 import numpy as np
 
 from ompl_social.arrays import wrap_angle
-from ompl_social.hardware.errors import BridgeError
+
+from .errors import BridgeError
 
 __all__ = ["FrameConvention", "PoseSample", "PoseSnapshot", "SampleValidator", "RejectedSample",
            "number_field", "encode_frame"]

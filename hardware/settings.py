@@ -9,9 +9,9 @@ import math
 from dataclasses import dataclass, field
 from enum import Enum
 
-from ompl_social.hardware.errors import BridgeError
-from ompl_social.hardware.geofence import Setpoint
-from ompl_social.hardware.mavlink_link import mavlink
+from .errors import BridgeError
+from .geofence import Setpoint
+from .mavlink_link import mavlink
 
 __all__ = ["BridgeConfig", "BridgeState", "BridgeStatus", "HoldOutcome", "StopReason",
            "format_status", "px4_velocity"]

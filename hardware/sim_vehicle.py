@@ -42,17 +42,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from ompl_social.arrays import wrap_angle
-from ompl_social.hardware.errors import BridgeError
-from ompl_social.hardware.mavlink_link import (
+
+from .errors import BridgeError
+from .mavlink_link import (
     PX4_HOLD,
     PX4_OFFBOARD,
     ROVER_MODES,
     check_connection_string,
     mavlink,
-    mavutil,
+    mavlink_connection,
     px4_custom_mode,
 )
-from ompl_social.hardware.poses import encode_frame
+from .poses import encode_frame
 
 __all__ = ["SimVehicleConfig", "SimVehicle"]
 
@@ -167,7 +168,7 @@ class SimVehicle:
         self._thread: threading.Thread | None = None
         self._t0 = time.monotonic()
         try:
-            self.conn = mavutil.mavlink_connection(
+            self.conn = mavlink_connection(
                 cfg.listen, source_system=cfg.system, source_component=cfg.component)
         except Exception as exc:
             raise BridgeError(f"sim-vehicle cannot open {cfg.listen!r}: {exc}") from exc

@@ -16,8 +16,8 @@ import threading
 import time
 from dataclasses import dataclass
 
-from ompl_social.hardware.errors import BridgeError
-from ompl_social.hardware.mavlink_link import (
+from .errors import BridgeError
+from .mavlink_link import (
     PX4_HOLD,
     PX4_OFFBOARD,
     ROVER_MODES,
@@ -28,7 +28,7 @@ from ompl_social.hardware.mavlink_link import (
     mode_name,
     px4_custom_mode,
 )
-from ompl_social.hardware.settings import HoldOutcome
+from .settings import HoldOutcome
 
 __all__ = ["check_vehicle_type", "drive_mode", "hold_mode", "VehicleSupervisor",
            "HoldRequester", "ROVER_TYPES", "refusal_message", "preflight_report"]

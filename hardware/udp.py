@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import socket
 
-from ompl_social.hardware.errors import BridgeError
+from .errors import BridgeError
 
 __all__ = ["bind_udp"]
 

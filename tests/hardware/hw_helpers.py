@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from ompl_social.hardware.mavlink_link import mavutil
+from ompl_social.hardware.mavlink_link import mavlink_connection
 
 
 def free_udp_port() -> int:
@@ -190,7 +190,7 @@ class MavproxyRouter:
 
 def read_tlog(path) -> list:
     """All messages of a tlog, parsed by pymavlink, with their ``_timestamp``."""
-    mlog = mavutil.mavlink_connection(str(path))
+    mlog = mavlink_connection(str(path))
     out = []
     while True:
         m = mlog.recv_match()

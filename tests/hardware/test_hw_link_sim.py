@@ -18,7 +18,7 @@ from ompl_social.hardware.mavlink_link import (
     MavlinkLink,
     check_connection_string,
     mavlink,
-    mavutil,
+    mavlink_connection,
 )
 from ompl_social.hardware.sim_vehicle import SimVehicle, SimVehicleConfig
 
@@ -69,14 +69,14 @@ def test_discovery_ignores_heartbeats_with_autopilot_invalid():
     addr = ("127.0.0.1", free_udp_port())
     link = MavlinkLink(f"udpin:{addr[0]}:{addr[1]}")
     try:
-        gcs = mavutil.mavlink_connection(f"udpout:{addr[0]}:{addr[1]}", source_system=255,
+        gcs = mavlink_connection(f"udpout:{addr[0]}:{addr[1]}", source_system=255,
                                          source_component=190)
         for _ in range(3):
             gcs.mav.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
             time.sleep(0.05)
         assert wait_until(lambda: "HEARTBEAT" in link.latest, 1.0)
         assert link.vehicle is None
-        rover = mavutil.mavlink_connection(f"udpout:{addr[0]}:{addr[1]}", source_system=7,
+        rover = mavlink_connection(f"udpout:{addr[0]}:{addr[1]}", source_system=7,
                                            source_component=1)
         rover.mav.heartbeat_send(mavlink.MAV_TYPE_GROUND_ROVER,
                                  mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, 1, 4, 3)
