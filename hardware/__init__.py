@@ -1,6 +1,8 @@
 """Hardware bridge: pose sources and MAVLink setpoints (installed as ``ompl_social.hardware``).
 
-Modules: :mod:`.poses` (pose sources, frame conventions, sample validation),
+Modules: :mod:`.poses` (the UDP and replay pose sources, ``open_pose_source``),
+:mod:`.pose_source` (their base: validation, store, counters), :mod:`.samples` (pose
+samples, frame conventions, validation rules), :mod:`.mocap` (motion capture),
 :mod:`.mavlink_link` (connection, heartbeat, commands with ACKs, tlog), :mod:`.geofence`
 (the map's fence; pure pursuit and clamps: :mod:`ompl_social.cruising.pursuit`),
 :mod:`.safety` (watchdog settings, latched e-stop),
@@ -27,18 +29,11 @@ from .geofence import (
     pure_pursuit,
 )
 from .mavlink_link import MavlinkLink, TlogWriter
-from .poses import (
-    FrameConvention,
-    MotionCapturePoseSource,
-    PoseSample,
-    PoseSnapshot,
-    PoseSource,
-    ReplayPoseSource,
-    SampleValidator,
-    UdpPoseSource,
-    open_pose_source,
-)
+from .mocap import MotionCapturePoseSource
+from .pose_source import PoseSource
+from .poses import ReplayPoseSource, UdpPoseSource, open_pose_source
 from .safety import EStop, SafetyConfig, UdpEStopListener
+from .samples import FrameConvention, PoseSample, PoseSnapshot, SampleValidator
 from .sim_vehicle import SimVehicle, SimVehicleConfig
 
 __all__ = [

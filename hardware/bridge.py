@@ -59,8 +59,9 @@ from .navigation import (
     NavigatorWorker,
     as_command,
 )
-from .poses import PoseSample, PoseSnapshot, PoseSource
+from .pose_source import PoseSource
 from .safety import EStop, SafetyConfig
+from .samples import PoseSample, PoseSnapshot
 from .settings import (
     BridgeConfig,
     BridgeState,

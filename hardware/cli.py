@@ -36,7 +36,8 @@ from .errors import BridgeError
 from .mavlink_link import MavlinkLink
 from .mocap import MOCAP_BACKENDS
 from .navigation import CruiseNavigator, Navigator
-from .poses import PoseSource, open_pose_source
+from .pose_source import PoseSource
+from .poses import open_pose_source
 from .safety import EStop, KeyEStopListener, SafetyConfig, UdpEStopListener
 from .samples import FrameConvention, SampleValidator
 from .settings import (

@@ -12,7 +12,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from .errors import BridgeError
-from .poses import PoseSource
+from .pose_source import PoseSource
 from .samples import SampleValidator
 
 __all__ = ["MOCAP_BACKENDS", "MotionCapturePoseSource"]

@@ -16,17 +16,15 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
+from ompl_social.cruising.online import OnlineCruise
 from ompl_social.cruising.policy import Command, CommandKind
+from ompl_social.scene.scenario import Scenario
 
-from .poses import PoseSample
-
-if TYPE_CHECKING:
-    from ompl_social.cruising.online import OnlineCruise
-    from ompl_social.scene.scenario import Scenario
+from .samples import PoseSample
 
 __all__ = ["People", "Navigator", "as_command", "CruiseNavigator", "NavigatorWorker"]
 
@@ -77,8 +75,6 @@ class CruiseNavigator:
     """
 
     def __init__(self, scenario: Scenario) -> None:
-        from ompl_social.cruising.online import OnlineCruise
-
         self.scenario = scenario
         self._cruise = OnlineCruise(scenario)
         self._t0 = time.monotonic()

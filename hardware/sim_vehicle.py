@@ -53,7 +53,7 @@ from .mavlink_link import (
     mavlink_connection,
     px4_custom_mode,
 )
-from .poses import encode_frame
+from .samples import encode_frame
 
 __all__ = ["SimVehicleConfig", "SimVehicle"]
 

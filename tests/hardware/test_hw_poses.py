@@ -16,16 +16,10 @@ from hypothesis import strategies as st
 
 from ompl_social.errors import OmplSocialError
 from ompl_social.hardware.errors import BridgeError
-from ompl_social.hardware.poses import (
-    MAX_BODIES,
-    MAX_NAME,
-    FrameConvention,
-    MotionCapturePoseSource,
-    ReplayPoseSource,
-    SampleValidator,
-    UdpPoseSource,
-    open_pose_source,
-)
+from ompl_social.hardware.mocap import MotionCapturePoseSource
+from ompl_social.hardware.pose_source import MAX_BODIES, MAX_NAME
+from ompl_social.hardware.poses import ReplayPoseSource, UdpPoseSource, open_pose_source
+from ompl_social.hardware.samples import FrameConvention, SampleValidator
 
 
 def test_bridge_error_is_the_projects_base_error():

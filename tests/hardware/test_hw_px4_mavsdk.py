@@ -24,7 +24,8 @@ from mavsdk.plugins.mavlink_direct_server import MavlinkDirectServer
 from ompl_social.hardware.bridge import Bridge, BridgeConfig
 from ompl_social.hardware.errors import BridgeError
 from ompl_social.hardware.mavlink_link import MavlinkLink
-from ompl_social.hardware.poses import UdpPoseSource, encode_frame
+from ompl_social.hardware.poses import UdpPoseSource
+from ompl_social.hardware.samples import encode_frame
 from ompl_social.hardware.settings import BridgeState, StopReason
 
 
