@@ -1,4 +1,4 @@
-"""Anytime quality: VMD cost of the returned path by time budget (issue #11, item 6).
+"""Anytime quality: VMD cost of the returned path by time budget, VMD-RRT* against BITstar.
 
 Run: ``python benchmarks/anytime.py [--budgets 0.05 0.1 0.25 0.5 1 2] [--seeds 5]
 [--scenario default] [--to G6] [--backend native|python]``. For each budget and seed it

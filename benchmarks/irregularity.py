@@ -1,6 +1,6 @@
 """Path irregularity of cruises with and without simplified / warm-started re-plans.
 
-Issue #11 item 6: the cruise figure of ``default`` shows loops where the target changes.
+Why: the cruise figure of ``default`` showed loops where the target changes.
 Irregularity (rad/m) = sum of the absolute heading changes along the executed robot path
 (headings of its successive non-zero steps, turns in place excluded) divided by its
 length. For each scenario and seed it runs the cruise (VMD-RRT*, default budgets: 0.1 s,

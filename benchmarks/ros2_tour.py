@@ -1,4 +1,4 @@
-"""The ROS 2 node's tour of ``default`` over loopback DDS, timed (issue #13).
+"""The ROS 2 node's tour of ``default`` over loopback DDS, timed.
 
 Run: ``python benchmarks/ros2_tour.py [--runs 3] [--bound 150] [-p subgoal_carry=0.0 ...]``.
 Each run is the end-to-end episode of ``tests/ros2/test_ros2_node.py`` without its input

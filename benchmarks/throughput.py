@@ -13,6 +13,7 @@ import gc
 import sys
 
 from ompl_social.experiments.throughput import format_throughput, measure_throughput
+from ompl_social.ranges import SEED_MAX, integer
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -21,7 +22,7 @@ def main(argv: list[str] | None = None) -> int:
                    help="time budget per solve in s (default 2)")
     p.add_argument("rounds", nargs="?", type=int, default=3, metavar="ROUNDS",
                    help="rounds of the five planners (default 3)")
-    p.add_argument("--seed", type=int, default=1, help="OMPL seed (default 1)")
+    p.add_argument("--seed", type=integer(0, SEED_MAX), default=0, help="OMPL seed (default 0)")
     p.add_argument("--first-seeds", type=int, default=21, metavar="N",
                    help="seeds of the time-to-first-solution medians (default 21)")
     p.add_argument("--backend", choices=("native", "python"), default=None,

@@ -26,12 +26,24 @@ import argparse
 import math
 from collections.abc import Callable
 
-__all__ = ["real", "integer", "SEED_MAX", "SCENE_TIME_MAX", "Parser"]
+__all__ = ["real", "integer", "Parser", "SEED_MAX", "SCENE_TIME_MAX", "PLAN_TIME_MAX",
+           "ITERATIONS_MAX", "SPEED_MAX", "WORKERS_MAX", "DURATION_MAX"]
 
-#: Largest seed accepted (numpy and OMPL take 64-bit seeds; OMPL's are reduced mod 2**32).
+#: Largest seed accepted, by every command (numpy takes 64-bit seeds; OMPL's and scipy's
+#: are reduced mod 2**32).
 SEED_MAX = 2**63 - 1
 #: Largest scene time (s) an option accepts: the scenario format's largest number.
 SCENE_TIME_MAX = 1e9
+#: Largest planning budget (s) of one plan: an hour.
+PLAN_TIME_MAX = 3600.0
+#: Most planner iterations of one plan: a hundred million.
+ITERATIONS_MAX = 10**8
+#: Fastest robot (m/s) an option accepts: a fast car.
+SPEED_MAX = 20.0
+#: Most worker processes.
+WORKERS_MAX = 256
+#: Longest run (s) of a command that runs until stopped: a year.
+DURATION_MAX = 3.2e7
 
 
 def _range(lo: float | None, hi: float | None, lo_open: bool, hi_open: bool) -> str:

@@ -11,8 +11,11 @@ from ompl_social.experiments.benchmark import run_benchmark
 
 def test_run_benchmark_writes_log_db_and_table(tmp_path):
     out = tmp_path / "b"
+    done = []
     res = run_benchmark(["default"], ["RRT", "VMDRRTstar", "BITstar"], runs=2, time=0.2,
-                        out_dir=str(out), progress=False)
+                        out_dir=str(out), progress=lambda d, n: done.append((d, n)))
+    # every run reported (BITstar's two at once, when its child process ends)
+    assert done == [(1, 6), (2, 6), (3, 6), (4, 6), (6, 6)]
     recs = res["default"]
     assert [r["planner"] for r in recs].count("VMDRRTstar") == 2
     assert {r["planner"] for r in recs} == {"RRT", "VMDRRTstar", "BITstar"}
@@ -42,7 +45,7 @@ def test_run_benchmark_writes_log_db_and_table(tmp_path):
 def test_bench_cli(tmp_path):
     out = subprocess.run([sys.executable, "-m", "ompl_social", "bench", "--scenarios",
                           "sta6_dyn0", "--planners", "rrtstar", "vmdrrtstar", "--runs", "1",
-                          "--time", "0.1", "--out", str(tmp_path), "--no-progress"],
+                          "--time", "0.1", "--out", str(tmp_path)],
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert "leaked" not in out.stderr

@@ -64,7 +64,7 @@ def assert_one_line_error(p):
 
 def test_groups_writes_predicted_column_and_scores(party, tmp_path):
     out = tmp_path / "pred.csv"
-    p = run("groups", party, "--out", out, cwd=tmp_path)
+    p = run("groups", party, "--csv", out, cwd=tmp_path)
     assert p.returncode == 0, p.stderr
     src = list(csv.DictReader(party.open()))
     back = list(csv.DictReader(out.open()))
@@ -112,13 +112,13 @@ def test_groups_snapshots_auto_by_default(party, snapshots, tmp_path):
     assert "method tracks (default: the frames have times)" in p.stdout
     # Cocktail Party's ids are microsecond UNIX times: its frames have times as they are,
     # and velocities from the frames, exactly as with --frame-time 1e-6
-    p = run("groups", party, "--out", tmp_path / "a.csv", cwd=tmp_path)
+    p = run("groups", party, "--csv", tmp_path / "a.csv", cwd=tmp_path)
     assert "method tracks (default: the frames have times)" in p.stdout
-    p = run("groups", party, "--frame-time", "1e-6", "--out", tmp_path / "b.csv", cwd=tmp_path)
+    p = run("groups", party, "--frame-time", "1e-6", "--csv", tmp_path / "b.csv", cwd=tmp_path)
     assert p.returncode == 0, p.stderr
     assert "label flicker" in p.stdout
     assert (tmp_path / "a.csv").read_text() == (tmp_path / "b.csv").read_text()
-    p = run("groups", party, "--method", "motion", "--out", tmp_path / "m.csv", cwd=tmp_path)
+    p = run("groups", party, "--method", "motion", "--csv", tmp_path / "m.csv", cwd=tmp_path)
     assert p.returncode == 0, p.stderr  # the motion rule gets its velocities too
 
 
@@ -142,7 +142,7 @@ def test_groups_tracks_needs_times(snapshots, tmp_path):
 
 
 def test_groups_refuses_to_overwrite_input(party, tmp_path):
-    line = assert_one_line_error(run("groups", party, "--out", party, cwd=tmp_path))
+    line = assert_one_line_error(run("groups", party, "--csv", party, cwd=tmp_path))
     assert "overwrite" in line
     assert "predicted" not in party.read_text().splitlines()[0]
 
@@ -173,20 +173,20 @@ def test_groups_bad_params_and_motion_without_velocities(party, snapshots, tmp_p
 
 def test_calibrate_then_groups_with_params(party, tmp_path):
     out = tmp_path / "fit.yaml"
-    p = run("calibrate", party, "--out", out, "--seed", "2", cwd=tmp_path)
+    p = run("calibrate", party, "--yaml", out, "--seed", "2", cwd=tmp_path)
     assert p.returncode == 0, p.stderr
     assert "train" in p.stdout and "test" in p.stdout
     fitted = read_params_file(out).a_thres
-    p = run("groups", party, "--params", out, "--out", tmp_path / "x.csv", cwd=tmp_path)
+    p = run("groups", party, "--params", out, "--csv", tmp_path / "x.csv", cwd=tmp_path)
     assert p.returncode == 0, p.stderr
     assert f"a_thres {fitted:g}" in p.stdout
 
 
-def test_calibrate_checks_the_output_folder_before_fitting(party, tmp_path):
-    p = run("calibrate", str(party), "--out", str(tmp_path / "missing" / "p.yaml"),
+def test_calibrate_checks_the_output_before_fitting(party, tmp_path):
+    (tmp_path / "plain").write_text("x")
+    p = run("calibrate", str(party), "--yaml", str(tmp_path / "plain" / "p.yaml"),
             cwd=tmp_path)
-    assert_one_line_error(p)
-    assert "not a writable folder" in p.stderr
+    assert "--yaml" in assert_one_line_error(p) and "cannot write under" in p.stderr
     assert "fitted" not in p.stdout  # refused before any fitting
 
 
@@ -198,20 +198,20 @@ def test_calibrate_checks_the_output_folder_before_fitting(party, tmp_path):
 ])
 def test_bad_option_values_are_one_line_errors(party, tmp_path, args, match):
     cmd, *opts = args
-    extra = ("--out", str(tmp_path / "p.yaml")) if cmd == "calibrate" else ()
+    extra = ("--yaml", str(tmp_path / "p.yaml")) if cmd == "calibrate" else ()
     p = run(cmd, str(party), *opts, *extra, cwd=tmp_path)
     assert match in assert_one_line_error(p)
 
 
 def test_calibrate_methods(party, snapshots, tmp_path):
     line = assert_one_line_error(run("calibrate", party, "--method", "fformation",
-                                     "--out", tmp_path / "p.yaml", cwd=tmp_path))
+                                     "--yaml", tmp_path / "p.yaml", cwd=tmp_path))
     assert "nothing to fit" in line and not (tmp_path / "p.yaml").exists()
     line = assert_one_line_error(run("calibrate", snapshots, "--method", "tracks",
-                                     "--out", tmp_path / "p.yaml", cwd=tmp_path))
+                                     "--yaml", tmp_path / "p.yaml", cwd=tmp_path))
     assert "--frame-time" in line
     street = head(DATA / "eth_ucy_zara01.csv", tmp_path / "street.csv", 40)
     p = run("calibrate", street, "--method", "tracks", "--maxiter", "1", "--blocks", "4",
-            "--out", tmp_path / "t.yaml", cwd=tmp_path)
+            "--yaml", tmp_path / "t.yaml", cwd=tmp_path)
     assert p.returncode == 0, p.stderr
     assert "method tracks" in p.stdout and "a_thres" in (tmp_path / "t.yaml").read_text()

@@ -20,7 +20,7 @@ def test_help_lists_subcommands(cli):
 
 def test_show_prints_groups_and_writes_figure(tmp_path, cli):
     out = tmp_path / "fig.png"
-    r = cli("show", "default", "--out", str(out))
+    r = cli("show", "default", "--png", str(out))
     assert r.returncode == 0, r.stderr
     assert "6 groups" in r.stdout
     rows = [line for line in r.stdout.splitlines() if line.startswith("G")]
@@ -37,6 +37,6 @@ def test_show_unknown_scenario_and_unwritable_output(tmp_path, cli):
     assert r.stderr.count("\n") == 1 and "built-in" in r.stderr
     blocker = tmp_path / "file"
     blocker.write_text("x")
-    r = cli("show", "default", "--out", str(blocker / "fig.png"))
+    r = cli("show", "default", "--png", str(blocker / "fig.png"))
     assert r.returncode == 2
     assert "Traceback" not in r.stderr and "cannot write" in r.stderr

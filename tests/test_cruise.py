@@ -317,7 +317,7 @@ def _cli(*args, cwd=None):
     (["cruise", "nope"], "not a built-in scenario"),
     (["cruise", "default", "--planner", "foo"], "unknown planner"),
     (["cruise", "default", "--r-rob", "0"], "--r-rob: expected a number in (0, 100] m"),
-    (["cruise", "default", "--speed", "-1"], "--speed: expected a number in (0, 20] m/s"),
+    (["cruise", "default", "--max-speed", "-1"], "--max-speed: expected a number in (0, 20] m/s"),
 ])
 def test_cli_bad_input_is_one_line_exit_2(args, msg):
     p = _cli(*args)
@@ -328,7 +328,7 @@ def test_cli_bad_input_is_one_line_exit_2(args, msg):
 
 def test_cli_cruise_writes_json_and_figure(tmp_path):
     p = _cli("cruise", "fig14", "--iterations", "300", "--json", str(tmp_path / "c.json"),
-             "--out", str(tmp_path / "c.png"), "--gif", str(tmp_path / "c.gif"))
+             "--png", str(tmp_path / "c.png"), "--gif", str(tmp_path / "c.gif"))
     assert p.returncode == 0, p.stderr
     assert "cruise fig14:" in p.stdout and "leaked" not in p.stderr
     d = json.loads((tmp_path / "c.json").read_text())

@@ -19,8 +19,8 @@ from ompl_social.experiments.episodes import (
     run_episode,
     run_jobs,
     sample_tasks,
-    summarise,
 )
+from ompl_social.experiments.metrics import summarise
 from ompl_social.scene.crowd import parse_lines
 
 #: Small budgets: a 9 m x 7 m area, re-planning every 2 s with 300 iterations.
@@ -137,7 +137,7 @@ def test_crowd_command_writes_both_files(tmp_path):
     src = tmp_path / "pair.csv"
     src.write_text("\n".join(pair_lines(frames=200)) + "\n")
     out = tmp_path / "out"
-    r = run_cli("crowd", str(src), "--episodes", "1", "--planner", "RRTstar", "--planner",
+    r = run_cli("crowd", str(src), "--episodes", "1", "--planners", "RRTstar",
                 "ProxemicsGaussRRTstar", "--iterations", "200", "--replan", "2", "--seed", "3",
                 "--out", str(out), timeout=240)
     assert r.returncode == 0, r.stderr
@@ -163,7 +163,7 @@ def test_crowd_command_on_a_scenario_file_with_obstacles(tmp_path):
                  "obstacles:\n  - circle: {x: 2.5, y: 3.5, radius: 0.5}\n"
                  "robot: {x: 1, y: 1, radius: 0.3}\n")
     out = tmp_path / "out"
-    r = run_cli("crowd", str(y), "--episodes", "1", "--planner", "RRTstar", "--iterations",
+    r = run_cli("crowd", str(y), "--episodes", "1", "--planners", "RRTstar", "--iterations",
                 "200", "--replan", "2", "--out", str(out), timeout=240)
     assert r.returncode == 0, r.stderr
     with (out / "episodes.csv").open() as fh:

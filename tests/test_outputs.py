@@ -53,7 +53,7 @@ def scenario(tmp_path):
 @pytest.mark.parametrize("cmd", [
     ["plan", "{s}", "--to", "G1", "--time", "0.05", "--json", "{s}"],
     ["cruise", "{s}", "--iterations", "50", "--max-cycles", "1", "--json", "{s}"],
-    ["show", "{s}", "--out", "{s}"],
+    ["show", "{s}", "--png", "{s}"],
 ])
 def test_an_input_is_never_an_output(tmp_path, scenario, cmd):
     before = _tree(tmp_path)
@@ -64,8 +64,8 @@ def test_an_input_is_never_an_output(tmp_path, scenario, cmd):
 
 def test_every_output_is_checked_before_any_is_written(tmp_path):
     p = _cli("cruise", "sta6_dyn0", "--iterations", "50", "--json", str(tmp_path / "k.json"),
-             "--out", str(tmp_path / "f.xyz"))
-    _one_line_exit_2(p, "--out", "xyz", "png")
+             "--png", str(tmp_path / "f.xyz"))
+    _one_line_exit_2(p, "--png", "xyz", "png")
     assert list(tmp_path.iterdir()) == []
 
 
@@ -168,8 +168,8 @@ def test_a_device_is_written_in_place_never_replaced(device):
 def test_a_folder_that_cannot_hold_a_file_is_refused_before_anything_is_written(tmp_path):
     # root may "access" /proc, but no file can be created there: every output is probed
     p = _cli("cruise", "sta6_dyn0", "--iterations", "50", "--max-cycles", "1", "--json",
-             str(tmp_path / "k.json"), "--out", "/proc/x.png")
-    _one_line_exit_2(p, "--out /proc/x.png: cannot write in /proc")
+             str(tmp_path / "k.json"), "--png", "/proc/x.png")
+    _one_line_exit_2(p, "--png /proc/x.png: cannot write in /proc")
     assert list(tmp_path.iterdir()) == []
 
 

@@ -432,7 +432,7 @@ def _cli(*args):
 
 def test_cli_plan_writes_json_and_figure(tmp_path):
     out = _cli("plan", "default", "--to", "G2", "--time", "0.3", "--seed", "1",
-               "--json", str(tmp_path / "r.json"), "--out", str(tmp_path / "f.png"))
+               "--json", str(tmp_path / "r.json"), "--png", str(tmp_path / "f.png"))
     assert out.returncode == 0, out.stderr
     assert "leaked" not in out.stderr
     assert "VMDRRTstar on default" in out.stdout
@@ -441,15 +441,15 @@ def test_cli_plan_writes_json_and_figure(tmp_path):
     assert (tmp_path / "f.png").stat().st_size > 10_000
 
 
-@pytest.mark.parametrize("args, msg", [
-    (("--planner", "nope"), "unknown planner 'nope'"),
-    (("--to", "6.3,1.5"), "obstacles[0]"),
-    (("--to", "9.6,11"), "gaze space of G2"),
-    (("--to", "G42"), "unknown group 'G42'"),
+@pytest.mark.parametrize("args, msg, status", [
+    (("--planner", "nope"), "unknown planner 'nope'", 2),
+    (("--to", "G42"), "unknown group 'G42'", 2),
+    (("--to", "6.3,1.5"), "obstacles[0]", 1),  # good input, unreachable goal: no path
+    (("--to", "9.6,11"), "gaze space of G2", 1),
 ])
-def test_cli_plan_errors_are_one_line(args, msg):
+def test_cli_plan_errors_are_one_line(args, msg, status):
     out = _cli("plan", "default", "--time", "0.1", *args)
-    assert out.returncode == 2
+    assert out.returncode == status
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and msg in lines[0], out.stderr
     assert "Traceback" not in out.stderr and "leaked" not in out.stderr

@@ -234,6 +234,6 @@ def test_scene_time_must_be_finite_and_non_negative(cli):
     for bad in (float("nan"), -1.0, float("inf")):
         with pytest.raises(ValueError, match="scene time"):
             sc.poses(bad)
-    r = cli("show", "default", "--time", "nan")
+    r = cli("show", "default", "--at", "nan")
     assert r.returncode == 2 and "Traceback" not in r.stderr
-    assert "argument --time: expected a number in [0, 1e+09] s, got 'nan'" in r.stderr
+    assert "argument --at: expected a number in [0, 1e+09] s, got 'nan'" in r.stderr

@@ -1,9 +1,13 @@
 """The ``ompl-social`` command line.
 
 Each subcommand lives in its own module of this package and exposes ``register(sub)``,
-which adds an argparse sub-parser whose ``func(args) -> int`` runs it. :func:`main` turns
-every :class:`~ompl_social.errors.OmplSocialError` (and bad values found by the library,
-``ValueError``) into one line on stderr and exit status 2.
+which adds an argparse sub-parser whose ``func(args) -> int`` runs it; ``bridge`` and
+``sim-vehicle`` are registered by :mod:`ompl_social.hardware.cli` (:data:`EXTERNAL`).
+:func:`main`, the one entry point (``ompl-social``, ``python -m ompl_social``), returns an
+:class:`~ompl_social.errors.ExitStatus`: a :class:`~ompl_social.errors.TaskFailed` becomes
+one line on stderr and 1, every other :class:`~ompl_social.errors.OmplSocialError` (and a
+bad value found by the library, ``ValueError``) one line and 2, Ctrl-C 130. The options
+every command shares are spelled once, in :mod:`ompl_social.cli.common`.
 """
 
 from __future__ import annotations
@@ -15,7 +19,7 @@ import logging
 import sys
 from collections.abc import Sequence
 
-from ompl_social.errors import OmplSocialError
+from ompl_social.errors import ExitStatus, OmplSocialError, TaskFailed
 from ompl_social.ranges import Parser
 
 __all__ = ["main", "build_parser"]
@@ -66,12 +70,12 @@ def build_parser() -> argparse.ArgumentParser:
             if exc.name and modname.startswith(exc.name):
                 continue
             raise
-        if hasattr(mod, fn):
-            getattr(mod, fn)(sub)
+        getattr(mod, fn)(sub)  # its parser: ``func(args) -> int`` as every command's
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run one command line; its exit status (README.md, "Exit status")."""
     parser = build_parser()
     args = parser.parse_args(argv)
     logging.basicConfig(
@@ -80,20 +84,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     if not getattr(args, "func", None):
         parser.print_help()
-        return 2
+        return ExitStatus.BAD_INPUT
     try:
         code = int(args.func(args) or 0)
-    except OmplSocialError as exc:
+    except TaskFailed as exc:
+        print(f"ompl-social {args.command}: failed: {exc}", file=sys.stderr)
+        code = ExitStatus.FAILED
+    except (OmplSocialError, ValueError) as exc:
         print(f"ompl-social {args.command}: error: {exc}", file=sys.stderr)
-        code = 2
-    except ValueError as exc:
-        print(f"ompl-social {args.command}: error: {exc}", file=sys.stderr)
-        code = 2
+        code = ExitStatus.BAD_INPUT
     except KeyboardInterrupt:
         print(f"ompl-social {args.command}: interrupted", file=sys.stderr)
-        code = 130
+        code = ExitStatus.INTERRUPTED
     except BrokenPipeError:
-        code = 0
+        code = ExitStatus.DONE
     finally:
         # OMPL objects still alive at exit make nanobind print "leaked instances";
         # collect reference cycles (Python subclasses of OMPL classes) while we still can.

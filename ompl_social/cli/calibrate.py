@@ -3,19 +3,18 @@
 from __future__ import annotations
 
 import argparse
-import os
 from pathlib import Path
 
+from ompl_social.cli.common import add_seed
 from ompl_social.cli.groups import _times, add_data_arguments, load
-from ompl_social.errors import DataError, OmplSocialError
+from ompl_social.errors import DataError
 from ompl_social.ranges import integer, real
 
-#: Largest --seed: scipy's differential evolution seeds a numpy RandomState, which takes
-#: 0 .. 2**32 - 1. At most 1000 blocks and 10 000 generations (hours of fitting).
-MAX_SEED, MAX_BLOCKS, MAX_MAXITER = 2**32 - 1, 1000, 10_000
+#: At most 1000 blocks and 10 000 generations (hours of fitting).
+MAX_BLOCKS, MAX_MAXITER = 1000, 10_000
 
 
-def register(sub: argparse._SubParsersAction) -> None:
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     from ompl_social.experiments.calibration import FIT_BOUNDS
 
     p = sub.add_parser("calibrate", help="fit clustering parameters to labelled frames",
@@ -25,14 +24,14 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "frames; print train and test scores and write a SocialParams override "
                        "YAML (usable as a scenario's params_file).")
     add_data_arguments(p)
-    p.add_argument("--out", required=True, metavar="PARAMS.yaml", help="where to write the fit")
+    p.add_argument("--yaml", required=True, metavar="PARAMS.yaml",
+                   help="where to write the fitted SocialParams overrides")
     p.add_argument("--fit", default="a_thres", metavar="FIELDS",
                    help="comma-separated fields to fit (default a_thres); accepted: "
                    + ", ".join(FIT_BOUNDS))
     p.add_argument("--objective", choices=("gcff", "micro"),
                    help="F1 to maximise (default: micro with velocities, else gcff)")
-    p.add_argument("--seed", type=integer(0, MAX_SEED), default=0,
-                   help="seed of the split and the optimiser")
+    add_seed(p, "seed of the split and the optimiser")
     p.add_argument("--test-fraction", type=real(0, 1, hi_open=True), default=0.3,
                    help="fraction of the frames held out, in contiguous blocks (default 0.3)")
     p.add_argument("--blocks", type=integer(2, MAX_BLOCKS), default=10,
@@ -44,14 +43,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ompl_social.experiments.calibration import calibrate, write_params_file
+    from ompl_social.outputs import Outputs
 
-    out = Path(args.out)
-    if out.resolve() == Path(args.file).resolve():
-        raise OmplSocialError(f"refusing to overwrite the input {args.file}")
-    parent = out.resolve().parent
-    if not parent.is_dir() or not os.access(parent, os.W_OK):
-        # say so before minutes of fitting, not after
-        raise OmplSocialError(f"cannot write {args.out}: {parent} is not a writable folder")
+    # checked before minutes of fitting, not after
+    out = Outputs([args.file, args.params]).file("--yaml", args.yaml)
     frames, _, _, params = load(args)
     if frames[0].groups is None:
         raise DataError(f"{args.file}: no 'group' column; calibration needs ground truth")
@@ -75,9 +70,6 @@ def run(args: argparse.Namespace) -> int:
                f"method {res.method}, {name} (T = 2/3): train {getattr(res.train, pick):.3f}"
                + ("" if res.test is None else f", test {getattr(res.test, pick):.3f}")
                + f"; seed {args.seed}, test fraction {args.test_fraction:g}")
-    try:
-        write_params_file(out, res.overrides, comment)
-    except OSError as exc:
-        raise OmplSocialError(f"cannot write {out}: {exc.strerror}") from None
+    write_params_file(str(out), res.overrides, comment)
     print(f"wrote {out}")
     return 0

@@ -5,27 +5,36 @@ from __future__ import annotations
 import argparse
 import csv
 import io
-import math
 import os
-import sys
 from collections.abc import Sequence
 from typing import Any
 
+from ompl_social.cli.common import (
+    add_iterations,
+    add_max_speed,
+    add_out,
+    add_png,
+    add_seed,
+    add_workers,
+    progress_bar,
+    worker_count,
+)
 from ompl_social.errors import OmplSocialError
-from ompl_social.ranges import SEED_MAX, integer, real
+from ompl_social.ranges import integer, real
 
-#: Most tasks and worker processes ``crowd`` accepts.
-MAX_EPISODES, MAX_WORKERS = 100_000, 256
+#: Most tasks ``crowd`` samples.
+MAX_EPISODES = 100_000
 
 
-def register(sub: argparse._SubParsersAction) -> None:
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     from ompl_social.scene.crowd import FORMATS
 
     p = sub.add_parser("crowd", help="run robot tasks among a recorded crowd and score them",
                        description="Sample crossing tasks from a recording of pedestrians, "
-                       "run each with every --planner among the recorded people (who do not "
-                       "react to the robot), and write DIR/episodes.csv (one row per episode, "
-                       "every metric) and DIR/steps.csv (one row per time step).")
+                       "run each with every planner of --planners among the recorded people "
+                       "(who do not react to the robot), and write DIR/episodes.csv (one row "
+                       "per episode, every metric), DIR/steps.csv (one row per time step) "
+                       "and DIR/summary.md.")
     p.add_argument("file", metavar="FILE",
                    help="ETH/UCY obsmat.txt, 'frame id x y' text, TrajNet++ .ndjson, the "
                    "project's CSV (data/README.md), or a scenario .yaml with a crowd: key "
@@ -36,43 +45,24 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="annotated frames per second (default: the file's, else 2.5)")
     p.add_argument("--episodes", type=integer(1, MAX_EPISODES), default=10, metavar="N",
                    help="tasks to sample (default 10); every planner runs every task")
-    p.add_argument("--planner", action="append", metavar="NAME",
-                   help="planner (repeat for several; default VMDRRTstar)")
-    p.add_argument("--seed", type=integer(0, SEED_MAX), default=0,
-                   help="seed of the tasks and the planners")
-    p.add_argument("--workers", type=integer(1, MAX_WORKERS), default=1,
-                   help="worker processes (default 1)")
+    p.add_argument("--planners", nargs="+", default=["VMDRRTstar"], metavar="NAME",
+                   help="planners (default VMDRRTstar)")
+    add_seed(p, "seed of the tasks and the planners")
+    add_workers(p)
     p.add_argument("--ray", metavar="ADDRESS", default=None,
                    help="run the episodes on Ray ('local' starts one here, 'auto' joins a "
                    "running cluster, or ray://HOST:PORT); needs the ray package")
-    p.add_argument("--iterations", type=integer(1, 10**8), default=1500,
-                   help="planner iterations per query (default 1500)")
+    add_iterations(p, 1500, "stop each plan after N iterations (default 1500)")
     p.add_argument("--replan", type=real(0, 100, lo_open=True, unit="s"), default=1.0,
                    metavar="SECONDS",
                    help="seconds between perception and planning steps (default 1)")
     p.add_argument("--dt", type=real(0, 100, lo_open=True, unit="s"), default=0.2,
                    metavar="SECONDS",
                    help="control step (default 0.2)")
-    p.add_argument("--max-speed", type=real(0, 100, lo_open=True, unit="m/s"), default=1.0,
-                   metavar="M/S",
-                   help="robot speed limit (default 1.0)")
-    p.add_argument("--png", metavar="FIG.png",
-                   help="draw the first episode (robot path, tracks, groups)")
-    p.add_argument("--out", metavar="DIR", required=True, help="output folder")
+    add_max_speed(p, 1.0)
+    add_png(p, "the first episode (robot paths, tracks, groups)")
+    add_out(p, "episodes.csv, steps.csv and summary.md")
     p.set_defaults(func=run)
-
-
-def _check(args: argparse.Namespace) -> None:
-    if args.episodes < 1:
-        raise OmplSocialError(f"--episodes must be >= 1, got {args.episodes}")
-    if args.workers < 1:
-        raise OmplSocialError(f"--workers must be >= 1, got {args.workers}")
-    if args.iterations < 1:
-        raise OmplSocialError(f"--iterations must be >= 1, got {args.iterations}")
-    for name in ("replan", "dt", "max_speed"):
-        v = getattr(args, name)
-        if not (math.isfinite(v) and 0 < v <= 100):
-            raise OmplSocialError(f"--{name.replace('_', '-')} must be in (0, 100], got {v:g}")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -85,14 +75,13 @@ def run(args: argparse.Namespace) -> int:
     from ompl_social.outputs import Outputs
     from ompl_social.planning import resolve_planner_name
 
-    _check(args)
     # every output checked before anything runs: never the input, never under a file
     outputs = Outputs([args.file])
     out = outputs.folder("--out", args.out)
     for name in ("episodes.csv", "steps.csv", "summary.md"):
         outputs.file("--out", str(out / name))
     png = outputs.file("--png", args.png, kind="figure")
-    planners = [resolve_planner_name(p) for p in (args.planner or ["VMDRRTstar"])]
+    planners = [resolve_planner_name(p) for p in args.planners]
     rec, obstacles, window, extra = _load(args)
     outputs.add_inputs([rec.source, *extra.pop("inputs", ())])
     cfg = EpisodeConfig(dt=args.dt, replan_period=args.replan,
@@ -102,8 +91,10 @@ def run(args: argparse.Namespace) -> int:
     jobs = [Job(task, planner, args.seed) for task in tasks for planner in planners]
     print(f"{args.file}: {len(rec.tracks)} people, {rec.duration:.1f} s at {1 / rec.dt:g} fps; "
           f"{len(tasks)} tasks x {len(planners)} planner(s)", flush=True)
-    results = run_jobs(rec, jobs, cfg, obstacles=obstacles, workers=args.workers,
-                       ray_address=args.ray, progress=_progress(len(jobs)))
+    with progress_bar("crowd", "episode") as update:
+        results = run_jobs(rec, jobs, cfg, obstacles=obstacles,
+                           workers=worker_count(args), ray_address=args.ray,
+                           progress=update)
     rows = [r for r, _ in results]
     steps = [s for _, ss in results for s in ss]
     _write(args.out, rows, steps)
@@ -138,17 +129,10 @@ def _load(args: argparse.Namespace) -> tuple[Any, tuple[Any, ...], tuple[float, 
     return cf.recording, tuple(sc.obstacles), (cf.start, cf.end), extra
 
 
-def _progress(total: int) -> Any:
-    def show(done: int, _total: int) -> None:
-        if sys.stderr.isatty():
-            print(f"\r{done}/{total} episodes", end="" if done < total else "\n",
-                  file=sys.stderr, flush=True)
-    return show
-
-
 def _write(out: str, rows: Sequence[dict[str, Any]], steps: Sequence[dict[str, Any]]) -> None:
     """The three files of ``--out``, each written whole (:func:`ompl_social.outputs.write_text`)."""
-    from ompl_social.experiments.episodes import EPISODE_COLUMNS, STEP_COLUMNS, summary_markdown
+    from ompl_social.experiments.episodes import EPISODE_COLUMNS, STEP_COLUMNS
+    from ompl_social.experiments.metrics import summary_markdown
     from ompl_social.outputs import write_text
 
     for name, cols, data in (("episodes.csv", EPISODE_COLUMNS, rows),
@@ -170,7 +154,7 @@ SUMMARY = ("success", "collision", "timeout", "time_to_goal", "path_length", "sp
 
 def format_summary(rows: Sequence[dict[str, Any]], metrics: Sequence[str] = SUMMARY) -> str:
     """One line per planner and metric: mean [95 % interval] (n)."""
-    from ompl_social.experiments.episodes import summarise
+    from ompl_social.experiments.metrics import summarise
 
     lines = []
     for s in summarise(rows, metrics):
@@ -185,9 +169,8 @@ def format_summary(rows: Sequence[dict[str, Any]], metrics: Sequence[str] = SUMM
 def _figure(path: str, rec: Any, task: Any, planners: Sequence[str], seed: int,
             cfg: Any, obstacles: Sequence[Any] = ()) -> None:
     """The first task, every planner's driven path over the people's tracks and groups."""
-    import numpy as np
-
     from ompl_social.experiments.episodes import run_episode
+    from ompl_social.outputs import save_figure
     from ompl_social.viz import scene as plotting
 
     plt = plotting._mpl()
@@ -195,28 +178,8 @@ def _figure(path: str, rec: Any, task: Any, planners: Sequence[str], seed: int,
     w = 6.5
     fig, ax = plt.subplots(figsize=(w, min(12.0, w * (ymax - ymin) / (xmax - xmin)) + 1.8))
     episodes = [run_episode(rec, task, p, seed, cfg, obstacles) for p in planners]
-    for ob in obstacles:
-        verts = getattr(ob, "vertices", None)
-        if verts is not None:
-            ax.add_patch(plt.Polygon(verts, color="0.3", alpha=0.5))
-        else:
-            ax.add_patch(plt.Circle((ob.x, ob.y), ob.radius, color="0.3", alpha=0.5))
-    tr = episodes[0].trace
-    for j in range(tr.people.shape[1]):
-        xy = tr.people[:, j]
-        ok = ~np.isnan(xy[:, 0])
-        if ok.any():
-            ax.plot(xy[ok, 0], xy[ok, 1], color="0.6", lw=0.8)
-            ax.plot(xy[ok, 0][-1], xy[ok, 1][-1], "o", color="0.4", ms=3)
-    labels = {"o": "o-space (every 2 s)", "g": "gaze space (every 2 s)"}
-    for views in tr.groups[:: max(1, int(round(2.0 / cfg.dt)))]:
-        for g in views:
-            ax.add_patch(plt.Circle(g.o_space[:2], g.o_space[2], fill=False, color="#2ca02c",
-                                    lw=0.8, alpha=0.7, label=labels.pop("o", None)))
-            if g.gaze is not None:
-                ax.add_patch(plt.Circle(g.gaze[:2], g.gaze[2], fill=False, ls="--",
-                                        color="#9467bd", lw=0.8, alpha=0.7,
-                                        label=labels.pop("g", None)))
+    _draw_obstacles(plt, ax, obstacles)
+    _draw_people(plt, ax, episodes[0].trace, every=max(1, int(round(2.0 / cfg.dt))))
     colours = ["#d62728", "#1f77b4", "#ff7f0e", "#17becf", "#8c564b"]
     for ep, colour in zip(episodes, colours, strict=False):
         r = ep.trace.robot
@@ -234,6 +197,35 @@ def _figure(path: str, rec: Any, task: Any, planners: Sequence[str], seed: int,
                  "(grey: recorded people, who do not react)", fontsize=9)
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=2, fontsize=7)
     fig.tight_layout()
-    from ompl_social.outputs import save_figure
-
     save_figure(fig, path)
+
+
+def _draw_obstacles(plt: Any, ax: Any, obstacles: Sequence[Any]) -> None:
+    for ob in obstacles:
+        verts = getattr(ob, "vertices", None)
+        if verts is not None:
+            ax.add_patch(plt.Polygon(verts, color="0.3", alpha=0.5))
+        else:
+            ax.add_patch(plt.Circle((ob.x, ob.y), ob.radius, color="0.3", alpha=0.5))
+
+
+def _draw_people(plt: Any, ax: Any, tr: Any, every: int) -> None:
+    """The recorded people's tracks, and their groups' o-spaces and gaze spaces every
+    ``every`` steps."""
+    import numpy as np
+
+    for j in range(tr.people.shape[1]):
+        xy = tr.people[:, j]
+        ok = ~np.isnan(xy[:, 0])
+        if ok.any():
+            ax.plot(xy[ok, 0], xy[ok, 1], color="0.6", lw=0.8)
+            ax.plot(xy[ok, 0][-1], xy[ok, 1][-1], "o", color="0.4", ms=3)
+    labels = {"o": "o-space (every 2 s)", "g": "gaze space (every 2 s)"}
+    for views in tr.groups[::every]:
+        for g in views:
+            ax.add_patch(plt.Circle(g.o_space[:2], g.o_space[2], fill=False, color="#2ca02c",
+                                    lw=0.8, alpha=0.7, label=labels.pop("o", None)))
+            if g.gaze is not None:
+                ax.add_patch(plt.Circle(g.gaze[:2], g.gaze[2], fill=False, ls="--",
+                                        color="#9467bd", lw=0.8, alpha=0.7,
+                                        label=labels.pop("g", None)))

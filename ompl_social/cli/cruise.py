@@ -5,10 +5,19 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
-from ompl_social.errors import OmplSocialError
-from ompl_social.ranges import SEED_MAX, integer, real
+from ompl_social.cli.common import (
+    add_iterations,
+    add_json,
+    add_max_speed,
+    add_png,
+    add_seed,
+    add_time,
+)
+from ompl_social.errors import ExitStatus
+from ompl_social.ranges import integer, real
 
 if TYPE_CHECKING:
     from ompl_social.cruising import CruiseOptions, CruiseResult
@@ -16,31 +25,27 @@ if TYPE_CHECKING:
     from ompl_social.scene.scenario import Scenario
 
 
-#: Upper bounds of the cruise options: a plan budget of an hour, a hundred million
-#: iterations, a fast car, perception noise of a map's width, a radius of a large hall.
-MAX_PLAN_TIME, MAX_ITERATIONS, MAX_SPEED, MAX_NOISE = 3600.0, 10**8, 20.0, 10.0
-MAX_CYCLES, MAX_R_ROB = 10**6, 100.0
+#: Upper bounds of the cruise options: perception noise of a map's width, a million
+#: cycles, a motion-space radius of a large hall.
+MAX_NOISE, MAX_CYCLES, MAX_R_ROB = 10.0, 10**6, 100.0
 
 
 def add_cruise_options(p: argparse.ArgumentParser) -> None:
     """Options shared by cruise, table2 and table3."""
-    p.add_argument("--planner", default="VMDRRTstar",
+    p.add_argument("--planner", default="VMDRRTstar", metavar="NAME",
                    help="planner name (case-insensitive; e.g. RRT, RRTstar, VMDRRTstar)")
-    p.add_argument("--plan-time", type=real(0, MAX_PLAN_TIME, lo_open=True, unit="s"),
-                   default=0.1, metavar="S", help="time budget per plan in s (default 0.1)")
-    p.add_argument("--iterations", type=integer(1, MAX_ITERATIONS), default=None, metavar="N",
-                   help="stop each plan after N iterations instead of shortly after its "
+    add_time(p, 0.1)
+    add_iterations(p, None, "stop each plan after N iterations instead of shortly after its "
                    "first solution: reproducible on any machine")
-    p.add_argument("--speed", type=real(0, MAX_SPEED, lo_open=True, unit="m/s"), default=0.5,
-                   help="robot speed in m/s (default 0.5)")
+    add_max_speed(p, 0.5, ": the speed it drives at, the pursuit's limit with --track")
     p.add_argument("--noise", type=real(0, MAX_NOISE, unit="m"), default=0.0, metavar="SIGMA",
                    help="std of Gaussian noise on perceived positions in m (headings: "
                    "SIGMA/2 rad)")
-    p.add_argument("--track", "--unicycle", dest="track", action="store_true",
+    p.add_argument("--track", action="store_true",
                    help="follow sub-paths with the hardware bridge's pure-pursuit tracker on "
                    "a simulated unicycle base (speed, turn-rate and acceleration limits) "
                    "instead of perfectly")
-    p.add_argument("--max-cycles", type=integer(1, MAX_CYCLES), default=150,
+    p.add_argument("--max-cycles", type=integer(1, MAX_CYCLES), default=150, metavar="N",
                    help="cycle bound (default 150)")
     p.add_argument("--no-wait", action="store_true",
                    help="people never wait for the robot (drop the paper's Assumption 2)")
@@ -52,31 +57,18 @@ def add_cruise_options(p: argparse.ArgumentParser) -> None:
                    help="never keep the rest of the previous path when it is cheaper")
 
 
-def options_from_args(args: argparse.Namespace, seed: int | None = None,
-                      planner: str | None = None) -> CruiseOptions:
-    """The :class:`~ompl_social.cruising.CruiseOptions` of the shared command-line options."""
+def options_from_args(args: argparse.Namespace, planner: str | None = None) -> CruiseOptions:
+    """The :class:`~ompl_social.cruising.CruiseOptions` of the shared command-line options
+    (their ranges are checked while parsing)."""
     from ompl_social.cruising import CruiseOptions, PursuitConfig
 
-    for name in ("plan_time", "speed"):
-        v = getattr(args, name)
-        if not v > 0:
-            raise OmplSocialError(f"--{name.replace('_', '-')} must be > 0, got {v:g}")
-    if args.noise < 0:
-        raise OmplSocialError(f"--noise must be >= 0, got {args.noise:g}")
-    if args.iterations is not None and args.iterations < 1:
-        raise OmplSocialError(f"--iterations must be >= 1, got {args.iterations}")
-    if args.max_cycles < 1:
-        raise OmplSocialError(f"--max-cycles must be >= 1, got {args.max_cycles}")
-    seed = args.seed if seed is None else seed
-    if seed < 0:
-        raise OmplSocialError(f"--seed must be an integer >= 0, got {seed}")
     return CruiseOptions(
         planner=planner or args.planner,
-        plan_time=max(args.plan_time, 2.0) if args.iterations else args.plan_time,
+        plan_time=max(args.time, 2.0) if args.iterations else args.time,
         plan_iterations=args.iterations,
-        seed=seed,
-        speed=args.speed, noise_xy=args.noise, noise_heading=args.noise / 2,
-        pursuit=PursuitConfig(max_speed=args.speed) if args.track else None,
+        seed=args.seed,
+        speed=args.max_speed, noise_xy=args.noise, noise_heading=args.noise / 2,
+        pursuit=PursuitConfig(max_speed=args.max_speed) if args.track else None,
         max_cycles=args.max_cycles, wait_for_robot=not args.no_wait,
         track_groups=not args.frame_groups, simplify=args.simplify,
         warm_start=not args.no_warm_start)
@@ -86,26 +78,28 @@ def params_for(scenario: Scenario, r_rob: float | None) -> SocialParams:
     """The scenario's parameters, with ``r_rob`` replaced when given."""
     if r_rob is None:
         return scenario.params
-    if not r_rob > 0:
-        raise OmplSocialError(f"--r-rob must be > 0, got {r_rob:g}")
     return dataclasses.replace(scenario.params, r_rob=float(r_rob))
 
 
-def register(sub: argparse._SubParsersAction) -> None:
+def r_rob_type() -> Callable[[str], float]:
+    """The ``type=`` of ``--r-rob``: a radius in (0, MAX_R_ROB] m."""
+    return real(0, MAX_R_ROB, lo_open=True, unit="m")
+
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("cruise", help="auto-cruise among the groups of a scenario",
                        description="Perceive, order the groups (OR-Tools tour), plan to the "
                        "next OOP, drive to the sub-goal on the r_rob circle, repeat (paper "
                        "Fig. 6). Prints the summary; draws Fig. 8 over Fig. 9. Exit status 0 "
-                       "when the cruise succeeds, 1 when it fails, 2 on bad input.")
+                       "when the cruise succeeds, 1 when it fails (its outputs are written "
+                       "either way), 2 on bad input.")
     p.add_argument("scenario", help="a scenario file or built-in name (e.g. default, fig14)")
-    p.add_argument("--seed", type=integer(0, SEED_MAX), default=0,
-                   help="seed of planner and noise (default 0)")
-    p.add_argument("--r-rob", type=real(0, MAX_R_ROB, lo_open=True, unit="m"), default=None,
-                   metavar="R",
+    add_seed(p, "seed of planner and noise")
+    p.add_argument("--r-rob", type=r_rob_type(), default=None, metavar="R",
                    help="radius of the robot motion space in m (default: the scenario's, 1.9)")
     add_cruise_options(p)
-    p.add_argument("--json", metavar="FILE", help="write the full result as JSON ('-': stdout)")
-    p.add_argument("--out", metavar="FIG.png", help="write the Fig. 8 + Fig. 9 figure here")
+    add_json(p, "the full result")
+    add_png(p, "Fig. 8 over Fig. 9")
     p.add_argument("--gif", metavar="ANIM.gif", help="write an animation here")
     p.add_argument("--mcap", metavar="RUN.mcap",
                    help="record the run as ROS 2 messages in an MCAP file (Foxglove, ros2 bag; "
@@ -121,7 +115,7 @@ def run(args: argparse.Namespace) -> int:
 
     outputs = Outputs([args.scenario])
     json_path = outputs.file("--json", args.json, stdout_ok=True)
-    fig_path = outputs.file("--out", args.out, kind="figure")
+    fig_path = outputs.file("--png", args.png, kind="figure")
     gif_path = outputs.file("--gif", args.gif, kind="gif")
     mcap_path = outputs.file("--mcap", args.mcap)
     sc = load_scenario(args.scenario)
@@ -156,7 +150,7 @@ def run(args: argparse.Namespace) -> int:
             counts = record_cruise(res, str(tmp))
         print(f"wrote {mcap_path} ({sum(counts.values())} messages)", file=say)
     # outputs are written either way; the status tells scripts whether the cruise succeeded
-    return 0 if res.success else 1
+    return ExitStatus.DONE if res.success else ExitStatus.FAILED
 
 
 def format_summary(res: CruiseResult) -> str:

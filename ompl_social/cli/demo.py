@@ -4,18 +4,21 @@ from __future__ import annotations
 
 import argparse
 
-from ompl_social.errors import OmplSocialError
-from ompl_social.ranges import SEED_MAX, integer
+from ompl_social.cli.common import add_out, add_seed
+from ompl_social.errors import ExitStatus
+
+#: The files demo writes into ``--out``.
+FILES = ("scene.png", "cruise.png", "cruise.json")
 
 
-def register(sub: argparse._SubParsersAction) -> None:
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("demo", help="show the default scene and cruise among its groups",
                        description="Print the groups and OOPs of the built-in scenario "
                        "'default', cruise among them, and write DIR/scene.png, "
-                       "DIR/cruise.png and DIR/cruise.json.")
-    p.add_argument("--out", metavar="DIR", default="out", help="output folder (default out)")
-    p.add_argument("--seed", type=integer(0, SEED_MAX), default=0,
-                   help="planner seed (default 0)")
+                       "DIR/cruise.png and DIR/cruise.json. Exit status 1 when the cruise "
+                       "fails (the files are written either way).")
+    add_out(p, ", ".join(FILES), default="out")
+    add_seed(p, "planner seed")
     p.set_defaults(func=run)
 
 
@@ -29,9 +32,10 @@ def run(args: argparse.Namespace) -> int:
     from ompl_social.viz import scene as plotting
     from ompl_social.viz.cruise import cruise_figure
 
-    if args.seed < 0:
-        raise OmplSocialError(f"--seed must be an integer >= 0, got {args.seed}")
-    out = Outputs().folder("--out", args.out)
+    outputs = Outputs()
+    out = outputs.folder("--out", args.out)
+    for name in FILES:
+        outputs.file("--out", str(out / name))
     sc = load_scenario("default")
     scene = analyse_scene(sc)
     print(format_scene(scene))
@@ -43,6 +47,6 @@ def run(args: argparse.Namespace) -> int:
                                       title=f"{sc.name} at t = 0 s"), str(out / "scene.png"))
     save_figure(cruise_figure(sc, res), str(out / "cruise.png"))
     write_text(str(out / "cruise.json"), res.to_json(indent=1))
-    for name in ("scene.png", "cruise.png", "cruise.json"):
+    for name in FILES:
         print(f"wrote {out / name}")
-    return 0
+    return ExitStatus.DONE if res.success else ExitStatus.FAILED

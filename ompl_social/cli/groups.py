@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from ompl_social.errors import DataError, OmplSocialError
+from ompl_social.cli.common import add_png
+from ompl_social.errors import DataError
 from ompl_social.experiments.calibration import DETECTORS
 from ompl_social.experiments.evaluation import (
     Frame,
@@ -84,42 +85,34 @@ def _epoch_unit_of(frames: Sequence[Frame]) -> float | None:
     return epoch_unit(stamps)
 
 
-def register(sub: argparse._SubParsersAction) -> None:
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("groups", help="cluster labelled frames into groups and score them",
                        description="Cluster every frame of FILE.csv into groups, write the rows "
                        "back with a 'predicted' column and, when the file has a 'group' "
                        "column, print precision, recall and F1 (GCFF criterion).")
     add_data_arguments(p)
-    p.add_argument("--out", metavar="PRED.csv",
+    p.add_argument("--csv", metavar="PRED.csv",
                    help="where to write the rows with the predicted column "
                    "(default: <stem>.predicted.csv in the current directory)")
-    p.add_argument("--png", metavar="FIG.png",
-                   help="draw a few frames, true and predicted groups side by side")
+    add_png(p, "a few frames, true and predicted groups side by side")
     p.add_argument("--png-frames", type=integer(1, MAX_PNG_FRAMES), default=4, metavar="N",
                    help="how many frames to draw (default 4)")
     p.set_defaults(func=run)
 
 
-def _out_path(args: argparse.Namespace) -> Path:
-    src = Path(args.file)
-    out = Path(args.out) if args.out else Path.cwd() / f"{src.stem}.predicted.csv"
-    if out.resolve() == src.resolve():
-        raise OmplSocialError(f"refusing to overwrite the input {src}; choose another --out")
-    return out
-
-
 def run(args: argparse.Namespace) -> int:
     from ompl_social.experiments.calibration import predict_frames
+    from ompl_social.outputs import Outputs, save_figure
 
-    out = _out_path(args)
+    outputs = Outputs([args.file, args.params])
+    out = outputs.file("--csv", args.csv or str(Path.cwd() / f"{Path(args.file).stem}"
+                                                ".predicted.csv"))
+    png = outputs.file("--png", args.png, kind="figure")
     frames, rows, columns, params = load(args)
     times = _times(args, frames, required=args.method == "tracks")
     method = args.method or default_method(times)
     predicted = predict_frames(frames, params, method, times)
-    try:
-        write_predictions(out, rows, columns, frames, predicted)
-    except OSError as exc:
-        raise OmplSocialError(f"cannot write {out}: {exc.strerror}") from None
+    write_predictions(str(out), rows, columns, frames, predicted)
     n_groups = sum(len(np.unique(p)) for p in predicted)
     why = "" if args.method else (" (default: the frames have times)" if times is not None
                                   else " (default: the frames have no times)")
@@ -134,16 +127,12 @@ def run(args: argparse.Namespace) -> int:
         print(format_scores([score_frames(truth, predicted, t) for t in (2 / 3, 1.0)]))
         print(format_baselines(truth))
         print(format_sizes(truth, predicted))
-    if args.png:
+    if png:
         from ompl_social.viz import scene as plotting
 
-        fig = plotting.groups_figure(frames, predicted, params, method, n=args.png_frames)
-
-        try:
-            plotting.save(fig, args.png)
-        except OSError as exc:
-            raise OmplSocialError(f"cannot write {args.png}: {exc.strerror}") from None
-        print(f"wrote {args.png}")
+        save_figure(plotting.groups_figure(frames, predicted, params, method,
+                                           n=args.png_frames), png)
+        print(f"wrote {png}")
     return 0
 
 
@@ -170,9 +159,9 @@ def _times(args: argparse.Namespace, frames: Sequence[Frame],
 def format_baselines(truth: Sequence[NDArray[np.int64]]) -> str:
     """F1 of the trivial detectors: everyone alone, everyone in one group."""
     lines = ["  trivial baselines     GCFF F1 2/3   micro F1 2/3   GCFF F1 1   micro F1 1"]
-    for name, make in (("everyone alone", lambda n: np.arange(n)),
-                       ("everyone together", lambda n: np.zeros(n, dtype=np.int64))):
-        pred = [make(len(t)) for t in truth]
+    for name, together in (("everyone alone", False), ("everyone together", True)):
+        pred = [np.zeros(len(t), dtype=np.int64) if together else np.arange(len(t))
+                for t in truth]
         s23, s1 = score_frames(truth, pred, 2 / 3), score_frames(truth, pred, 1.0)
         lines.append(f"  {name:<20}  {s23.f1:11.3f}  {s23.micro_f1:13.3f}  {s1.f1:10.3f}  "
                      f"{s1.micro_f1:11.3f}")

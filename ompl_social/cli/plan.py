@@ -6,15 +6,11 @@ import argparse
 import sys
 from typing import TYPE_CHECKING
 
-from ompl_social.errors import OmplSocialError
-from ompl_social.ranges import SCENE_TIME_MAX, SEED_MAX, integer, real
+from ompl_social.cli.common import add_at, add_backend, add_json, add_png, add_seed, add_time
+from ompl_social.errors import TaskFailed
 
 if TYPE_CHECKING:
     from ompl_social.planning import PlanResult
-
-#: Upper bounds of plan's (and bench's) options: a time budget of an hour; a scene time
-#: of the scenario format's largest number (``scene.fields.MAX_MAGNITUDE``, 30 years).
-MAX_TIME = 3600.0
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -23,42 +19,27 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("plan", help="plan a path from the robot to a group's OOP or a point",
                        description="Plan from the robot of SCENARIO to a group's optimal "
                        "observation position (or a point) with VMD-RRT* (paper Algorithm 1) "
-                       "or one of OMPL's planners, print a summary, optionally draw it.")
+                       "or one of OMPL's planners, print a summary, optionally draw it. Exit "
+                       "status 1 when there is no path (the goal is not in free space, the "
+                       "group has no OOP, or no exact path within the budget).")
     p.add_argument("scenario", help="a scenario file or built-in name (e.g. default)")
     p.add_argument("--to", default="G1", metavar="GROUP|X,Y",
                    help="target group (G1, G2, ...) or a point X,Y (default G1)")
-    p.add_argument("--planner", default="VMDRRTstar",
+    p.add_argument("--planner", default="VMDRRTstar", metavar="NAME",
                    help=f"planner name, case-insensitive: {', '.join(planner_names())}")
-    p.add_argument("--time", type=real(0, MAX_TIME, lo_open=True, unit="s"), default=1.0,
-                   help=f"time budget in s, at most {MAX_TIME:g} (default 1)")
-    p.add_argument("--seed", type=integer(0, SEED_MAX), default=0,
-                   help="OMPL random seed (default 0)")
-    p.add_argument("--at", type=real(0, SCENE_TIME_MAX, unit="s"), default=0.0, metavar="T",
-                   help="scene time in s (moving people), default 0")
-    p.add_argument("--json", metavar="FILE", help="write the result as JSON here")
-    p.add_argument("--out", metavar="FIG.png", help="draw the path, the tree and the field")
-    add_backend_option(p)
+    add_time(p, 1.0, "the plan")
+    add_seed(p, "OMPL random seed")
+    add_at(p)
+    add_json(p, "the result")
+    add_png(p, "the path, the tree and the field")
+    add_backend(p)
     p.set_defaults(func=run)
-
-
-def add_backend_option(p: argparse.ArgumentParser) -> None:
-    """``--backend native|python``: where the planner's OMPL callbacks run (same answers)."""
-    p.add_argument("--backend", choices=("native", "python"), default=None,
-                   help="OMPL callbacks (validity, motion check, VMD cost) in C++ (native, the "
-                   "default when the native core loads) or in Python; same results")
-
-
-def apply_backend(args: argparse.Namespace) -> None:
-    """Make ``--backend`` the default of this process and of the workers it starts."""
-    import os
-
-    if getattr(args, "backend", None):
-        os.environ["OMPL_SOCIAL_BACKEND"] = args.backend
 
 
 def run(args: argparse.Namespace) -> int:
     from ompl_social.outputs import Outputs, json_text, save_figure, write_text
     from ompl_social.planning import (
+        PlanFailure,
         PlanningScene,
         parse_goal,
         plan_path,
@@ -69,16 +50,19 @@ def run(args: argparse.Namespace) -> int:
 
     outputs = Outputs([args.scenario])
     json_path = outputs.file("--json", args.json, stdout_ok=True)
-    fig_path = outputs.file("--out", args.out, kind="figure")
+    fig_path = outputs.file("--png", args.png, kind="figure")
     name = resolve_planner_name(args.planner)
     sc = load_scenario(args.scenario)
     an = analyse_scene(sc, t=args.at)
     group, point = parse_goal(args.to, an.n_groups)
     if group is not None and not an.oops[group]:
-        raise OmplSocialError(f"group G{group + 1} has no admissible observation position")
+        raise TaskFailed(f"group G{group + 1} has no admissible observation position")
     scene = PlanningScene.from_analysis(an, target=group)
-    res = plan_path(scene, sc.robot_pose[:2], point, planner=name, time=args.time,
-                    seed=args.seed, with_tree=bool(fig_path), backend=args.backend)
+    try:
+        res = plan_path(scene, sc.robot_pose[:2], point, planner=name, time=args.time,
+                        seed=args.seed, with_tree=bool(fig_path), backend=args.backend)
+    except PlanFailure as exc:  # good input, no path: the task failed (exit status 1)
+        raise TaskFailed(str(exc)) from None
     # with --json - stdout carries only the JSON; the summary goes to stderr
     say = sys.stderr if json_path == "-" else sys.stdout
     print(format_result(res, sc.name), file=say)

@@ -11,12 +11,9 @@ import argparse
 import json
 import sys
 
-from ompl_social.cli.cruise import MAX_ITERATIONS
+from ompl_social.cli.common import add_iterations, add_out
 from ompl_social.errors import OmplSocialError
-from ompl_social.ranges import integer, real
-
-#: Longest --duration: a day (without --duration the node runs until Ctrl-C).
-MAX_DURATION = 86400.0
+from ompl_social.ranges import DURATION_MAX, real
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -31,12 +28,12 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
                    help="scenario file or built-in name (parameter scenario; default: default)")
     p.add_argument("--drive", action="store_true", default=None,
                    help="publish cmd_vel (parameter drive)")
-    p.add_argument("--planner", default=None, help="planner name (parameter planner)")
-    p.add_argument("--iterations", type=integer(1, MAX_ITERATIONS), default=None, metavar="N",
-                   help="stop each plan after N iterations (parameter plan_iterations)")
+    p.add_argument("--planner", default=None, metavar="NAME",
+                   help="planner name (parameter planner)")
+    add_iterations(p, None, "stop each plan after N iterations (parameter plan_iterations)")
     p.add_argument("--mcap", default=None, metavar="RUN.mcap",
                    help="record inputs and outputs as an MCAP file (parameter mcap)")
-    p.add_argument("--duration", type=real(0, MAX_DURATION, lo_open=True, unit="s"),
+    p.add_argument("--duration", type=real(0, DURATION_MAX, lo_open=True, unit="s"),
                    default=None, metavar="S",
                    help="stop after S seconds (default: run until Ctrl-C)")
     p.add_argument("--ros-args", dest="ros_args", nargs=argparse.REMAINDER, default=[],
@@ -50,16 +47,21 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "distance to the nearest person, Fig. 13 path length, running time and A_r per "
         "segment. Writes fig11.png, fig12.png and fig13.png.")
     f.add_argument("mcap", metavar="RUN.mcap", help="the recorded run")
-    f.add_argument("--out", default=".", metavar="DIR", help="output folder (default: .)")
+    add_out(f, "fig11.png, fig12.png and fig13.png", default=".")
     f.set_defaults(func=run_figures)
 
 
 def run_figures(args: argparse.Namespace) -> int:
     from ompl_social.inputs import check_regular
+    from ompl_social.outputs import Outputs
     from ompl_social.ros2.figures import load_run, physical_figures, segments
 
     # a FIFO would wait for a writer forever, a device never ends: refuse before reading
     check_regular(args.mcap, lambda why: OmplSocialError(f"{args.mcap}: {why}"))
+    outputs = Outputs([args.mcap])
+    out = outputs.folder("--out", args.out)
+    for name in ("fig11.png", "fig12.png", "fig13.png"):
+        outputs.file("--out", str(out / name))
     segs = segments(load_run(args.mcap))
     files = physical_figures(args.mcap, args.out)
     for s in segs:

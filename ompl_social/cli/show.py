@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ompl_social.ranges import SCENE_TIME_MAX, real
+from ompl_social.cli.common import add_at, add_png
 
 if TYPE_CHECKING:
     from ompl_social.scene.analysis import SceneAnalysis
@@ -18,9 +18,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
                        description="Cluster the people of SCENARIO, build the proxemics field, "
                        "find each group's observation positions and draw them (paper Fig. 7).")
     p.add_argument("scenario", help="a scenario file or built-in name (e.g. default)")
-    p.add_argument("--time", type=real(0, SCENE_TIME_MAX, unit="s"), default=0.0,
-                   help="scene time in s (moving people), >= 0")
-    p.add_argument("--out", metavar="FIG.png", help="write the figure here")
+    add_at(p)
+    add_png(p, "the field, the groups, their OOPs and gaze spaces")
     p.set_defaults(func=run)
 
 
@@ -30,16 +29,16 @@ def run(args: argparse.Namespace) -> int:
     from ompl_social.scene.loader import load_scenario
 
     outputs = Outputs([args.scenario])
-    fig_path = outputs.file("--out", args.out, kind="figure")
+    fig_path = outputs.file("--png", args.png, kind="figure")
     sc = load_scenario(args.scenario)
     outputs.add_inputs(sc.inputs)
-    scene = analyse_scene(sc, t=args.time)
+    scene = analyse_scene(sc, t=args.at)
     print(format_scene(scene))
     if fig_path:
         from ompl_social.viz import scene as plotting
 
         fig = plotting.scene_figure(sc, scene.poses, scene.labels, scene.field, scene.oops,
-                                    title=f"{sc.name} at t = {args.time:g} s")
+                                    title=f"{sc.name} at t = {args.at:g} s")
         save_figure(fig, fig_path)
         print(f"wrote {fig_path}")
     return 0

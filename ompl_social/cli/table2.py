@@ -1,119 +1,121 @@
-"""``ompl-social table2``: the paper's Table II (r_rob x social scenario), measured here."""
+"""``ompl-social table2``: the paper's Table II (r_rob x social scenario), measured here.
+
+Also the part table2 and table3 share: their options (:func:`add_table_options`), the
+checks before any cruise runs (:func:`prepare`) and the end of a run (:func:`finish`).
+"""
 
 from __future__ import annotations
 
 import argparse
 import os
-import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
-from ompl_social.cli.cruise import MAX_R_ROB, add_cruise_options, options_from_args
-from ompl_social.cli.plan import add_backend_option, apply_backend
+from ompl_social.cli.common import (
+    add_backend,
+    add_out,
+    add_seed,
+    add_workers,
+    apply_backend,
+    progress_bar,
+    worker_count,
+)
+from ompl_social.cli.cruise import add_cruise_options, options_from_args, r_rob_type
 from ompl_social.errors import OmplSocialError
-from ompl_social.ranges import SEED_MAX, integer, real
+from ompl_social.ranges import SEED_MAX, integer
 
-#: Upper bounds of the table options: a million cruises per cell, 256 worker processes
-#: (as ``crowd --workers``). Seeds run SEED..SEED+TRIALS-1, so SEED + TRIALS - 1 must stay
-#: at most ``SEED_MAX`` (checked in :func:`check_common`).
-MAX_TRIALS, MAX_WORKERS = 10**6, 256
+if TYPE_CHECKING:
+    from ompl_social.cruising import CruiseOptions
+    from ompl_social.experiments.tables import Trial
+
+#: Most cruises per cell: a million. Seeds run SEED..SEED+TRIALS-1, so SEED + TRIALS - 1
+#: must stay at most ``SEED_MAX`` (checked in :func:`prepare`).
+MAX_TRIALS = 10**6
 
 
-def add_table_options(p: argparse.ArgumentParser) -> None:
-    """``--trials``, ``--workers`` and ``--seed``, shared by table2 and table3."""
-    p.add_argument("--trials", type=integer(1, MAX_TRIALS), default=10,
+def add_table_options(p: argparse.ArgumentParser, stem: str) -> None:
+    """``--trials``, ``--workers``, ``--seed``, the cruise options, ``--out`` and
+    ``--backend``: table2's and table3's."""
+    p.add_argument("--trials", type=integer(1, MAX_TRIALS), default=10, metavar="N",
                    help="cruises per cell (default 10)")
-    p.add_argument("--workers", type=integer(1, MAX_WORKERS), default=None,
-                   help="worker processes (default: CPUs, at most 4)")
-    p.add_argument("--seed", type=integer(0, SEED_MAX), default=0,
-                   help="first seed (default 0)")
+    add_workers(p)
+    add_seed(p, "first seed: the trials use SEED..SEED+TRIALS-1")
+    add_cruise_options(p)
+    add_out(p, f"{stem}.md (the table) and {stem}.csv (every trial)")
+    add_backend(p)
 
 
-def r_rob_type() -> Callable[[str], float]:
-    """The ``type=`` of ``--r-rob``: a radius in (0, MAX_R_ROB] m, as ``cruise --r-rob``."""
-    return real(0, MAX_R_ROB, lo_open=True, unit="m")
-
-
-def register(sub: argparse._SubParsersAction) -> None:
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     from ompl_social.experiments.tables import TABLE2_R_ROB, TABLE2_SCENARIOS
 
     p = sub.add_parser("table2", help="sweep r_rob over the Table II scenarios",
                        description="Cruise every scenario at every motion-space radius "
                        "TRIALS times (seeds SEED..SEED+TRIALS-1) and write DIR/table2.md "
                        "(paper layout) and DIR/table2.csv (every trial).")
-    add_table_options(p)
     p.add_argument("--scenarios", nargs="+", default=list(TABLE2_SCENARIOS),
                    metavar="SCENARIO", help=f"default: {' '.join(TABLE2_SCENARIOS)}")
     p.add_argument("--r-rob", nargs="+", type=r_rob_type(), default=list(TABLE2_R_ROB),
                    metavar="R", help=f"radii in m (default: {' '.join(map(str, TABLE2_R_ROB))})")
-    add_cruise_options(p)
-    p.add_argument("--out", metavar="DIR", required=True, help="output folder")
-    add_backend_option(p)
+    add_table_options(p, "table2")
     p.set_defaults(func=run)
 
 
-def check_common(args: argparse.Namespace) -> int:
-    from ompl_social.experiments.tables import default_workers
+def prepare(args: argparse.Namespace, stem: str, scenarios: Sequence[str]) -> int:
+    """Check everything before any cruise runs: the seed range, the outputs (never an
+    input), the scenarios (one line, before any worker starts); set ``--backend``. Returns
+    the number of worker processes."""
+    from ompl_social.outputs import Outputs
+    from ompl_social.scene.loader import load_scenario
 
-    if args.trials < 1:
-        raise OmplSocialError(f"--trials must be >= 1, got {args.trials}")
     if args.seed + args.trials - 1 > SEED_MAX:
         raise OmplSocialError(f"--seed {args.seed} with --trials {args.trials}: the last seed, "
                               f"SEED + TRIALS - 1, must be at most {SEED_MAX}")
-    workers = default_workers() if args.workers is None else args.workers
-    if workers < 1:
-        raise OmplSocialError(f"--workers must be >= 1, got {workers}")
-    if os.path.exists(args.out) and not os.path.isdir(args.out):
-        raise OmplSocialError(f"--out {args.out} exists and is not a directory")
-    return workers
+    outputs = Outputs()
+    out = outputs.folder("--out", args.out)
+    for name in (f"{stem}.md", f"{stem}.csv"):
+        outputs.file("--out", str(out / name))
+    for s in scenarios:
+        outputs.add_inputs([s, *load_scenario(s).inputs])
+    apply_backend(args)
+    return worker_count(args)
 
 
-def progress_bar(total: int, desc: str) -> tuple[Callable[[int, int], None], Callable[[], None]]:
-    from tqdm import tqdm
-
-    # on a terminal only: redirected logs get no carriage-return noise
-    bar = tqdm(total=total, desc=desc, unit="cruise", file=sys.stderr, dynamic_ncols=True,
-               disable=None)
-
-    def update(done: int, _total: int) -> None:
-        bar.update(done - bar.n)
-
-    return update, bar.close
+def budget(opts: CruiseOptions) -> str:
+    """"N iterations per plan" or "S s per plan", for a table's header."""
+    if opts.plan_iterations:
+        return f"{opts.plan_iterations} iterations per plan"
+    return f"{opts.plan_time:g} s per plan"
 
 
-def write_outputs(out: str, stem: str, md: str, csv_text: str, header: str) -> None:
-    try:
-        os.makedirs(out, exist_ok=True)
-        with open(os.path.join(out, f"{stem}.md"), "w", encoding="utf-8") as f:
-            f.write(header + "\n\n" + md)
-        with open(os.path.join(out, f"{stem}.csv"), "w", encoding="utf-8") as f:
-            f.write(csv_text)
-    except OSError as exc:
-        raise OmplSocialError(f"cannot write to {out}: {exc.strerror}") from None
+def finish(args: argparse.Namespace, stem: str,
+           sweep: Callable[[Callable[[int, int], None]], Sequence[Trial]],
+           markdown: Callable[[Sequence[Trial]], str], header: str) -> int:
+    """Run ``sweep(progress)``, write DIR/STEM.md (``header`` above the table) and
+    DIR/STEM.csv, print the table."""
+    from ompl_social.experiments.tables import trials_csv
+    from ompl_social.outputs import write_text
+
+    with progress_bar(stem, "cruise") as update:
+        trials = sweep(update)
+    md = markdown(trials)
+    md_path, csv_path = (os.path.join(args.out, f"{stem}.{ext}") for ext in ("md", "csv"))
+    write_text(md_path, header + "\n\n" + md)
+    write_text(csv_path, trials_csv(trials))
+    print(md)
+    print(f"wrote {md_path} and {csv_path}")
+    return 0
 
 
 def run(args: argparse.Namespace) -> int:
-    from ompl_social.experiments.tables import table2, table2_markdown, trials_csv
+    from ompl_social.experiments.tables import table2, table2_markdown
     from ompl_social.planning import resolve_planner_name
-    from ompl_social.scene.loader import load_scenario
 
-    workers = check_common(args)
-    apply_backend(args)
-    for s in args.scenarios:
-        load_scenario(s)  # fail fast, one line, before any worker starts
+    workers = prepare(args, "table2", args.scenarios)
     opts = options_from_args(args, planner=resolve_planner_name(args.planner))
-    total = args.trials * len(args.scenarios) * len(args.r_rob)
-    update, close = progress_bar(total, "table2")
-    try:
-        trials = table2(args.scenarios, args.r_rob, args.trials, opts, workers, update)
-    finally:
-        close()
-    md = table2_markdown(trials)
     header = (f"Table II, measured: {args.trials} cruises per cell, planner {opts.planner}, "
-              f"{opts.plan_iterations or opts.plan_time} "
-              f"{'iterations' if opts.plan_iterations else 's'} per plan, seeds "
-              f"{args.seed}..{args.seed + args.trials - 1}. Planning time is the wall time of "
-              "all planner calls of one cruise.")
-    write_outputs(args.out, "table2", md, trials_csv(trials), header)
-    print(md)
-    print(f"wrote {os.path.join(args.out, 'table2.md')} and table2.csv")
-    return 0
+              f"{budget(opts)}, seeds {args.seed}..{args.seed + args.trials - 1}. Planning "
+              "time is the wall time of all planner calls of one cruise.")
+    return finish(args, "table2",
+                  lambda update: table2(args.scenarios, args.r_rob, args.trials, opts, workers,
+                                        update),
+                  table2_markdown, header)

@@ -27,7 +27,7 @@ import math
 import os
 import subprocess
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -217,12 +217,13 @@ def _merge_logs(main: str, extra: str) -> None:
 
 
 def run_benchmark(scenarios: Sequence[str], planners: Sequence[str] = BENCH_PLANNERS, *,
-                  runs: int = 5, time: float = 1.0, out_dir: str = "bench", seed: int = 1,
-                  progress: bool = True) -> dict[str, list[Record]]:
+                  runs: int = 5, time: float = 1.0, out_dir: str = "bench", seed: int = 0,
+                  progress: Callable[[int, int], None] | None = None
+                  ) -> dict[str, list[Record]]:
     """Benchmark ``planners`` on each scenario; write logs, databases and ``table.md``.
 
     Returns the per-run records (dicts of OMPL run properties plus the social ones) by
-    scenario name.
+    scenario name. ``progress(done, total)`` is called after each run.
     """
     from ompl_social.planning.registry import resolve_planner_name
 
@@ -235,39 +236,40 @@ def run_benchmark(scenarios: Sequence[str], planners: Sequence[str] = BENCH_PLAN
         os.makedirs(out_dir, exist_ok=True)
     except OSError as exc:
         raise OmplSocialError(f"cannot create {out_dir}: {exc.strerror}") from None
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(scenarios) * len(names) * runs, unit="run", file=sys.stderr,
-                   desc="bench", dynamic_ncols=True)
+    bar = _Counter(len(scenarios) * len(names) * runs, progress)
     results: dict[str, list[Record]] = {}
     queries: dict[str, BenchQuery] = {}
-    try:
-        for scen in scenarios:
-            query, scene = bench_query(scen)
-            queries[query.scenario] = query
-            base = os.path.join(out_dir, query.scenario)
-            here = [n for n in names if n not in ISOLATED]
-            away = [n for n in names if n in ISOLATED]
-            if bar is not None:
-                bar.set_postfix_str(query.scenario)
-            recs: list[Record] = []
-            log_path = base + ".log"
-            if here:
-                recs += _run_in_process(query, scene, here, runs, time, log_path, seed, bar)
-            for name in away:
-                recs += _run_child(scen, name, runs, time, base, seed, bar,
-                                   merge_into=log_path if here else None)
-            results[query.scenario] = recs
-            _make_db(log_path, base + ".db")
-    finally:
-        if bar is not None:
-            bar.close()
+    for scen in scenarios:
+        query, scene = bench_query(scen)
+        queries[query.scenario] = query
+        base = os.path.join(out_dir, query.scenario)
+        here = [n for n in names if n not in ISOLATED]
+        away = [n for n in names if n in ISOLATED]
+        recs: list[Record] = []
+        log_path = base + ".log"
+        if here:
+            recs += _run_in_process(query, scene, here, runs, time, log_path, seed, bar)
+        for name in away:
+            recs += _run_child(scen, name, runs, time, base, seed, bar,
+                               merge_into=log_path if here else None)
+        results[query.scenario] = recs
+        _make_db(log_path, base + ".db")
     table = format_table(results, queries, runs, time)
     with open(os.path.join(out_dir, "table.md"), "w") as f:
         f.write(table)
     return results
+
+
+class _Counter:
+    """Runs done so far, reported to a ``progress(done, total)`` callback (if any)."""
+
+    def __init__(self, total: int, progress: Callable[[int, int], None] | None) -> None:
+        self.total, self.done, self.progress = total, 0, progress
+
+    def update(self, n: int) -> None:
+        self.done += n
+        if self.progress is not None:
+            self.progress(self.done, self.total)
 
 
 def _run_child(scenario: str, planner: str, runs: int, time: float, base: str, seed: int,
@@ -304,8 +306,10 @@ def _make_db(log_path: str, db_path: str) -> None:
 
 def _f(rec: Record, key: str) -> float:
     v = rec.get(key)
+    if v is None or v == "":
+        return math.nan
     try:
-        return float(v) if v not in (None, "") else math.nan
+        return float(v)
     except ValueError:
         return math.nan
 

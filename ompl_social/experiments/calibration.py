@@ -279,7 +279,7 @@ def _fit_threshold(train: list[Frame], params: SocialParams, method: str, object
                    t: float) -> dict[str, float]:
     """Fit ``a_thres`` alone: a grid of 19 values, then a bounded scalar search around the
     best. Pair confidences do not depend on the threshold, so they are computed once."""
-    truth = [f.groups for f in train]
+    truth = [f.groups for f in train if f.groups is not None]  # every one: _check_request
     lo, hi = FIT_BOUNDS["a_thres"]
     # the pairs that can reach the lowest threshold searched, scored once (sparse)
     edges = [candidate_pairs(f.poses, params, velocities=f.velocities, method=method,
@@ -309,7 +309,8 @@ def _fit_evolution(loss: Callable[[NDArray[np.float64]], float], fit: tuple[str,
     start is kept when the search does not beat it."""
     bounds = [FIT_BOUNDS[k] for k in fit]
     x0 = [min(max(getattr(params, k), lo), hi) for k, (lo, hi) in zip(fit, bounds, strict=True)]
-    res = differential_evolution(loss, bounds, x0=x0, seed=seed, maxiter=maxiter,
+    # scipy seeds numpy's RandomState from an int, which takes 32 bits: any seed works
+    res = differential_evolution(loss, bounds, x0=x0, seed=seed % 2**32, maxiter=maxiter,
                                  popsize=6, polish=False, init="sobol", tol=1e-6)
     best = res.x if res.fun <= loss(np.asarray(x0)) else np.asarray(x0)
     return {k: round(float(v), 3) for k, v in zip(fit, best, strict=True)}
@@ -353,5 +354,7 @@ def write_params_file(path: str | Path, overrides: dict[str, float], comment: st
     SocialParams().with_overrides(overrides)  # validate names and values
     lines = [f"# {c}" for c in comment.splitlines()] if comment else []
     body = yaml.safe_dump({k: float(v) for k, v in overrides.items()}, sort_keys=False)
-    Path(path).write_text("\n".join(lines + [body.rstrip("\n")]) + "\n", encoding="utf-8")
+    from ompl_social.outputs import write_text
+
+    write_text(str(path), "\n".join(lines + [body.rstrip("\n")]))
 

@@ -45,8 +45,6 @@ from ompl_social.experiments.metrics import (
     EpisodeTrace,
     GroupView,
     episode_metrics,
-    summarise,
-    summary_markdown,
 )
 from ompl_social.model.geometry import Obstacle, obstacle_clearance
 from ompl_social.model.params import SocialParams
@@ -54,7 +52,7 @@ from ompl_social.scene.crowd import Recording
 from ompl_social.scene.scenario import Robot
 
 __all__ = ["Task", "EpisodeConfig", "Episode", "sample_tasks", "run_episode", "Job",
-           "run_jobs", "EPISODE_COLUMNS", "STEP_COLUMNS", "summarise", "summary_markdown"]
+           "run_jobs", "EPISODE_COLUMNS", "STEP_COLUMNS"]
 
 
 @dataclass(frozen=True)

@@ -69,10 +69,11 @@ from typing import Any
 import numpy as np
 
 from ompl_social.arrays import FloatArray, wrap_angles
+from ompl_social.cruising.paths import path_length
 
 __all__ = ["ZONES", "GroupView", "EpisodeTrace", "episode_metrics", "METRIC_NAMES",
            "nearest_distances", "collision_steps", "time_in_zones", "min_time_to_collision",
-           "path_length", "spl", "path_irregularity", "mean_jerk", "group_space_intrusion",
+           "spl", "path_irregularity", "mean_jerk", "group_space_intrusion",
            "passes_between_members", "straight_trace", "summarise", "summary_markdown"]
 
 #: Hall's zones (m): intimate, personal, social.
@@ -208,16 +209,12 @@ def min_time_to_collision(tr: EpisodeTrace) -> float:
     return best
 
 
-def path_length(tr: EpisodeTrace) -> float:
-    return float(np.sum(np.hypot(*np.diff(tr.robot[:, :2], axis=0).T)))
-
-
 def spl(tr: EpisodeTrace, success: bool) -> float:
     """``S * l / max(p, l)``, ``l`` the straight distance from the start to the goal disc."""
     if not success:
         return 0.0
     shortest = max(math.dist(tr.start, tr.goal) - tr.goal_tolerance, 0.0)
-    p = path_length(tr)
+    p = path_length(tr.robot[:, :2])
     return 1.0 if max(p, shortest) == 0 else shortest / max(p, shortest)
 
 
@@ -335,7 +332,7 @@ def episode_metrics(tr: EpisodeTrace, personal_space: float = 1.2) -> dict[str, 
         "collisions": float(n_coll),
         "time_to_goal": float(tr.t[arrival] - tr.t[0]) if reached and arrival is not None
         else math.nan,
-        "path_length": path_length(tr),
+        "path_length": path_length(tr.robot[:, :2]),
         "spl": spl(tr, success),
         "min_distance": float(d.min()) if seen.any() else math.inf,
         "avg_distance": float(d[seen].mean()) if seen.any() else math.inf,

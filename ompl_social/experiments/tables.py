@@ -18,7 +18,6 @@ import dataclasses
 import gc
 import io
 import math
-import os
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -200,7 +199,7 @@ def table2_markdown(trials: Sequence[Trial]) -> str:
     for r in radii:
         cells = [cell.get((r, s)) for s in scen]
 
-        def fmt(f: Callable[[dict[str, Any]], str], cs: list = cells) -> str:
+        def fmt(f: Callable[[dict[str, Any]], str], cs: list[dict[str, Any] | None] = cells) -> str:
             return " | ".join(f(c) if c else "-" for c in cs)
 
         lines.append(f"| r_rob = {r:g} m | Success Rate | "
@@ -240,7 +239,3 @@ def trials_csv(trials: Sequence[Trial]) -> str:
              for k, v in d.items()}
         w.writerow(d)
     return buf.getvalue()
-
-
-def default_workers() -> int:
-    return max(1, min(4, os.cpu_count() or 1))

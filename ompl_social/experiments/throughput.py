@@ -31,12 +31,12 @@ __all__ = ["measure_throughput", "format_throughput", "TARGET", "TARGET_SAME"]
 #: Target for VMDRRTstar's iterations/s over those of RRTstar with OMPL's defaults (and
 #: C++ path-length objective).
 TARGET = 0.5
-#: Target (issue #16) over RRTstar given VMDRRTstar's own settings: reachable only with
+#: Target over RRTstar given VMDRRTstar's own settings: reachable only with
 #: the native backend (a Python objective is bounded near 0.4-0.6 there).
 TARGET_SAME = 0.8
 
 
-def measure_throughput(time: float = 2.0, seed: int = 1, first_seeds: int = 21,
+def measure_throughput(time: float = 2.0, seed: int = 0, first_seeds: int = 21,
                        scenario: str = "default", rounds: int = 3,
                        backend: str | None = None) -> dict[str, Any]:
     """Rates, ratios and first-solution times (module docstring); ``backend`` runs every

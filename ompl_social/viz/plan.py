@@ -1,4 +1,4 @@
-"""The figure of one planning query (``ompl-social plan --out``).
+"""The figure of one planning query (``ompl-social plan --png``).
 
 The field magnitude and direction of the scene (paper Fig. 7), the groups with their best
 OOP and gaze space, each person's personal radius, the planner's tree when it was kept,

@@ -1,10 +1,9 @@
-"""Hostile input files, second pass (issue #15): ``groups --params`` / ``calibrate --params``
-(:func:`~ompl_social.experiments.calibration.read_params_file`) read through the scenario's
-YAML reader (:func:`ompl_social.scene.fields.read_yaml`, so :mod:`ompl_social.inputs`), and
-``ros2-figures`` checks its MCAP with :func:`ompl_social.inputs.check_regular`. A FIFO (which
-hung), ``/dev/zero`` (which grew memory until killed), a folder, an alias bomb, a 400-digit
-number, a list as a key, a non-UTF-8 file: exit 2, one line naming the file, nothing
-written."""
+"""Hostile files named by an option or argument besides the scenario: ``groups --params`` /
+``calibrate --params`` (:func:`~ompl_social.experiments.calibration.read_params_file`) read
+through the scenario's YAML reader (so :mod:`ompl_social.inputs`), and ``ros2-figures``
+checks its MCAP with :func:`ompl_social.inputs.check_regular`. A FIFO (reading would wait
+for a writer forever), ``/dev/zero`` (endless), a folder, an alias bomb, a 400-digit number,
+a list as a key, a non-UTF-8 file: exit 2, one line naming the file, nothing written."""
 
 from __future__ import annotations
 
@@ -71,9 +70,9 @@ def _refused(args: list[str], cwd: Path, *needles: str) -> str:
 @pytest.mark.parametrize("kind", ["fifo", "zero", "folder", "missing"])
 def test_params_that_is_not_a_regular_file_is_refused(tmp_path, specials, kind):
     path, needle = specials[kind]
-    _refused(["groups", str(PARTY), "--params", path, "--out", "o.csv"], tmp_path, path,
+    _refused(["groups", str(PARTY), "--params", path, "--csv", "o.csv"], tmp_path, path,
              needle)
-    _refused(["calibrate", str(PARTY), "--params", path, "--out", "p.yaml"], tmp_path, path,
+    _refused(["calibrate", str(PARTY), "--params", path, "--yaml", "p.yaml"], tmp_path, path,
              needle)
 
 
@@ -101,7 +100,7 @@ def test_a_hostile_params_file_is_one_located_line(tmp_path, name):
 
 def test_a_hostile_params_file_through_groups_writes_nothing(tmp_path):
     (tmp_path / "p.yaml").write_text(BOMB)
-    _refused(["groups", str(PARTY), "--params", "p.yaml", "--out", "o.csv"], tmp_path,
+    _refused(["groups", str(PARTY), "--params", "p.yaml", "--csv", "o.csv"], tmp_path,
              "p.yaml", "aliases")
 
 
