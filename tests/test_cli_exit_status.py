@@ -10,15 +10,13 @@ from support import REPO, run_cli
 
 from ompl_social.errors import ExitStatus
 
-#: A square room walled in on every side; the robot stands outside it.
-WALLED = """\
-name: walled
+#: The map's south-east corner walled off by two walls; the robot stands outside it.
+CORNER = """\
+name: corner
 map: {bounds: [0, 0, 8, 8]}
 obstacles:
-  - rectangle: {x: 4.0, y: 4.0, width: 3.8, height: 0.2}
-  - rectangle: {x: 4.0, y: 7.6, width: 3.8, height: 0.2}
-  - rectangle: {x: 4.0, y: 4.0, width: 0.2, height: 3.8}
-  - rectangle: {x: 7.6, y: 4.0, width: 0.2, height: 3.8}
+  - rectangle: {x: 5.8, y: 0.0, width: 0.2, height: 2.2}
+  - rectangle: {x: 5.8, y: 2.0, width: 2.2, height: 0.2}
 robot: {x: 1.0, y: 1.0}
 people: []
 """
@@ -51,27 +49,27 @@ def test_help_is_0_and_a_usage_error_is_2(tmp_path):
 
 
 def test_plan_to_an_unreachable_goal_is_a_failed_task_not_bad_input(tmp_path):
-    room = tmp_path / "walled.yaml"
-    room.write_text(WALLED)
+    room = tmp_path / "corner.yaml"
+    room.write_text(CORNER)
     out = tmp_path / "plan.json"
-    # a point inside the walled room: in free space, but no path reaches it
-    p = run_cli("plan", str(room), "--to", "5.8,5.8", "--planner", "RRTConnect", "--time",
+    # a point in the walled-off corner: in free space, but no path reaches it
+    p = run_cli("plan", str(room), "--to", "7.0,1.0", "--planner", "RRTConnect", "--time",
                 "0.2", "--json", str(out), cwd=tmp_path)
     _one_line(p, ExitStatus.FAILED, "ompl-social plan: failed:", "found no path")
     # a point inside a wall: named, still a failed task
-    p = run_cli("plan", str(room), "--to", "4.1,5.0", "--time", "0.1", "--json", str(out),
+    p = run_cli("plan", str(room), "--to", "5.9,1.0", "--time", "0.1", "--json", str(out),
                 cwd=tmp_path)
-    _one_line(p, ExitStatus.FAILED, "ompl-social plan: failed:", "obstacles[2]")
+    _one_line(p, ExitStatus.FAILED, "ompl-social plan: failed:", "obstacles[0]")
     assert not out.exists()
     # bad input: a goal that is not a group nor a point
     p = run_cli("plan", str(room), "--to", "G7", "--json", str(out), cwd=tmp_path)
     _one_line(p, ExitStatus.BAD_INPUT, "ompl-social plan: error:", "G7")
-    assert sorted(f.name for f in tmp_path.iterdir()) == ["walled.yaml"]
+    assert sorted(f.name for f in tmp_path.iterdir()) == ["corner.yaml"]
 
 
 def test_plan_that_finds_its_path_is_0(tmp_path):
-    room = tmp_path / "walled.yaml"
-    room.write_text(WALLED)
+    room = tmp_path / "corner.yaml"
+    room.write_text(CORNER)
     p = run_cli("plan", str(room), "--to", "2,6", "--time", "0.2", cwd=tmp_path)
     assert p.returncode == ExitStatus.DONE, p.stderr
     assert "Exact solution" in p.stdout
