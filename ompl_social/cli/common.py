@@ -120,7 +120,7 @@ def apply_backend(args: argparse.Namespace) -> None:
 def progress_bar(desc: str, unit: str) -> Iterator[Callable[[int, int], None]]:
     """A ``progress(done, total)`` callback that draws a bar on standard error when it is a
     terminal (redirected logs get no carriage-return noise); the bar closes with the block."""
-    from tqdm import tqdm  # type: ignore[import-untyped, unused-ignore]  # no stubs
+    from tqdm import tqdm
 
     bar = tqdm(desc=desc, unit=unit, file=sys.stderr, dynamic_ncols=True, disable=None)
 
