@@ -37,28 +37,23 @@ from collections.abc import Callable
 from typing import cast
 
 from ompl_social.cruising.policy import CommandKind
-
-from .errors import BridgeError
-from .geofence import (
+from ompl_social.cruising.pursuit import (
     STOP,
-    Geofence,
     PursuitConfig,
     Setpoint,
     SetpointShaper,
     pure_pursuit,
 )
+
+from .errors import BridgeError
+from .geofence import Geofence
 from .mavlink_link import (
     PX4_OFFBOARD,
     ROVER_MODES,
     MavlinkLink,
     mavlink,
 )
-from .navigation import (
-    CruiseNavigator,
-    Navigator,
-    NavigatorWorker,
-    as_command,
-)
+from .navigation import Navigator, NavigatorWorker
 from .pose_source import PoseSource
 from .safety import EStop, SafetyConfig
 from .samples import PoseSample, PoseSnapshot
@@ -68,7 +63,6 @@ from .settings import (
     BridgeStatus,
     HoldOutcome,
     StopReason,
-    format_status,
     px4_velocity,
 )
 from .supervision import (
@@ -79,16 +73,7 @@ from .supervision import (
     refusal_message,
 )
 
-__all__ = [
-    "Navigator",
-    "CruiseNavigator",
-    "as_command",
-    "BridgeConfig",
-    "BridgeStatus",
-    "Bridge",
-    "format_status",
-    "px4_velocity",
-]
+__all__ = ["Bridge"]
 
 log = logging.getLogger(__name__)
 

@@ -1,7 +1,7 @@
 """Geofence for the bridge; the path tracker itself is shared with the simulation.
 
-:mod:`ompl_social.cruising.pursuit` holds pure pursuit and setpoint shaping (re-exported
-here), so the simulated cruise runs what the robot runs.
+:mod:`ompl_social.cruising.pursuit` holds pure pursuit and setpoint shaping (import them
+from there), so the simulated cruise runs what the robot runs.
 """
 
 from __future__ import annotations
@@ -9,19 +9,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ompl_social.cruising.pursuit import (
-    STOP,
-    PursuitConfig,
-    Setpoint,
-    SetpointShaper,
-    pure_pursuit,
-    unicycle_step,
-)
+from ompl_social.cruising.pursuit import Setpoint
 
 from .errors import BridgeError
 
-__all__ = ["PursuitConfig", "Setpoint", "Geofence", "pure_pursuit", "SetpointShaper", "STOP",
-           "unicycle_step"]
+__all__ = ["Geofence"]
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -2,7 +2,7 @@
 worker thread that calls it with the newest poses.
 
 A navigator is any callable ``planner(robot, people)`` with ``robot`` a
-:class:`~ompl_social.hardware.poses.PoseSample` and ``people`` a mapping of each person's
+:class:`~ompl_social.hardware.samples.PoseSample` and ``people`` a mapping of each person's
 mocap body name to (x, y, heading) in the world frame, answering with a
 :class:`~ompl_social.cruising.policy.Command` of the cruise policy (follow a sub-path and
 face a heading at its end, wait, nothing to do, end). A plug-in may also answer with a bare

@@ -9,8 +9,9 @@ import math
 from dataclasses import dataclass, field
 from enum import Enum
 
+from ompl_social.cruising.pursuit import Setpoint
+
 from .errors import BridgeError
-from .geofence import Setpoint
 from .mavlink_link import mavlink
 
 __all__ = ["BridgeConfig", "BridgeState", "BridgeStatus", "HoldOutcome", "StopReason",

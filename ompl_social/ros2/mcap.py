@@ -242,7 +242,7 @@ class BridgeRecorder:
 
     Every tick writes ``/odom`` (the mocap pose) and ``/cmd_vel`` (the setpoint sent); each
     new perception of the planner's cruise (``planner.cruise``, a
-    :class:`~ompl_social.hardware.bridge.CruiseNavigator`) writes ``/people``, and at most
+    :class:`~ompl_social.hardware.navigation.CruiseNavigator`) writes ``/people``, and at most
     ``publish_rate`` times a second ``/social_markers``, ``/social_costmap`` and
     ``/social_status``; each new command ``/social_plan`` and, when its OOP changes,
     ``/social_goal``. Times are the bridge's monotonic clock.

@@ -30,12 +30,12 @@ from hw_helpers import (
     wait_until,
 )
 
-from ompl_social.hardware.bridge import Bridge, BridgeConfig
-from ompl_social.hardware.geofence import PursuitConfig
+from ompl_social.cruising.pursuit import PursuitConfig
+from ompl_social.hardware.bridge import Bridge
 from ompl_social.hardware.mavlink_link import MavlinkLink, mavlink
 from ompl_social.hardware.poses import UdpPoseSource
 from ompl_social.hardware.safety import ESTOP_MESSAGE, EStop, SafetyConfig, UdpEStopListener
-from ompl_social.hardware.settings import BridgeState, StopReason
+from ompl_social.hardware.settings import BridgeConfig, BridgeState, StopReason
 from ompl_social.hardware.sim_vehicle import SimVehicle, SimVehicleConfig
 
 BOUNDS = (0.0, 0.0, 6.0, 6.0)
@@ -169,7 +169,7 @@ def test_real_cruise_visits_every_oop_through_mavproxy(tmp_path):
     """The real online cruise (VMD-RRT*, OR-Tools tour) drives the emulated rover through
     MAVProxy to the OOP of every group, with people and robot from the emulator's mocap."""
     from ompl_social import analyse_scene, load_scenario
-    from ompl_social.hardware.bridge import CruiseNavigator
+    from ompl_social.hardware.navigation import CruiseNavigator
 
     path = tmp_path / "small.yaml"
     path.write_text(SMALL)

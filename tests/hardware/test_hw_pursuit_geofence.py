@@ -9,17 +9,18 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ompl_social.cruising.pursuit import PursuitError
-from ompl_social.errors import OmplSocialError
-from ompl_social.hardware.errors import BridgeError
-from ompl_social.hardware.geofence import (
+from ompl_social.cruising.pursuit import (
     STOP,
-    Geofence,
     PursuitConfig,
+    PursuitError,
     Setpoint,
     SetpointShaper,
     pure_pursuit,
+    unicycle_step,
 )
+from ompl_social.errors import OmplSocialError
+from ompl_social.hardware.errors import BridgeError
+from ompl_social.hardware.geofence import Geofence
 
 CFG = PursuitConfig(max_speed=0.5, max_yaw_rate=1.0, max_accel=0.5)
 
@@ -136,8 +137,6 @@ def test_ackermann_never_turns_tighter_than_its_radius(bearing, dist):
 
 
 def test_ackermann_reaches_a_goal_behind_it_on_a_circle():
-    from ompl_social.hardware.geofence import unicycle_step
-
     pose, goal = (0.0, 0.0, 0.0), np.array([[-2.0, 0.5]])
     shaper = SetpointShaper(ACKERMANN)
     for _ in range(600):

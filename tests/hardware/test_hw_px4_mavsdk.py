@@ -21,12 +21,12 @@ from mavsdk import ComponentType, Configuration, Mavsdk
 from mavsdk.plugins.action_server import ActionServer, AllowableFlightModes, FlightMode
 from mavsdk.plugins.mavlink_direct_server import MavlinkDirectServer
 
-from ompl_social.hardware.bridge import Bridge, BridgeConfig
+from ompl_social.hardware.bridge import Bridge
 from ompl_social.hardware.errors import BridgeError
 from ompl_social.hardware.mavlink_link import MavlinkLink
 from ompl_social.hardware.poses import UdpPoseSource
 from ompl_social.hardware.samples import encode_frame
-from ompl_social.hardware.settings import BridgeState, StopReason
+from ompl_social.hardware.settings import BridgeConfig, BridgeState, StopReason
 
 
 class Px4Autopilot:

@@ -25,15 +25,21 @@ from hw_helpers import (
     wait_until,
 )
 
-from ompl_social.cruising.pursuit import STOP
-from ompl_social.hardware.bridge import Bridge, BridgeConfig, format_status
+from ompl_social.cruising.pursuit import STOP, PursuitConfig
+from ompl_social.hardware.bridge import Bridge
 from ompl_social.hardware.cli import exit_status
 from ompl_social.hardware.errors import BridgeError
-from ompl_social.hardware.geofence import PursuitConfig
 from ompl_social.hardware.mavlink_link import MavlinkLink, mavlink, px4_custom_mode
 from ompl_social.hardware.poses import UdpPoseSource
 from ompl_social.hardware.safety import EStop, SafetyConfig
-from ompl_social.hardware.settings import BridgeState, BridgeStatus, HoldOutcome, StopReason
+from ompl_social.hardware.settings import (
+    BridgeConfig,
+    BridgeState,
+    BridgeStatus,
+    HoldOutcome,
+    StopReason,
+    format_status,
+)
 from ompl_social.hardware.sim_vehicle import SimVehicle, SimVehicleConfig
 
 BOUNDS = (0.0, 0.0, 6.0, 6.0)

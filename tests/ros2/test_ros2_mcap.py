@@ -111,9 +111,9 @@ def test_bridge_recorder_writes_a_bridge_run(tmp_path):
 
     from ompl_social.cruising.policy import CommandKind
     from ompl_social.cruising.pursuit import STOP, PursuitConfig, pure_pursuit, unicycle_step
-    from ompl_social.hardware.bridge import BridgeStatus, CruiseNavigator
+    from ompl_social.hardware.navigation import CruiseNavigator
     from ompl_social.hardware.samples import PoseSample
-    from ompl_social.hardware.settings import BridgeState
+    from ompl_social.hardware.settings import BridgeState, BridgeStatus
     from ompl_social.ros2.figures import load_run, segments
     from ompl_social.ros2.mcap import BridgeRecorder
 
