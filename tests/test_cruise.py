@@ -48,8 +48,13 @@ TWO_GROUPS = [
     {"id": "c", "x": 10.0, "y": 3.0, "heading": 180},
 ]
 
-#: deterministic budgets for the real planner: the same seed gives the same cruise
-REPRO = CruiseOptions(plan_iterations=400, plan_time=5.0)
+#: iteration budgets for the real planner (not time: the same cruise on a loaded machine),
+#: large enough that every plan is found whatever the seed. A seed's route is not the same
+#: on another CPU (its floating point rounds otherwise, and a cruise is chaotic), so what is
+#: asserted must hold for any seed: at 400 iterations 2 of 30 seeds of default and 2 of 40
+#: of fig14 gave a group up after three failed plans; at 1500 none of 30 of any built-in
+#: scenario, at about the same wall time (fewer failed plans to repeat).
+REPRO = CruiseOptions(plan_iterations=1500, plan_time=5.0)
 
 
 # ---------------------------------------------------------------------------------------
@@ -327,7 +332,8 @@ def test_cli_bad_input_is_one_line_exit_2(args, msg):
 
 
 def test_cli_cruise_writes_json_and_figure(tmp_path):
-    p = _cli("cruise", "fig14", "--iterations", "300", "--json", str(tmp_path / "c.json"),
+    # exit 0 is a successful cruise: with budgets that find every plan (REPRO)
+    p = _cli("cruise", "fig14", "--iterations", "1500", "--json", str(tmp_path / "c.json"),
              "--png", str(tmp_path / "c.png"), "--gif", str(tmp_path / "c.gif"))
     assert p.returncode == 0, p.stderr
     assert "cruise fig14:" in p.stdout and "leaked" not in p.stderr

@@ -11,8 +11,10 @@ from ompl_social.cruising import CruiseOptions, CruisePolicy, cruise
 from ompl_social.cruising.world import SimWorld
 from ompl_social.scene.loader import load_scenario, parse_scenario
 
-#: deterministic budgets for the real planner (same seed, same cruise on any machine)
-REPRO = CruiseOptions(plan_iterations=400, plan_time=5.0)
+#: iteration budgets that find every plan whatever the seed (tests/test_cruise.py: at 400,
+#: 2 of 30 seeds of default and 2 of 40 of fig14 gave a group up; a seed's route is not the
+#: same on another CPU, so what is asserted must hold for any seed)
+REPRO = CruiseOptions(plan_iterations=1500, plan_time=5.0)
 
 
 def corridor(waypoints, robot=(1.0, 1.0), others=()):
