@@ -10,7 +10,8 @@ re-exported here), :mod:`.navigation` (the planner protocol, the online cruise a
 :mod:`.bridge` (the fixed-rate loop), :mod:`.settings` (its configuration and status),
 :mod:`.supervision` (vehicle type, takeover, confirmed HOLD), :mod:`.sim_vehicle`
 (ArduPilot-Rover-like emulator, with copter and PX4-rover personalities) and :mod:`.cli`
-(the ``bridge`` and ``sim-vehicle`` subcommands). See ``hardware/README.md``.
+(the ``bridge`` and ``sim-vehicle`` options; :mod:`.commands` runs them). See
+``hardware/README.md``.
 """
 
 from .bridge import Bridge

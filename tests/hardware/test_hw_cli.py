@@ -1,4 +1,4 @@
-"""The ``bridge`` and ``sim-vehicle`` commands as processes (``python -m ompl_social.hardware``).
+"""The ``bridge`` and ``sim-vehicle`` commands as processes (``python -m ompl_social``).
 
 Real processes on loopback: the bridge process is killed, frozen, interrupted and
 e-stopped while it drives the sim-vehicle process; the test watches the vehicle's true
@@ -29,13 +29,13 @@ STOP_EPS = 0.03
 
 
 def hw(*args: str, **kw) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "ompl_social.hardware", *args],
+    return subprocess.Popen([sys.executable, "-m", "ompl_social", *args],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             stdin=subprocess.DEVNULL, **kw)
 
 
 def hw_run(*args: str, timeout: float = 30.0) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "ompl_social.hardware", *args],
+    return subprocess.run([sys.executable, "-m", "ompl_social", *args],
                           capture_output=True, text=True, timeout=timeout,
                           stdin=subprocess.DEVNULL)
 
@@ -43,7 +43,9 @@ def hw_run(*args: str, timeout: float = 30.0) -> subprocess.CompletedProcess:
 def assert_one_line_error(res: subprocess.CompletedProcess, needle: str) -> None:
     assert res.returncode == 2, res.stderr
     lines = res.stderr.strip().splitlines()
-    assert lines and lines[-1].startswith("ompl-social: error: ") and needle in lines[-1]
+    command = res.args[3]  # python -m ompl_social COMMAND ...
+    assert lines and lines[-1].startswith(f"ompl-social {command}: error: ")
+    assert needle in lines[-1]
     assert "Traceback" not in res.stderr
 
 
@@ -228,7 +230,7 @@ def test_dry_run_on_replayed_poses_sends_nothing(tmp_path):
     rows = ["t,name,x,y,yaw"] + [f"{0.05 * i:.2f},robot,1.0,1.0,0.0" for i in range(80)]
     f.write_text("\n".join(rows) + "\n")
     env_wp = {**os.environ, "HW_TEST_WAYPOINTS": "3,1"}
-    res = subprocess.run([sys.executable, "-m", "ompl_social.hardware", "bridge", "--dry-run",
+    res = subprocess.run([sys.executable, "-m", "ompl_social", "bridge", "--dry-run",
                           "--mocap", f"replay:{f}", "--scenario", "default", "--planner",
                           PLUGIN, "--duration", "2.5"], capture_output=True, text=True,
                          timeout=30, env=env_wp, cwd=tmp_path, stdin=subprocess.DEVNULL)
@@ -243,7 +245,7 @@ def test_frame_offset_and_yaw_offset_from_the_cli(tmp_path):
     f = tmp_path / "poses.csv"
     rows = ["t,name,x,y,yaw"] + [f"{0.05 * i:.2f},robot,1.0,1.0,0.0" for i in range(60)]
     f.write_text("\n".join(rows) + "\n")
-    res = subprocess.run([sys.executable, "-m", "ompl_social.hardware", "bridge", "--dry-run",
+    res = subprocess.run([sys.executable, "-m", "ompl_social", "bridge", "--dry-run",
                           "--mocap", f"replay:{f}", "--scenario", "default", "--planner",
                           PLUGIN, "--duration", "1.5", "--frame-offset", "0.5,0.25",
                           "--yaw-offset", "0.1"], capture_output=True, text=True,
@@ -346,7 +348,7 @@ def test_dry_run_records_mcap_and_checks_outputs_first(tmp_path):
     f = tmp_path / "poses.csv"
     rows = ["t,name,x,y,yaw"] + [f"{0.05 * i:.2f},robot,1.0,1.0,0.0" for i in range(60)]
     f.write_text("\n".join(rows) + "\n")
-    base = [sys.executable, "-m", "ompl_social.hardware", "bridge", "--mocap", f"replay:{f}",
+    base = [sys.executable, "-m", "ompl_social", "bridge", "--mocap", f"replay:{f}",
             "--scenario", "default", "--planner", PLUGIN, "--duration", "1.5"]
     env = {**os.environ, "HW_TEST_WAYPOINTS": "3,1"}
     res = subprocess.run([*base, "--dry-run", "--mcap", str(tmp_path / "run.mcap")],
@@ -408,7 +410,7 @@ def test_a_recording_that_cannot_be_written_is_one_error(tmp_path):
                  "--planner", PLUGIN, "--duration", "0.5", "--quiet", "--mcap", "/dev/full")
     assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
     assert res.stderr.strip().splitlines()[-1] == (
-        "ompl-social: error: --mcap /dev/full: cannot write (No space left on device)")
+        "ompl-social bridge: error: --mcap /dev/full: cannot write (No space left on device)")
     assert os.path.exists("/dev/full") and not os.path.isfile("/dev/full")  # not replaced
 
 

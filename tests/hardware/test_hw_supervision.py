@@ -27,7 +27,7 @@ from hw_helpers import (
 
 from ompl_social.cruising.pursuit import STOP, PursuitConfig
 from ompl_social.hardware.bridge import Bridge
-from ompl_social.hardware.cli import exit_status
+from ompl_social.hardware.commands import exit_status
 from ompl_social.hardware.errors import BridgeError
 from ompl_social.hardware.mavlink_link import MavlinkLink, mavlink, px4_custom_mode
 from ompl_social.hardware.poses import UdpPoseSource
