@@ -105,7 +105,10 @@ def test_every_builtin_scenario_plans_validly():
         for k, c in enumerate(an.oops):
             if not c:
                 continue
-            res = plan(sc, k, time=0.2, seed=1, analysis=an, improve_time=0.05)
+            # an iteration budget, not time (0.2 s is fewer iterations on a slower or busier
+            # machine): default's G3, in the corner, was not found by 14 of 40 seeds at 800
+            # iterations, by 4 of 150 at 3000, and was by all 150 at 6000
+            res = plan(sc, k, time=60.0, seed=1, analysis=an, iterations=6000)
             check_result(sc, an, res, sc.robot_pose[:2], c[0].position, k)
 
 
@@ -155,8 +158,15 @@ def test_informed_at_least_as_good_as_uninformed(default):
     assert np.median(inf) <= 1.02 * np.median(uni)
 
 
-def test_informed_sampling_is_active(default):
-    """After a solution, the informed tree lives inside the informed set; RRT*'s does not."""
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_informed_sampling_is_active(default, seed):
+    """After a solution, the informed tree lives inside the informed set; RRT*'s does not.
+
+    The share of the informed tree inside ranged from 0.94 to 1.0 over 20 seeds at 1000 and
+    3000 iterations and at 0.5 s (what a tree grew before its first solution lies outside),
+    the uninformed tree's from 0.09 to 0.17: thresholds between the two ranges, not at the
+    edge of one (0.95 once held for seed 1 and failed for seed 6).
+    """
     sc, an = default
     scene = PlanningScene.from_analysis(an, target=0)
     start, goal = sc.robot_pose[:2], an.oops[0][0].position
@@ -165,12 +175,13 @@ def test_informed_sampling_is_active(default):
     k = kappa(an.params)
     frac = {}
     for name in ("VMDRRTstar", "VMDRRTstar-uninformed"):
-        res = plan_path(scene, start, goal, planner=name, time=0.5, seed=1, with_tree=True)
+        res = plan_path(scene, start, goal, planner=name, time=60.0, iterations=1000,
+                        seed=seed, with_tree=True)
         v = res.tree[0]
         h = k * (np.hypot(*(v - start).T) + np.maximum(0, np.hypot(*(v - goal).T) - 0.1))
         frac[name] = float(np.mean(h <= res.cost * 1.0001))
-    assert frac["VMDRRTstar"] > 0.95
-    assert frac["VMDRRTstar-uninformed"] < 0.6
+    assert frac["VMDRRTstar"] > 0.9
+    assert frac["VMDRRTstar-uninformed"] < 0.3
 
 
 def test_vmd_keeps_farther_from_people_than_path_length():
@@ -482,8 +493,11 @@ def test_non_finite_or_absurd_query_points_are_plan_failures(start, goal, status
 @pytest.mark.parametrize("backend", ["native", "python"])
 def test_vmd_simplification_keeps_paths_valid_and_never_dearer(default, backend):
     sc, an = default
-    for group, seed in ((5, 1), (2, 4), (3, 2)):
-        raw, simple = (plan(sc, group, time=30.0, seed=seed, iterations=800, analysis=an,
+    # budgets that find these goals whatever the seed (G3 in the corner, not found by 14 of
+    # 40 seeds at 800 iterations, is left out: G2, G4 and G6 were by 150 of 150 at 2000);
+    # the gain was 2 to 11 over 12 seeds
+    for group, seed in ((5, 1), (1, 4), (3, 2)):
+        raw, simple = (plan(sc, group, time=60.0, seed=seed, iterations=2000, analysis=an,
                             simplify=s, backend=backend) for s in (False, True))
         check_result(sc, an, simple, sc.robot_pose[:2], an.oops[group][0].position, group)
         assert simple.cost <= raw.cost + 1e-9
