@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +29,24 @@ def space_information(bounds: tuple[float, float, float, float]) -> tuple[Any, A
         box.setHigh(axis, float(bounds[axis + 2]))
     space.setBounds(box)
     return space, ob.SpaceInformation(space)
+
+
+def plan_outcome(query: Callable[[], Any]) -> tuple[Any, ...]:
+    """What a planning query did, to compare two runs of it: the path, cost, iterations and
+    vertices it returned, or the status and message of the PlanFailure it raised.
+
+    Whether a seed finds a hard goal within its iteration budget is a matter of the
+    machine's rounding (a plan is chaotic in its inputs); two runs that must agree (the
+    native and Python backends, an eager and a lazy cost grid) must agree on whichever
+    outcome it is.
+    """
+    from ompl_social.planning import PlanFailure
+
+    try:
+        res = query()
+    except PlanFailure as err:
+        return ("no path", err.status, str(err))
+    return ("path", res.path.tolist(), res.cost, res.iterations, res.vertices)
 
 
 def run_cli(

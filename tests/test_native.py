@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from ompl import base as ob
 from ompl import geometric as og
-from support import space_information
+from support import plan_outcome, space_information
 
 from ompl_social.objectives.backend import native_module, resolve_backend
 from ompl_social.objectives.vmd import VMDObjective
@@ -189,12 +189,11 @@ def test_same_plan_given_the_seed_and_the_iteration_budget(name, group, planner)
     sc = load_scenario(name)
     an = analyse_scene(sc)
     scene = PlanningScene.from_analysis(an, target=group)
-    runs = [plan_path(scene, sc.robot_pose[:2], None, planner=planner, time=60.0, seed=3,
-                      iterations=1200, backend=b) for b in ("python", "native")]
-    py, nat = runs
-    assert py.iterations == nat.iterations and py.vertices == nat.vertices
-    np.testing.assert_array_equal(py.path, nat.path)
-    assert nat.cost == py.cost
+    py, nat = (plan_outcome(lambda b=b: plan_path(scene, sc.robot_pose[:2], None,
+                                                   planner=planner, time=60.0, seed=3,
+                                                   iterations=1200, backend=b))
+               for b in ("python", "native"))
+    assert py == nat  # iterations, vertices, path and cost bit for bit (or the same failure)
 
 
 def test_a_plaza_plans_the_same_with_its_lazy_grid():
@@ -202,13 +201,17 @@ def test_a_plaza_plans_the_same_with_its_lazy_grid():
     an = analyse_scene(sc)
     k = int(np.argmax([np.linalg.norm(c[0].position - sc.robot_pose[:2]) if c else -1
                        for c in an.oops]))
-    runs = []
+    # the farthest group: 9 of 60 seeds reach it within 600 iterations, so the backends must
+    # agree on whatever a seed does, a path or no path, and fill the same tiles either way
+    runs, tiles = [], []
     for b in ("python", "native"):
         scene = PlanningScene.from_analysis(an, target=k)  # a fresh lazy grid for each
-        runs.append(plan_path(scene, sc.robot_pose[:2], None, time=60.0, seed=2,
-                              iterations=600, backend=b))
-        assert 0 < scene.cost_grid.tiles_built < 1
-    np.testing.assert_array_equal(runs[0].path, runs[1].path)
+        runs.append(plan_outcome(lambda b=b, scene=scene: plan_path(
+            scene, sc.robot_pose[:2], None, time=60.0, seed=2, iterations=600, backend=b)))
+        tiles.append(scene.cost_grid.tiles_built)
+        assert 0 < tiles[-1] < 1
+    assert runs[0] == runs[1]
+    assert tiles[0] == tiles[1]
 
 
 _QUIET = """

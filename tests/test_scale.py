@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from support import plan_outcome
 
 from ompl_social.model.grouping import cluster_groups
 from ompl_social.model.observation import oop_residual
@@ -142,10 +143,11 @@ def test_lazy_grid_plans_the_same_path():
     lazy = PlanningScene.from_analysis(an, target=k)
     assert isinstance(lazy.cost_grid, LazyCostGrid) and not lazy.cost_grid.complete
     assert lazy.cost_grid.vfield is not None and lazy.cost_grid.vfield.tail == LAZY_TAIL
-    a = plan_path(eager, start, None, time=30.0, seed=3, iterations=400)
-    b = plan_path(lazy, start, None, time=30.0, seed=3, iterations=400)
-    np.testing.assert_array_equal(a.path, b.path)
-    assert a.cost == b.cost
+    # the same path and cost bit for bit, or the same failure (2 of 60 seeds find no path in
+    # 400 iterations: what the grids must share is whatever the seed does)
+    a, b = (plan_outcome(lambda s=s: plan_path(s, start, None, time=30.0, seed=3,
+                                               iterations=400)) for s in (eager, lazy))
+    assert a == b
     assert lazy.cost_grid.tiles_built < 1.0 or lazy.cost_grid.complete
 
 
@@ -166,10 +168,12 @@ def test_builtin_scenes_plan_the_same_path_on_the_lazy_grid(name, group, backend
     eager = PlanningScene.from_analysis(an, target=group,
                                         cost_grid=CostGrid.build(an.field, sc.bounds))
     lazy = PlanningScene.from_analysis(an, target=group)
-    a, b = (plan_path(s, sc.robot_pose[:2], None, time=30.0, seed=3, iterations=800,
-                      backend=backend) for s in (eager, lazy))
-    np.testing.assert_array_equal(a.path, b.path)
-    assert a.cost == b.cost and a.vertices == b.vertices
+    # path, cost and vertices bit for bit, or the same failure (default's G3 is not reached by
+    # 14 of 40 seeds in 800 iterations)
+    a, b = (plan_outcome(lambda s=s: plan_path(s, sc.robot_pose[:2], None, time=30.0, seed=3,
+                                               iterations=800, backend=backend))
+            for s in (eager, lazy))
+    assert a == b
 
 
 def test_clearance_grid_is_a_lower_bound_exact_below_its_cap():
