@@ -14,8 +14,11 @@ from ompl_social.planning import PlanningScene, VMDCostModel
 from ompl_social.scene.analysis import analyse_scene
 from ompl_social.scene.loader import load_scenario
 
-#: machine-independent budget: the same seed gives the same raw plan
-BUDGET = {"iterations": 600}
+#: an iteration budget (not time: the same plans on a busy machine) that reaches G6 whatever
+#: the seed: at 400 iterations 4 of 40 seeds found no path, at 1500 none of 150
+BUDGET = {"iterations": 1500}
+#: the budget of a converged first plan (the rest of which a warm start offers)
+CONVERGED = {"iterations": 6000}
 TARGET = 5  # G6 of `default`, across the map from the robot
 
 
@@ -58,8 +61,13 @@ def test_simplify_and_warm_start_apply_to_vmd_planners_only():
 @pytest.mark.parametrize("seed", [1, 4])
 def test_warm_start_never_returns_a_costlier_path(default_query, seed):
     an, start, goal = default_query
-    warm = ScenePlanner(time=5.0, warm_start=True, **BUDGET)
+    # a converged first plan, then re-plans with the cruise's rougher budget: the rest of the
+    # first path is then the cheaper one (4 re-plans of 4 kept it for each of 30 seeds; with
+    # one budget for both, 600 iterations, seed 17 kept it 0 times and 6 of 30 seeds had a
+    # re-plan that found no path)
+    warm = ScenePlanner(time=5.0, warm_start=True, **CONVERGED)
     first = warm(an, start, goal, seed, TARGET)
+    warm.plan_kw.update(BUDGET)
     # re-plan from a point 1.9 m along the first path, as the cruise does at a sub-goal
     seg = np.hypot(*np.diff(first.path, axis=0).T)
     i = int(np.searchsorted(np.cumsum(seg), 1.9))
@@ -74,7 +82,7 @@ def test_warm_start_never_returns_a_costlier_path(default_query, seed):
         assert _cost(an, got.path) <= _cost(an, fresh.path) + 1e-9
         if warm.warm_kept > kept:  # the previous path's rest: its cost is the reported one
             assert got.cost == pytest.approx(_cost(an, got.path), rel=1e-9)
-    assert warm.warm_kept >= 1  # the candidate won at least once on this query (seeded)
+    assert warm.warm_kept >= 1  # the rest of the converged path won
 
 
 def test_warm_start_ignores_other_goals_and_far_starts(default_query):
@@ -94,7 +102,9 @@ def test_warm_start_ignores_other_goals_and_far_starts(default_query):
 
 
 def test_cruise_with_simplify_and_warm_start_succeeds_on_default():
-    opts = CruiseOptions(seed=1, plan_iterations=400, plan_time=5.0, simplify=True)
+    # 1500 iterations: at 400, seed 2 gave G3 up after three failed plans (none of 20 seeds
+    # at 1500), and a seed's route differs with the machine's rounding
+    opts = CruiseOptions(seed=1, plan_iterations=1500, plan_time=5.0, simplify=True)
     assert opts.warm_start  # on by default
     planner = planner_from_options(opts)
     assert planner.simplify and planner.warm_start
@@ -118,7 +128,9 @@ def test_options_reject_non_booleans(field):
 ])
 def test_cruise_cli_flags_reach_the_options(tmp_path, flags, expected):
     out = tmp_path / "run.json"
-    p = run_cli("cruise", "sta6_dyn0", "--iterations", "300", *flags, "--json", str(out))
+    # exit 0 is a successful cruise: 1500 iterations find every plan (at 300, 1 of 20 seeds
+    # gave a group up, with either set of flags)
+    p = run_cli("cruise", "sta6_dyn0", "--iterations", "1500", *flags, "--json", str(out))
     assert p.returncode == 0, p.stderr
     opts = json.loads(out.read_text())["options"]
     assert {k: opts[k] for k in expected} == expected
