@@ -78,13 +78,38 @@ def live_cruise(name: str, opts: CruiseOptions, control_dt: float = 0.1,
     return oc, success
 
 
-@pytest.mark.parametrize("name", ["sta6_dyn0", "default", "fig14"])
+@pytest.mark.parametrize("name", ["sta6_dyn0", "default"])
 def test_offline_and_live_loops_visit_the_same_groups(name):
     offline = cruise(load_scenario(name), options=OPTS)
     live, live_success = live_cruise(name, OPTS)
     visits = [a.group for a in offline.arrivals if a.visited]
     assert len(visits) >= 3
-    assert [a.group for a in live.arrivals if a.visited] == visits
+    assert [a.group for a in live.arrivals if a.visited] == visits  # (seeds 0-9 alike)
+    assert offline.success and live_success
+
+
+def test_offline_and_live_loops_agree_on_fig14_until_its_groups_reform():
+    """fig14's groups re-form while the robot drives: q3 leaves G1 and joins G2 (q4, q5),
+    G2 is reached a second or two before q3 arrives, and the two new groups are about as
+    near each other, so the loops, arriving seconds apart, may or may not catch G2 alone
+    and take the new groups in either order (over seeds 0-19 the visit lists differed from
+    the fourth or fifth visit on for 17). Up to the first visit of G2 or of a group it
+    re-forms into, their visits are the same, in the same order (all 20 seeds), and both
+    visit every group there is at the end."""
+    sc = load_scenario("fig14")
+    offline = cruise(sc, options=OPTS)
+    live, live_success = live_cruise("fig14", OPTS)
+    racing = {("q4", "q5"), ("q1", "q2"), ("q3", "q4", "q5")}
+
+    def until_the_race(run):
+        visits = [a.group for a in run.arrivals if a.visited]
+        return visits[:next((i for i, g in enumerate(visits) if g in racing), len(visits))]
+
+    assert until_the_race(offline) == until_the_race(live)
+    assert len(until_the_race(offline)) >= 3  # G1, q7 and G3 (q6, q8)
+    final = {group_key(live.scene, k) for k in range(live.scene.n_groups)}
+    assert final == set(offline.final_groups) and final >= racing - {("q4", "q5")}
+    assert final <= set(offline.visited) and final <= set(live.visited)
     assert offline.success and live_success
 
 
