@@ -17,8 +17,9 @@ import numpy as np
 from ompl_social import CruiseOptions, analyse_scene, cruise, load_scenario
 from ompl_social.viz import cruise as plotting_cruise, scene as plotting
 
-# the same seed and planner iteration budget give the same cruise on any machine
-OPTS = CruiseOptions(seed=0, plan_iterations=400, plan_time=5.0)"""
+# an iteration budget makes a cruise independent of the load (the same on this machine for
+# one seed); 1500 iterations find every plan of the built-in cruises for any seed
+OPTS = CruiseOptions(seed=0, plan_iterations=1500, plan_time=5.0)"""
 
 NOTEBOOKS = {
     "fig07_scene.ipynb": [

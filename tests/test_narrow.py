@@ -29,7 +29,8 @@ from ompl_social.scene.analysis import analyse_scene
 from ompl_social.scene.loader import load_scenario, parse_scenario
 
 BLOCKED = Path(__file__).parent / "data" / "corridor_blocked.yaml"
-#: deterministic budgets: the same seed gives the same plan or cruise on any machine
+#: iteration budgets: a plan or cruise does not depend on the load (assertions are
+#: properties that hold for every seed, not one machine's route)
 ITERATIONS = 1500
 REPRO = CruiseOptions(plan_iterations=400, plan_time=5.0)
 

@@ -20,7 +20,9 @@ from ompl_social.experiments.tables import (
     trials_csv,
 )
 
-REPRO = CruiseOptions(plan_iterations=300, plan_time=5.0)
+#: 1500 iterations find every plan of sta6_dyn0 for any seed (at 300, seed 14 gave a group
+#: up at r_rob = 1.9 m)
+REPRO = CruiseOptions(plan_iterations=1500, plan_time=5.0)
 
 
 def _trial(**kw):

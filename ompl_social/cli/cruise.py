@@ -36,7 +36,7 @@ def add_cruise_options(p: argparse.ArgumentParser) -> None:
                    help="planner name (case-insensitive; e.g. RRT, RRTstar, VMDRRTstar)")
     add_time(p, 0.1)
     add_iterations(p, None, "stop each plan after N iterations instead of shortly after its "
-                   "first solution: reproducible on any machine")
+                   "first solution: the same cruise whatever the load")
     add_max_speed(p, 0.5, ": the speed it drives at, the pursuit's limit with --track")
     p.add_argument("--noise", type=real(0, MAX_NOISE, unit="m"), default=0.0, metavar="SIGMA",
                    help="std of Gaussian noise on perceived positions in m (headings: "

@@ -30,8 +30,10 @@ class CruiseOptions:
         improvement phase loses little.
     plan_iterations : int or None
         Stop each plan after this many planner iterations instead (``improve_time`` is then
-        not used; ``plan_time`` stays a cap): the same seed then gives the same cruise on
-        any machine. Time budgets are machine- and load-dependent.
+        not used; ``plan_time`` stays a cap): the same seed then gives the same cruise
+        whatever the load, on one machine and build. Not across processors: a cruise is
+        chaotic, and another CPU's rounding can change a later decision. Time budgets
+        depend on the machine and its load.
     simplify : bool
         Simplify each VMD plan under the VMD cost (``plan_path(simplify=True)``: shortcuts
         and vertex moves kept only when valid and cheaper; docs/cruise.md measures it).

@@ -379,7 +379,8 @@ def _wilson(k: float, n: int, z: float = 1.96) -> tuple[float, float]:
     den = 1 + z * z / n
     c = (p + z * z / (2 * n)) / den
     h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
-    return (max(0.0, c - h), min(1.0, c + h))
+    # the interval holds p by construction (at p = 0 or 1 rounding alone would decide)
+    return (max(0.0, min(c - h, p)), min(1.0, max(c + h, p)))
 
 
 #: Metrics that are proportions (Wilson intervals); the others get mean +- 1.96 s / sqrt(n).
