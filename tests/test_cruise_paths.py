@@ -1,4 +1,4 @@
-"""Simplified and warm-started re-plans of the cruise (issue #11 item 6), real OMPL."""
+"""Simplified and warm-started re-plans of the cruise, real OMPL."""
 
 from __future__ import annotations
 

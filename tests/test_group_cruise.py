@@ -1,4 +1,4 @@
-"""Tracked groups in the cruise (issue 10): on by default, and the simulated world's
+"""Tracked groups in the cruise: on by default, and the simulated world's
 Assumption 2 that made fig14 unsafe with them (a walker paused for the robot walked on
 into it after the visit)."""
 

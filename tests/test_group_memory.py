@@ -1,4 +1,4 @@
-"""Group detection in bounded memory (issue 10): no n x n matrix in cluster_groups, pairs
+"""Group detection in bounded memory: no n x n matrix in cluster_groups, pairs
 listed in chunks, a clear refusal beyond a documented size."""
 
 from __future__ import annotations
