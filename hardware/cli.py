@@ -201,6 +201,9 @@ def add_sim_vehicle_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="act as the driver's RC at T seconds after start: ACTION is a mode "
                    "(MANUAL, HOLD, GUIDED; OFFBOARD on px4-rover) or DISARM, e.g. "
                    "'8:MANUAL;12:GUIDED'")
+    p.add_argument("--rc-from", choices=("start", "drive"), default="start",
+                   help="count the --rc-events times from the start (default) or from the "
+                   "first velocity setpoint the vehicle follows (the bridge driving it)")
     p.add_argument("--needs-position", action="store_true",
                    help="refuse GUIDED and arming without an EKF origin and external "
                    "navigation, as ArduPilot does indoors without GPS")

@@ -305,6 +305,32 @@ def run_bridge(args: argparse.Namespace) -> int:
             signals.restore()
 
 
+def _schedule_rc(sim: SimVehicle, events: tuple[tuple[float, str], ...], personality: str,
+                 from_drive: bool) -> None:
+    """Act as the driver's RC: each (T, ACTION) T s after now, or with ``from_drive`` after
+    the vehicle first follows a setpoint (a daemon thread waits for that)."""
+    actions = []
+    for when, action in events:
+        if (action == "OFFBOARD") != (personality == "px4-rover") and action in (
+                "GUIDED", "OFFBOARD"):
+            raise BridgeError(f"--rc-events {action}: not a mode of the {personality}")
+        rc = sim.rc_disarm if action == "DISARM" else functools.partial(sim.rc_mode, action)
+        actions.append((when, rc))
+
+    def start() -> None:
+        if from_drive:
+            sim.driving.wait()
+        for when, rc in actions:
+            timer = threading.Timer(when, rc)
+            timer.daemon = True
+            timer.start()
+
+    if from_drive:
+        threading.Thread(target=start, name="rc-events", daemon=True).start()
+    else:
+        start()
+
+
 def run_sim_vehicle(args: argparse.Namespace) -> int:
     """``sim-vehicle`` entry point: serves until Ctrl-C / SIGTERM / --duration, returns 0."""
     start = args.start
@@ -324,14 +350,7 @@ def run_sim_vehicle(args: argparse.Namespace) -> int:
                            personality=args.personality, needs_position=args.needs_position,
                            mocap_to=tuple(args.mocap_to or [("127.0.0.1", 5005)]))
     sim = SimVehicle(cfg, people=people)
-    for when, action in args.rc_events:
-        if (action == "OFFBOARD") != (args.personality == "px4-rover") and action in (
-                "GUIDED", "OFFBOARD"):
-            raise BridgeError(f"--rc-events {action}: not a mode of the {args.personality}")
-        rc = sim.rc_disarm if action == "DISARM" else functools.partial(sim.rc_mode, action)
-        timer = threading.Timer(when, rc)
-        timer.daemon = True
-        timer.start()
+    _schedule_rc(sim, args.rc_events, args.personality, args.rc_from == "drive")
     done = threading.Event()
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, lambda *_: done.set())

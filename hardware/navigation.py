@@ -114,9 +114,9 @@ class NavigatorWorker:
             with self._cond:
                 while self._pending is None and not self._stop:
                     self._cond.wait()
-                if self._stop:
+                if self._stop or self._pending is None:
                     return
-                robot, people = self._pending  # type: ignore[misc]
+                robot, people = self._pending
                 self._pending = None
             try:
                 cmd = as_command(self.planner(robot, people), time.monotonic())

@@ -25,6 +25,9 @@ stream (VISION_POSITION_ESTIMATE or ODOMETRY within the last second); the reason
 STATUSTEXT. :meth:`SimVehicle.rc_mode` and :meth:`SimVehicle.rc_disarm` stand for a
 driver's RC switch.
 
+The physics integrates the time that really passed between its steps (``physics_hz`` is
+the rate it aims at), so the vehicle keeps real time on a loaded machine, as a real one does.
+
 ArduPilot SITL cannot be installed from the package registries (docs/design.md, "MAVLink"); this
 is its stand-in.
 """
@@ -38,6 +41,7 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -55,9 +59,12 @@ from .mavlink_link import (
 )
 from .samples import encode_frame
 
-__all__ = ["SimVehicleConfig", "SimVehicle"]
+__all__ = ["SimVehicleConfig", "SimVehicle", "MAX_STEP"]
 
 log = logging.getLogger(__name__)
+
+#: Longest time step of the physics (s): a process starved for longer loses the rest.
+MAX_STEP = 0.5
 
 _MODE_NAMES = {v: k for k, v in ROVER_MODES.items()}
 #: PX4 (main, sub) modes the px4-rover personality accepts.
@@ -164,6 +171,8 @@ class SimVehicle:
         self.setpoints_received = 0
         self.setpoints_ignored = 0
         self.timeouts = 0
+        #: Set at the first velocity setpoint the vehicle follows (armed, in its drive mode).
+        self.driving = threading.Event()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._t0 = time.monotonic()
@@ -193,11 +202,13 @@ class SimVehicle:
         cfg = self.cfg
         dt = 1.0 / cfg.physics_hz
         next_hb = next_tel = next_mocap = time.monotonic()
-        next_tick = time.monotonic()
+        next_tick = last_step = time.monotonic()
         while not self._stop.is_set():
             now = time.monotonic()
             self._receive(now)
-            self._step(dt, now)
+            # the time that really passed: a loaded machine delays the steps, not the vehicle
+            self._step(min(now - last_step, MAX_STEP), now)
+            last_step = now
             if now >= next_hb:
                 next_hb += 1.0
                 self._send_heartbeat()
@@ -215,11 +226,18 @@ class SimVehicle:
                 next_tick = time.monotonic()
 
     # MAVLink ----------------------------------------------------------------------------
-    def _send(self, msg: object) -> None:
+    def _send(self, msg: Any) -> None:
         try:
             self.conn.mav.send(msg)
         except OSError:
             pass  # no peer yet (udpin before the first packet), or peer gone
+
+    @property
+    def stream_age(self) -> float:
+        """How long the current setpoint stream has lasted, s (0: none, no setpoint within
+        the last 0.5 s); PX4's OFFBOARD wants more than 1 s of it."""
+        now = time.monotonic()
+        return now - self._stream_start if now - self._last_setpoint < 0.5 else 0.0
 
     @property
     def driving_mode(self) -> bool:
@@ -279,9 +297,9 @@ class SimVehicle:
         yaw = math.atan2(math.cos(self.heading), math.sin(self.heading))  # pi/2 - heading
         self._send(self.conn.mav.attitude_encode(ms, 0.0, 0.0, yaw, 0.0, 0.0, -self.yaw_rate))
 
-    def _ack(self, msg: object, command: int, result: int) -> None:
+    def _ack(self, msg: Any, command: int, result: int) -> None:
         self._send(self.conn.mav.command_ack_encode(
-            command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()))  # type: ignore[attr-defined]
+            command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()))
 
     def _statustext(self, text: str) -> None:
         self._send(self.conn.mav.statustext_encode(mavlink.MAV_SEVERITY_WARNING,
@@ -307,11 +325,11 @@ class SimVehicle:
             elif mtype in ("VISION_POSITION_ESTIMATE", "ODOMETRY"):
                 self.external_nav_at = now
 
-    def _set_mode(self, msg: object, cmd: int, now: float) -> None:
+    def _set_mode(self, msg: Any, cmd: int, now: float) -> None:
         m = msg
-        flags = int(m.param1)  # type: ignore[attr-defined]
-        main = int(round(m.param2))  # type: ignore[attr-defined]
-        sub = int(round(m.param3))  # type: ignore[attr-defined]
+        flags = int(m.param1)
+        main = int(round(m.param2))
+        sub = int(round(m.param3))
         if not flags & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
             self._ack(msg, cmd, mavlink.MAV_RESULT_UNSUPPORTED)
             return
@@ -348,9 +366,9 @@ class SimVehicle:
         log.info("sim-vehicle: mode %s", name)
         self._ack(msg, cmd, mavlink.MAV_RESULT_ACCEPTED)
 
-    def _command(self, msg: object, now: float) -> None:
+    def _command(self, msg: Any, now: float) -> None:
         m = msg
-        cmd = m.command  # type: ignore[attr-defined]
+        cmd = m.command
         if cmd == mavlink.MAV_CMD_DO_SET_MODE:
             self._set_mode(msg, cmd, now)
         elif cmd == mavlink.MAV_CMD_RUN_PREARM_CHECKS and not self.px4:
@@ -364,7 +382,7 @@ class SimVehicle:
             for text in problems:
                 self._statustext(text)
         elif cmd == mavlink.MAV_CMD_COMPONENT_ARM_DISARM:
-            arm = m.param1  # type: ignore[attr-defined]
+            arm = m.param1
             if arm == 1.0:
                 problems = self._position_problems(now)
                 if not self.cfg.prearm_ok:
@@ -386,7 +404,7 @@ class SimVehicle:
         else:
             self._ack(msg, cmd, mavlink.MAV_RESULT_UNSUPPORTED)
 
-    def _setpoint(self, msg: object, now: float) -> None:
+    def _setpoint(self, msg: Any, now: float) -> None:
         m = msg
         self.setpoints_received += 1
         if now - self._last_setpoint > 0.5:
@@ -395,9 +413,9 @@ class SimVehicle:
         if not (self.armed and self.driving_mode):
             self.setpoints_ignored += 1
             return
-        mask, frame = m.type_mask, m.coordinate_frame  # type: ignore[attr-defined]
-        vx, vy = m.vx, m.vy  # type: ignore[attr-defined]
-        rate = m.yaw_rate  # type: ignore[attr-defined]
+        mask, frame = m.type_mask, m.coordinate_frame
+        vx, vy = m.vx, m.vy
+        rate = m.yaw_rate
         if mask not in (1511, 3559, 3527):
             self.setpoints_ignored += 1  # position / acceleration targets: not emulated
             return
@@ -422,6 +440,7 @@ class SimVehicle:
             return
         self.target = (forward, -rate)  # NED yaw rate is clockwise positive
         self.target_time = now
+        self.driving.set()
         self._target_active = True
 
     # physics ----------------------------------------------------------------------------

@@ -3,6 +3,10 @@ relay / observer on real UDP sockets, and a MAVProxy router process.
 
 Nothing here is a mock of the bridge's peers: the relay forwards real datagrams, MAVProxy
 is the real router, the planner is a clearly-labelled stand-in for ompl_social.cruising.
+
+Every wait polls a state (:func:`wait_until`) with one generous deadline, :data:`HANG`, that
+only guards against a hang: a loaded machine makes a wait take longer, never fail. The
+tests assert states, counts and orders, not durations; latencies are printed (``-s``).
 """
 
 from __future__ import annotations
@@ -23,6 +27,9 @@ from typing import Any
 import numpy as np
 
 from ompl_social.hardware.mavlink_link import mavlink_connection
+
+#: Seconds any wait may take before it counts as a hang: a guard, never a measurement.
+HANG = 90.0
 
 
 def free_udp_port() -> int:
@@ -66,7 +73,12 @@ class StraightLinePlanner:
 
 
 class PoseObserver:
-    """Records the robot's true pose from a sim-vehicle mocap stream (real UDP)."""
+    """Records the robot's true pose from a sim-vehicle mocap stream (real UDP).
+
+    Each sample keeps its local receipt time (``time.monotonic()``, what :meth:`since`
+    selects by) and the sender's own stamp, from which speeds are computed: a late or
+    bunched delivery on a loaded machine changes when a pose arrives, not its motion.
+    """
 
     def __init__(self, name: str = "robot") -> None:
         self.name = name
@@ -74,7 +86,8 @@ class PoseObserver:
         self.sock.bind(("127.0.0.1", 0))
         self.sock.settimeout(0.1)
         self.port = self.sock.getsockname()[1]
-        self.samples: list[tuple[float, float, float, float]] = []
+        #: (received, x, y, yaw, sent): monotonic receipt, pose, the frame's wall-clock t
+        self.samples: list[tuple[float, float, float, float, float]] = []
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._t = threading.Thread(target=self._run, daemon=True)
@@ -90,39 +103,73 @@ class PoseObserver:
             for b in frame["bodies"]:
                 if b["name"] == self.name:
                     with self._lock:
-                        self.samples.append((time.monotonic(), b["x"], b["y"], b["yaw"]))
+                        self.samples.append((time.monotonic(), b["x"], b["y"], b["yaw"],
+                                             float(frame["t"])))
+
+    def _since(self, t0: float) -> np.ndarray:
+        with self._lock:
+            return np.array([s for s in self.samples if s[0] >= t0]).reshape(-1, 5)
 
     def since(self, t0: float) -> np.ndarray:
-        with self._lock:
-            return np.array([s for s in self.samples if s[0] >= t0]).reshape(-1, 4)
+        """Samples received at or after ``t0`` (monotonic): rows (received, x, y, yaw)."""
+        return self._since(t0)[:, :4]
 
     def latest(self) -> tuple[float, float, float, float]:
         with self._lock:
-            return self.samples[-1]
+            return self.samples[-1][:4]
+
+    def count_since(self, t0: float) -> int:
+        with self._lock:
+            return sum(1 for s in self.samples if s[0] >= t0)
 
     def speed(self, window: float = 0.2) -> float:
-        """Speed over the last ``window`` seconds (m/s)."""
-        now = time.monotonic()
-        s = self.since(now - window)
-        if len(s) < 2:
+        """Speed (m/s) over the last ``window`` s of the sender's clock (nan: < 2 samples)."""
+        with self._lock:
+            last = self.samples[-60:]
+        s = np.array([r for r in last if r[4] >= last[-1][4] - window]).reshape(-1, 5) \
+            if last else np.zeros((0, 5))
+        if len(s) < 2 or s[-1, 4] <= s[0, 4]:
             return math.nan
-        return float(np.hypot(s[-1, 1] - s[0, 1], s[-1, 2] - s[0, 2]) / (s[-1, 0] - s[0, 0]))
+        return float(np.hypot(s[-1, 1] - s[0, 1], s[-1, 2] - s[0, 2]) / (s[-1, 4] - s[0, 4]))
+
+    def moved_since(self, t0: float) -> float:
+        """How far (m) the robot got from where it was at ``t0``: the largest distance of
+        the poses received since then from the first of them."""
+        s = self.since(t0)
+        return float(np.hypot(*(s[:, 1:3] - s[0, 1:3]).T).max()) if len(s) else 0.0
 
     def stopped_at(self, t0: float, eps: float = 0.02, hold: float = 0.3) -> float | None:
-        """First time >= t0 after which the robot moved < eps m/s for ``hold`` seconds."""
-        s = self.since(t0)
+        """Receipt time of the first sample at or after ``t0`` from which the robot moved
+        slower than ``eps`` m/s for ``hold`` s (the sender's clock), or None."""
+        s = self._since(t0)
         if len(s) < 3:
             return None
-        v = np.hypot(np.diff(s[:, 1]), np.diff(s[:, 2])) / np.maximum(np.diff(s[:, 0]), 1e-6)
+        sent = s[:, 4]
+        v = np.hypot(np.diff(s[:, 1]), np.diff(s[:, 2])) / np.maximum(np.diff(sent), 1e-6)
         for i in range(len(v)):
-            window = s[i + 1:, 0] <= s[i, 0] + hold
-            if s[-1, 0] - s[i, 0] >= hold and np.all(v[i:i + 1 + int(window.sum())] < eps):
+            within = int(np.sum(sent[i + 1:] <= sent[i] + hold))
+            if sent[-1] - sent[i] >= hold and np.all(v[i:i + 1 + within] < eps):
                 return float(s[i, 0])
         return None
 
+    def wait_stopped(self, t0: float, eps: float = 0.03) -> float:
+        """Wait until the robot is at rest after ``t0``; how long after ``t0`` it came to
+        rest (s, for the printed measurements only)."""
+        assert wait_until(lambda: self.stopped_at(t0, eps=eps) is not None), \
+            f"still moving at {self.speed():.2f} m/s"
+        stopped = self.stopped_at(t0, eps=eps)
+        assert stopped is not None
+        return stopped - t0
+
+    def wait_still(self, t0: float, n: int = 30, tol: float = 0.02) -> None:
+        """Wait for ``n`` poses received since ``t0`` and assert the robot stayed within
+        ``tol`` m all along (a count of samples, not a stretch of time)."""
+        assert wait_until(lambda: self.count_since(t0) >= n), "no mocap stream"
+        assert self.moved_since(t0) < tol, f"moved {self.moved_since(t0):.3f} m"
+
     def close(self) -> None:
         self._stop.set()
-        self._t.join(timeout=1)
+        self._t.join(timeout=10)
         self.sock.close()
 
 
@@ -157,7 +204,7 @@ class MocapRelay:
 
     def close(self) -> None:
         self._stop.set()
-        self._t.join(timeout=1)
+        self._t.join(timeout=10)
         self.sock.close()
         self.out.close()
 
@@ -202,13 +249,29 @@ def read_tlog(path) -> list:
     return out
 
 
-def wait_until(pred, timeout: float, step: float = 0.02) -> bool:
-    deadline = time.monotonic() + timeout
+def wait_until(pred, guard: float = HANG, step: float = 0.02) -> bool:
+    """Poll ``pred`` until it holds (True), or False once ``guard`` s pass: a hang."""
+    deadline = time.monotonic() + guard
     while time.monotonic() < deadline:
         if pred():
             return True
         time.sleep(step)
     return bool(pred())
+
+
+def tlog_setpoints(path, after: float = -math.inf) -> list:
+    """The SET_POSITION_TARGET_LOCAL_NED messages of a tlog stamped after ``after`` (wall
+    clock, as the tlog's stamps)."""
+    return [m for m in read_tlog(path) if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED"
+            and m._timestamp > after]
+
+
+def wait_tlog_setpoints(path, n: int, after: float = -math.inf) -> list:
+    """Wait until the tlog (written as the run goes) holds ``n`` setpoints stamped after
+    ``after``; those setpoints."""
+    assert wait_until(lambda: len(tlog_setpoints(path, after)) >= n, step=0.1), \
+        f"fewer than {n} setpoints in {path}"
+    return tlog_setpoints(path, after)
 
 
 class UdpLinkRelay:
@@ -254,7 +317,7 @@ class UdpLinkRelay:
     def close(self) -> None:
         self._stop.set()
         for t in self._threads:
-            t.join(timeout=1)
+            t.join(timeout=10)
         self.front.close()
         self.back.close()
 
@@ -275,11 +338,21 @@ class BridgeRig:
         self.bridge: Any = None
         self.result: Any = None
         self.error: BaseException | None = None
+        self.ticks = 0  # statuses the bridge published: one per setpoint-loop tick
         self._thread: threading.Thread | None = None
 
-    def launch(self, bridge: Any, duration: float) -> Any:
-        """Run ``bridge`` for ``duration`` seconds on a daemon thread; returns it."""
+    def launch(self, bridge: Any, duration: float | None = None) -> Any:
+        """Run ``bridge`` (for ``duration`` s; None: until stopped) on a daemon thread,
+        counting its ticks; returns it."""
         self.bridge = bridge
+        then = bridge.on_status
+
+        def on_status(st: Any) -> None:
+            self.ticks += 1  # only the loop thread writes it
+            if then is not None:
+                then(st)
+
+        bridge.on_status = on_status
 
         def run() -> None:
             try:
@@ -291,15 +364,28 @@ class BridgeRig:
         self._thread.start()
         return bridge
 
-    def wait_driving(self, speed: float = 0.3, timeout: float = 20.0) -> None:
+    def wait_driving(self, speed: float = 0.3) -> None:
         """Wait until the observed vehicle drives faster than ``speed`` (m/s)."""
-        assert wait_until(lambda: self.obs.samples and self.obs.speed() > speed, timeout), \
+        assert wait_until(lambda: self.obs.samples and self.obs.speed() > speed), \
             (self.bridge.status, self.error)
 
-    def join(self, timeout: float = 30.0) -> Any:
+    def wait_ticks(self, n: int) -> None:
+        """Wait until the setpoint loop has run ``n`` more ticks."""
+        start = self.ticks
+        assert wait_until(lambda: self.ticks >= start + n), (self.bridge.status, self.error)
+
+    def wait_state(self, state: Any) -> float:
+        """Wait until the bridge's published status is in ``state``; the wall-clock time it
+        was seen there (every setpoint stamped later was made in that state or after)."""
+        assert wait_until(lambda: self.bridge.status is not None
+                          and self.bridge.status.state is state), \
+            (self.bridge.status, self.error)
+        return time.time()
+
+    def join(self, guard: float = HANG) -> Any:
         """Wait for the bridge's run to end; its result, or its exception raised here."""
         assert self._thread is not None
-        self._thread.join(timeout)
+        self._thread.join(guard)
         assert not self._thread.is_alive(), "bridge did not end"
         if self.error is not None:
             raise self.error

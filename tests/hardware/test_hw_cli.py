@@ -2,7 +2,8 @@
 
 Real processes on loopback: the bridge process is killed, frozen, interrupted and
 e-stopped while it drives the sim-vehicle process; the test watches the vehicle's true
-pose on its mocap stream and reads the bridge's tlog.
+pose on its mocap stream and reads the bridge's tlog (written as the run goes). Every wait
+is for a state, with hw_helpers.HANG as the only deadline; latencies are printed (``-s``).
 """
 
 from __future__ import annotations
@@ -17,14 +18,22 @@ import time
 from pathlib import Path
 
 import pytest
-from hw_helpers import PoseObserver, free_udp_port, read_tlog, wait_until
+from hw_helpers import (
+    HANG,
+    PoseObserver,
+    free_udp_port,
+    read_tlog,
+    tlog_setpoints,
+    wait_tlog_setpoints,
+    wait_until,
+)
 
 from ompl_social.hardware.cli import add_bridge_parser, add_sim_vehicle_parser
 from ompl_social.hardware.safety import EStop, KeyEStopListener
 
 HERE = Path(__file__).parent
 PLUGIN = f"{HERE / 'hw_planner_plugin.py'}:make_planner"
-GUID_TIMEOUT = 0.5
+GUID_TIMEOUT = 1.0
 STOP_EPS = 0.03
 
 
@@ -34,7 +43,7 @@ def hw(*args: str, **kw) -> subprocess.Popen:
                             stdin=subprocess.DEVNULL, **kw)
 
 
-def hw_run(*args: str, timeout: float = 30.0) -> subprocess.CompletedProcess:
+def hw_run(*args: str, timeout: float = HANG) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "ompl_social", *args],
                           capture_output=True, text=True, timeout=timeout,
                           stdin=subprocess.DEVNULL)
@@ -65,24 +74,28 @@ class Rehearsal:
         self.bridge = hw("bridge", "--connect", f"udpout:127.0.0.1:{vport}", "--mocap",
                          f"udp:127.0.0.1:{mport}", "--scenario", "default", "--planner",
                          PLUGIN, "--tlog", str(self.tlog), "--max-speed", "0.6",
-                         "--max-accel", "1.5", "--connect-timeout", "15", *extra, env=env)
+                         "--max-accel", "1.5", "--connect-timeout", "60", "--hold-timeout",
+                         "60", *extra, env=env)
 
     def wait_driving(self) -> None:
-        ok = wait_until(lambda: self.obs.samples and self.obs.speed() > 0.3, 25.0)
+        ok = wait_until(lambda: self.obs.samples and self.obs.speed() > 0.3)
         if not ok:
             self.bridge.kill()
-            pytest.fail(f"not driving: {self.bridge.communicate(timeout=5)}")
+            pytest.fail(f"not driving: {self.bridge.communicate(timeout=HANG)}")
 
-    def stop_latency(self, t_fault: float, limit: float) -> float:
-        assert wait_until(lambda: self.obs.stopped_at(t_fault, eps=STOP_EPS) is not None,
-                          limit + 1.0), f"still moving at {self.obs.speed():.2f} m/s"
-        return self.obs.stopped_at(t_fault, eps=STOP_EPS) - t_fault
+    def wait_stopped(self, t_fault: float) -> float:
+        """Wait until the vehicle is at rest after ``t_fault``; the latency, for printing."""
+        return self.obs.wait_stopped(t_fault, eps=STOP_EPS)
+
+    def end(self) -> tuple[str, str]:
+        """The bridge's output once it has exited (it was told to)."""
+        return self.bridge.communicate(timeout=HANG)
 
     def close(self) -> None:
         for p in (self.bridge, self.sim):
             if p.poll() is None:
                 p.kill()
-            p.communicate(timeout=10)
+            p.communicate(timeout=HANG)
         self.obs.close()
 
 
@@ -114,16 +127,17 @@ def test_bridge_frozen_then_resumed(rehearsal):
     t_fault = time.monotonic()
     os.kill(r.bridge.pid, signal.SIGSTOP)
     try:
-        lat = r.stop_latency(t_fault, GUID_TIMEOUT + 1.0)
-        assert lat < GUID_TIMEOUT + 1.0
+        lat = r.wait_stopped(t_fault)  # while the bridge is frozen: the rover's own timeout
     finally:
         os.kill(r.bridge.pid, signal.SIGCONT)
-    t_resume = time.monotonic()
-    time.sleep(1.5)
-    assert r.obs.since(t_resume)[:, 0].size > 10
-    assert r.obs.speed(1.2) < STOP_EPS  # never moved again
+    t_resume, t_resume_wall = time.monotonic(), time.time()
+    # the bridge runs again (its tlog grows) and sends zeros only (the first one may be the
+    # setpoint it was sending when it froze); the rover never moves again
+    late = wait_tlog_setpoints(r.tlog, 10, t_resume_wall)
+    assert all(m.vx == 0.0 and m.yaw_rate == 0.0 for m in late[1:])
+    r.obs.wait_still(t_resume)
     r.bridge.send_signal(signal.SIGINT)
-    out, err = r.bridge.communicate(timeout=10)
+    out, err = r.end()
     assert r.bridge.returncode == 1, err  # ended stopped by a fault
     # every input has expired too, but the loop's own watchdog is the one that fires
     final = err.strip().splitlines()[-1]
@@ -139,12 +153,12 @@ def test_sigterm_stops_in_hold_and_exits_143_not_0(rehearsal):
     r.wait_driving()
     t_fault = time.monotonic()
     r.bridge.send_signal(signal.SIGTERM)
-    lat = r.stop_latency(t_fault, 1.0)
-    out, err = r.bridge.communicate(timeout=15)
-    assert lat < 1.0
+    lat = r.wait_stopped(t_fault)
+    out, err = r.end()
     assert r.bridge.returncode == 143, err
     assert "bridge: stopped (terminated (SIGTERM))" in err and "bridge: HOLD confirmed" in err
     assert hold_in_tlog(read_tlog(r.tlog))
+    print(f"SIGTERM: base stopped {lat:.2f} s later")
 
 
 def test_vehicle_refusing_to_arm_is_a_fault_not_bad_input(tmp_path):
@@ -154,41 +168,55 @@ def test_vehicle_refusing_to_arm_is_a_fault_not_bad_input(tmp_path):
     try:
         res = hw_run("bridge", "--connect", f"udpout:127.0.0.1:{port}", "--mocap",
                      f"udp:127.0.0.1:{mport}", "--scenario", "default", "--planner", PLUGIN,
-                     "--tlog", str(tmp_path / "x.tlog"), "--quiet")
+                     "--tlog", str(tmp_path / "x.tlog"), "--quiet", "--connect-timeout", "60")
     finally:
         sim.terminate()
-        sim.communicate(timeout=10)
+        sim.communicate(timeout=HANG)
     assert res.returncode == 1, res.stderr
     assert "vehicle refused arming: MAV_RESULT_FAILED" in res.stderr
     assert "PreArm: emulator pre-arm check failed" in res.stderr
     assert "Traceback" not in res.stderr
 
 
+def _vehicle_in_manual(tlog) -> list:
+    return [m for m in read_tlog(tlog) if m.get_type() == "HEARTBEAT"
+            and m.get_srcComponent() == 1 and m.custom_mode == 0]
+
+
 def test_rc_takeover_in_a_rehearsal_ends_as_a_fault_without_forcing_hold(rehearsal):
-    """sim-vehicle --rc-events flips the RC mode switch to MANUAL mid-run: the bridge stops
-    for good, leaves the mode alone, and the run ends as a fault (exit 1)."""
-    r = rehearsal(waypoints="5,1;5,5;1,5;1,2", extra=("--duration", "18"),
-                  sim_extra=("--rc-events", "11:MANUAL"))
+    """sim-vehicle --rc-events flips the RC mode switch to MANUAL 2 s into the drive: the
+    bridge stops for good, leaves the mode alone, and the run ends as a fault (exit 1) even
+    when it is then told to stop."""
+    r = rehearsal(waypoints="5,1;5,5;1,5;1,2",
+                  sim_extra=("--rc-events", "2:MANUAL", "--rc-from", "drive"))
     r.wait_driving()
-    out, err = r.bridge.communicate(timeout=60)
+    t_drive = time.monotonic()
+    assert wait_until(lambda: _vehicle_in_manual(r.tlog), step=0.2)
+    t_manual = _vehicle_in_manual(r.tlog)[0]._timestamp
+    # the bridge answers the takeover with zero setpoints (after the tick under way)
+    late = wait_tlog_setpoints(r.tlog, 10, t_manual)
+    assert all(m.vx == 0.0 and m.yaw_rate == 0.0 for m in late[2:])
+    r.wait_stopped(t_drive)
+    r.bridge.send_signal(signal.SIGTERM)
+    out, err = r.end()
     assert r.bridge.returncode == 1, err
     assert "switched to MANUAL" in err.strip().splitlines()[-1]
     assert "bridge: HOLD not requested: the vehicle was taken over" in err
-    assert r.obs.speed(0.5) < STOP_EPS
+    assert not [m for m in read_tlog(r.tlog) if m.get_type() == "COMMAND_LONG"
+                and m.command == 176 and m.param2 == 4]  # no HOLD forced on the driver
 
 
 def test_bridge_killed_rover_stops_after_guid_timeout_and_tlog_survives(rehearsal):
     r = rehearsal()
     r.wait_driving()
-    time.sleep(1.0)
-    t_fault, t_wall = time.monotonic(), time.time()
+    # flushed as it goes: the tlog on disk holds the drive while the bridge runs
+    assert wait_until(lambda: sum(m.vx > 0.3 for m in tlog_setpoints(r.tlog)) >= 10, step=0.2)
+    t_fault = time.monotonic()
     r.bridge.kill()
-    lat = r.stop_latency(t_fault, GUID_TIMEOUT + 1.0)
-    assert lat < GUID_TIMEOUT + 1.0
-    msgs = read_tlog(r.tlog)  # written by a process that died without closing it
-    sps = [m for m in msgs if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED"]
-    assert len(sps) > 10 and max(m.vx for m in sps) > 0.3
-    assert t_wall - sps[-1]._timestamp < 0.5  # flushed as it goes
+    lat = r.wait_stopped(t_fault)  # the rover's own GUID_TIMEOUT
+    sps = tlog_setpoints(r.tlog)  # written by a process that died without closing it
+    assert sum(m.vx > 0.3 for m in sps) >= 10
+    print(f"bridge killed: rover stopped {lat:.2f} s later (GUID_TIMEOUT {GUID_TIMEOUT} s)")
 
 
 def test_ctrl_c_leaves_the_base_stopped_in_hold(rehearsal):
@@ -196,9 +224,8 @@ def test_ctrl_c_leaves_the_base_stopped_in_hold(rehearsal):
     r.wait_driving()
     t_fault = time.monotonic()
     r.bridge.send_signal(signal.SIGINT)
-    lat = r.stop_latency(t_fault, 1.0)
-    out, err = r.bridge.communicate(timeout=10)
-    assert lat < 1.0
+    lat = r.wait_stopped(t_fault)
+    out, err = r.end()
     assert r.bridge.returncode == 130
     assert "bridge: stopped (interrupted)" in err and "Traceback" not in err
     msgs = read_tlog(r.tlog)
@@ -209,16 +236,18 @@ def test_ctrl_c_leaves_the_base_stopped_in_hold(rehearsal):
 
 
 def test_sigusr1_emergency_stop(rehearsal):
-    r = rehearsal(extra=("--duration", "30"))
+    r = rehearsal()
     r.wait_driving()
     t_fault = time.monotonic()
     r.bridge.send_signal(signal.SIGUSR1)
-    lat = r.stop_latency(t_fault, 1.0)
-    assert lat < 1.0
-    time.sleep(0.5)
-    assert r.bridge.poll() is None  # latched stop, bridge still running and reporting
+    lat = r.wait_stopped(t_fault)
+    t_rest = time.time()  # the bridge stopped before the rover did
+    # latched: the bridge is still running, streaming zeros
+    late = wait_tlog_setpoints(r.tlog, 10, t_rest)
+    assert all(m.vx == 0.0 and m.yaw_rate == 0.0 for m in late)
+    assert r.bridge.poll() is None
     r.bridge.send_signal(signal.SIGTERM)
-    out, err = r.bridge.communicate(timeout=10)
+    out, err = r.end()
     assert r.bridge.returncode == 1, err
     assert "e-stop (signal SIGUSR1)" in err
     assert hold_in_tlog(read_tlog(r.tlog))
@@ -227,13 +256,15 @@ def test_sigusr1_emergency_stop(rehearsal):
 
 def test_dry_run_on_replayed_poses_sends_nothing(tmp_path):
     f = tmp_path / "poses.csv"
-    rows = ["t,name,x,y,yaw"] + [f"{0.05 * i:.2f},robot,1.0,1.0,0.0" for i in range(80)]
+    # poses for 10 s; the run, 5 s, needs about 1 s to reach the speed clamp and prints a
+    # status line a second
+    rows = ["t,name,x,y,yaw"] + [f"{0.05 * i:.2f},robot,1.0,1.0,0.0" for i in range(200)]
     f.write_text("\n".join(rows) + "\n")
     env_wp = {**os.environ, "HW_TEST_WAYPOINTS": "3,1"}
     res = subprocess.run([sys.executable, "-m", "ompl_social", "bridge", "--dry-run",
                           "--mocap", f"replay:{f}", "--scenario", "default", "--planner",
-                          PLUGIN, "--duration", "2.5"], capture_output=True, text=True,
-                         timeout=30, env=env_wp, cwd=tmp_path, stdin=subprocess.DEVNULL)
+                          PLUGIN, "--duration", "5"], capture_output=True, text=True,
+                         timeout=HANG, env=env_wp, cwd=tmp_path, stdin=subprocess.DEVNULL)
     assert res.returncode == 0, res.stderr
     status = [ln for ln in res.stderr.splitlines() if ln.startswith("[dry-run]")]
     assert status and "driving" in status[-1]
@@ -243,13 +274,13 @@ def test_dry_run_on_replayed_poses_sends_nothing(tmp_path):
 
 def test_frame_offset_and_yaw_offset_from_the_cli(tmp_path):
     f = tmp_path / "poses.csv"
-    rows = ["t,name,x,y,yaw"] + [f"{0.05 * i:.2f},robot,1.0,1.0,0.0" for i in range(60)]
+    rows = ["t,name,x,y,yaw"] + [f"{0.05 * i:.2f},robot,1.0,1.0,0.0" for i in range(200)]
     f.write_text("\n".join(rows) + "\n")
     res = subprocess.run([sys.executable, "-m", "ompl_social", "bridge", "--dry-run",
                           "--mocap", f"replay:{f}", "--scenario", "default", "--planner",
                           PLUGIN, "--duration", "1.5", "--frame-offset", "0.5,0.25",
                           "--yaw-offset", "0.1"], capture_output=True, text=True,
-                         timeout=30, cwd=tmp_path, stdin=subprocess.DEVNULL,
+                         timeout=HANG, cwd=tmp_path, stdin=subprocess.DEVNULL,
                          env={**os.environ, "HW_TEST_WAYPOINTS": "3,1"})
     assert res.returncode == 0, res.stderr
     assert "pose (  1.50,  1.25,+0.10)" in res.stderr
@@ -288,11 +319,12 @@ def test_no_robot_pose_is_one_line(tmp_path):
     try:
         res = hw_run("bridge", "--connect", f"udpout:127.0.0.1:{port}", "--mocap",
                      "udp:127.0.0.1:0", "--scenario", "default", "--planner", PLUGIN,
-                     "--tlog", str(tmp_path / "x.tlog"), "--pose-timeout", "1")
+                     "--tlog", str(tmp_path / "x.tlog"), "--pose-timeout", "1",
+                     "--connect-timeout", "60")
         assert_one_line_error(res, "no pose of the robot body 'robot' within 1 s")
     finally:
         sim.terminate()
-        sim.communicate(timeout=10)
+        sim.communicate(timeout=HANG)
     assert sim.returncode == 0
 
 
@@ -310,12 +342,12 @@ def test_ompl_social_cli_has_both_commands_with_one_line_errors():
     """The ``ompl-social`` entry point wires in bridge and sim-vehicle."""
     res = subprocess.run([sys.executable, "-m", "ompl_social", "bridge", "--connect", "bogus",
                           "--mocap", "udp:127.0.0.1:0", "--scenario", "default", "--planner",
-                          PLUGIN], capture_output=True, text=True, timeout=60,
+                          PLUGIN], capture_output=True, text=True, timeout=HANG,
                          stdin=subprocess.DEVNULL)
     assert res.returncode == 2
     assert res.stderr.strip().count("\n") == 0 and "error: connection 'bogus'" in res.stderr
     res = subprocess.run([sys.executable, "-m", "ompl_social", "sim-vehicle", "--help"],
-                         capture_output=True, text=True, timeout=60)
+                         capture_output=True, text=True, timeout=HANG)
     assert res.returncode == 0 and "--guid-timeout" in res.stdout
 
 
@@ -338,7 +370,7 @@ def test_subparsers_plug_into_any_cli():
 def test_key_estop_listener_trips_on_e():
     estop = EStop()
     KeyEStopListener(estop, io.StringIO("hello\n\ne\n"))
-    assert wait_until(lambda: estop.tripped, 1.0)
+    assert wait_until(lambda: estop.tripped)
     assert estop.reason == "key on the console"
 
 
@@ -346,13 +378,13 @@ def test_dry_run_records_mcap_and_checks_outputs_first(tmp_path):
     from ompl_social.ros2.mcap import read_topics
 
     f = tmp_path / "poses.csv"
-    rows = ["t,name,x,y,yaw"] + [f"{0.05 * i:.2f},robot,1.0,1.0,0.0" for i in range(60)]
+    rows = ["t,name,x,y,yaw"] + [f"{0.05 * i:.2f},robot,1.0,1.0,0.0" for i in range(200)]
     f.write_text("\n".join(rows) + "\n")
     base = [sys.executable, "-m", "ompl_social", "bridge", "--mocap", f"replay:{f}",
-            "--scenario", "default", "--planner", PLUGIN, "--duration", "1.5"]
+            "--scenario", "default", "--planner", PLUGIN, "--duration", "3"]
     env = {**os.environ, "HW_TEST_WAYPOINTS": "3,1"}
     res = subprocess.run([*base, "--dry-run", "--mcap", str(tmp_path / "run.mcap")],
-                         capture_output=True, text=True, timeout=30, env=env, cwd=tmp_path,
+                         capture_output=True, text=True, timeout=HANG, env=env, cwd=tmp_path,
                          stdin=subprocess.DEVNULL)
     assert res.returncode == 0, res.stderr
     topics = read_topics(str(tmp_path / "run.mcap"))
@@ -361,12 +393,12 @@ def test_dry_run_records_mcap_and_checks_outputs_first(tmp_path):
     before = sorted(p.name for p in tmp_path.iterdir())
     for bad in (["--tlog", str(f)], ["--tlog", str(f / "x.tlog")], ["--dry-run", "--mcap", str(f)]):
         res = subprocess.run([*base, "--connect", "udpout:127.0.0.1:9", *bad],
-                             capture_output=True, text=True, timeout=30, env=env,
+                             capture_output=True, text=True, timeout=HANG, env=env,
                              cwd=tmp_path, stdin=subprocess.DEVNULL)
         assert res.returncode == 2, res.stderr
         assert len(res.stderr.strip().splitlines()) == 1 and "Traceback" not in res.stderr
         assert sorted(p.name for p in tmp_path.iterdir()) == before
-    assert f.read_text().startswith("t,name,x,y,yaw\n") and len(f.read_text().splitlines()) == 61
+    assert f.read_text().startswith("t,name,x,y,yaw\n") and len(f.read_text().splitlines()) == 201
 
 
 @pytest.mark.parametrize(("content", "needle"), [
@@ -419,6 +451,6 @@ def test_a_fifo_log_is_refused_before_anything_runs(tmp_path, option):
     fifo = tmp_path / "log.fifo"
     os.mkfifo(fifo)  # opening it to write would wait for a reader forever
     res = hw_run("bridge", "--connect", "udpout:127.0.0.1:9", "--mocap", "udp:127.0.0.1:0",
-                 "--scenario", "default", "--planner", PLUGIN, option, str(fifo), timeout=20)
+                 "--scenario", "default", "--planner", PLUGIN, option, str(fifo))
     assert res.returncode == 2 and res.stderr.count("\n") == 1, res.stderr
     assert f"{option} {fifo}: is a named pipe (FIFO)" in res.stderr

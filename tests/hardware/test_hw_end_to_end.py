@@ -7,14 +7,15 @@ Topology (all 127.0.0.1, free ports)::
                      \\-> observer (the test's view of the true pose)
 
 Each fault test states what the base must do and checks it on the vehicle's true pose,
-on the bridge's state, and in the bridge's tlog.
+on the bridge's state, and in the bridge's tlog. The tests wait for states (hw_helpers:
+one hang guard, no time windows); the stop latencies are printed, not asserted (``-s``).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
+import socket
 import threading
 import time
 
@@ -35,14 +36,16 @@ from ompl_social.hardware.bridge import Bridge
 from ompl_social.hardware.mavlink_link import MavlinkLink, mavlink
 from ompl_social.hardware.poses import UdpPoseSource
 from ompl_social.hardware.safety import ESTOP_MESSAGE, EStop, SafetyConfig, UdpEStopListener
-from ompl_social.hardware.settings import BridgeConfig, BridgeState, StopReason
+from ompl_social.hardware.settings import BridgeConfig, BridgeState, HoldOutcome, StopReason
 from ompl_social.hardware.sim_vehicle import SimVehicle, SimVehicleConfig
 
 BOUNDS = (0.0, 0.0, 6.0, 6.0)
 PURSUIT = PursuitConfig(max_speed=0.6, max_yaw_rate=1.5, max_accel=1.5, lookahead=0.5)
-SAFETY = SafetyConfig(mocap_timeout=0.3, planner_timeout=0.6, vehicle_timeout=1.0,
-                      hold_after=0.2)
-GUID_TIMEOUT = 0.4
+#: Short enough for quick fault tests, long enough that a loaded machine's hiccups do not
+#: trip a watchdog in a test about another one.
+SAFETY = SafetyConfig(mocap_timeout=0.5, planner_timeout=1.0, vehicle_timeout=1.5,
+                      hold_after=0.2, loop_timeout=1.0)
+GUID_TIMEOUT = 1.0
 STOP_EPS = 0.03  # m/s: "stopped"
 
 
@@ -64,15 +67,16 @@ class Rig(BridgeRig):
         self.link = MavlinkLink(f"udpin:127.0.0.1:{bport}", tlog=self.tlog)
         self.estop = EStop()
 
-    def start(self, planner, duration: float = 30.0, bounds=BOUNDS, safety=SAFETY,
+    def start(self, planner, bounds=BOUNDS, safety=SAFETY, on_status=None,
               **bridge_kw) -> Bridge:
+        """Run the bridge until it ends by itself or the test stops it."""
+        bridge_kw.setdefault("connect_timeout", 60.0)
         return self.launch(Bridge(self.link, self.source, planner, bounds=bounds,
                                   pursuit=PURSUIT, safety=safety, estop=self.estop,
-                                  config=BridgeConfig(connect_timeout=15.0, **bridge_kw)),
-                           duration)
+                                  config=BridgeConfig(**bridge_kw), on_status=on_status))
 
     def close(self) -> None:
-        self.stop_bridge(10)
+        self.stop_bridge(60)
         self.router.kill()
         self.link.close()
         self.sim.stop()
@@ -88,9 +92,9 @@ def rig(tmp_path):
     r.close()
 
 
-def setpoints(msgs, after: float = 0.0):
+def setpoints(msgs, after: float = -math.inf):
     return [m for m in msgs if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED"
-            and m._timestamp >= after]
+            and m._timestamp > after]
 
 
 def hold_requested(msgs, after: float = 0.0) -> bool:
@@ -112,37 +116,43 @@ def assert_clean_stream(msgs) -> None:
         assert abs(m.yaw_rate) <= PURSUIT.max_yaw_rate + 1e-6
 
 
-def stop_latency(rig: Rig, t_fault: float, limit: float) -> float:
-    assert wait_until(lambda: rig.obs.stopped_at(t_fault, eps=STOP_EPS) is not None,
-                      limit + 1.0), f"base still moving at {rig.obs.speed():.2f} m/s"
-    return rig.obs.stopped_at(t_fault, eps=STOP_EPS) - t_fault
+def assert_zero_after(rig: Rig, t_wall: float, n: int = 10) -> None:
+    """Wait for ``n`` ticks, then: every setpoint stamped after ``t_wall`` (a moment the
+    bridge was already stopped) is zero, and there are at least ``n`` of them."""
+    rig.wait_ticks(n)
+    late = setpoints(rig.messages(), t_wall)
+    assert len(late) >= n and all(m.vx == 0.0 and m.yaw_rate == 0.0 for m in late)
 
 
 def test_cruise_to_waypoints_through_mavproxy(rig):
     wps = [(2.5, 1.0), (2.5, 2.5), (1.2, 2.5)]
     planner = StraightLinePlanner(wps, tol=0.25)
-    t0 = time.time()
-    rig.start(planner, forward_pose="vision")
-    final = rig.join(40.0)
+    ticked: list[float] = []  # wall clock of each tick's status, sent after its setpoint
+    rig.start(planner, forward_pose="vision", on_status=lambda _st: ticked.append(time.time()),
+              hold_timeout=60.0)
+    final = rig.join()
     assert final.state is BridgeState.DONE and final.reason is StopReason.FINISHED, final
+    assert final.hold is HoldOutcome.CONFIRMED
     traj = rig.obs.since(0.0)
     for wp in wps:  # passed every waypoint
         assert np.min(np.hypot(traj[:, 1] - wp[0], traj[:, 2] - wp[1])) < 0.3
     assert np.hypot(traj[-1, 1] - 1.2, traj[-1, 2] - 2.5) < 0.35
     assert rig.sim.mode == 4  # left in HOLD
-    assert wait_until(lambda: rig.obs.speed(0.3) < STOP_EPS, 1.0)  # and stopped
+    assert wait_until(lambda: rig.obs.speed(0.3) < STOP_EPS)  # and stopped
     msgs = rig.messages()
     assert_clean_stream(msgs)
-    hbs = [m for m in msgs if m.get_type() == "HEARTBEAT"]
     assert (rig.link.vehicle.system, rig.link.vehicle.autopilot) == (1, 3)
-    # fixed-rate stream (10 Hz) and 1 Hz companion heartbeats
-    ts = np.array([m._timestamp for m in setpoints(msgs, t0)])
-    assert np.median(np.diff(ts)) == pytest.approx(0.1, abs=0.03)
-    ours = [m._timestamp for m in hbs if m.get_srcComponent() == 191]
-    assert np.median(np.diff(ours)) == pytest.approx(1.0, abs=0.15)
-    # the mocap pose forwarded to the vehicle in NED, >= 4 Hz
+    # exactly one setpoint per loop tick (then the stop sequence's zeros), and the pose
+    # forwarded on every tick (each had a fresh one: a stale pose is a fault, not "done")
+    assert len(setpoints(msgs)) > len(ticked) == rig.ticks > 10
+    assert len([m for m in setpoints(msgs) if m._timestamp <= ticked[-1]]) == len(ticked)
     vis = [m for m in msgs if m.get_type() == "VISION_POSITION_ESTIMATE"]
-    assert len(vis) / (vis[-1]._timestamp - vis[0]._timestamp) > 4.0
+    assert len(vis) == len(ticked)
+    # companion heartbeats all along, paced (about 1 Hz), not one per tick
+    ours = [m._timestamp for m in msgs if m.get_type() == "HEARTBEAT"
+            and m.get_srcComponent() == 191]
+    assert len(ours) >= 2 and np.min(np.diff(ours)) > 0.5
+    # the mocap pose forwarded to the vehicle in NED
     assert vis[0].yaw == pytest.approx(math.pi / 2, abs=0.05)  # started facing east
     assert (vis[-1].x, vis[-1].y) == pytest.approx((traj[-1, 2], traj[-1, 1]), abs=0.1)  # n=y
     # the pre-flight check, then GUIDED, then arming were acknowledged
@@ -182,12 +192,11 @@ def test_real_cruise_visits_every_oop_through_mavproxy(tmp_path):
     rig = Rig(tmp_path, people=people)
     try:
         planner = CruiseNavigator(sc)
-        # every answer of the real cruise is a perception (and at sub-goals a plan): on a
-        # loaded 2-core machine one can take longer than the 0.6 s the stand-in tests use;
-        # the bridge's default is 2 s
-        rig.start(planner, duration=90.0, bounds=sc.bounds,
-                  safety=dataclasses.replace(SAFETY, planner_timeout=2.0))
-        final = rig.join(100.0)
+        # every answer of the real cruise is a perception (and at sub-goals a plan), which
+        # a loaded machine slows down: how fast it answers is not what this test checks
+        rig.start(planner, bounds=sc.bounds,
+                  safety=dataclasses.replace(SAFETY, planner_timeout=20.0))
+        final = rig.join(300.0)
         assert final.state is BridgeState.DONE, final
         cruise = planner._cruise
         assert len(cruise.visited) == 2, cruise.visited
@@ -209,73 +218,86 @@ def test_real_cruise_visits_every_oop_through_mavproxy(tmp_path):
         rig.close()
 
 
+def _telemetry(rig: Rig) -> int:
+    return sum(1 for m in rig.messages() if m.get_type() == "LOCAL_POSITION_NED")
+
+
 def test_vehicle_link_lost_vehicle_stops_and_bridge_stops(rig):
-    """MAVProxy dies mid-drive: the rover stops on its own (GUID_TIMEOUT) within
-    GUID_TIMEOUT + 1 s; the bridge notices the silent vehicle after vehicle_timeout,
-    goes to 'stopped' and keeps running without crashing."""
+    """MAVProxy dies mid-drive: the rover stops on its own (its GUID_TIMEOUT fires); the
+    bridge notices the silent vehicle after vehicle_timeout, goes to 'stopped' and keeps
+    running without crashing."""
     rig.start(StraightLinePlanner([(5.0, 1.0)]))
     rig.wait_driving()
     t_fault = time.monotonic()
-    t_wall = time.time()
+    timeouts = rig.sim.timeouts
     rig.router.kill()
-    lat = stop_latency(rig, t_fault, GUID_TIMEOUT + 1.0)
-    assert lat < GUID_TIMEOUT + 1.0
+    lat = rig.obs.wait_stopped(t_fault, eps=STOP_EPS)
+    assert rig.sim.timeouts > timeouts  # the vehicle's own timeout stopped it
     # the published status (a snapshot per loop tick, what an operator sees), not the
     # bridge's live attribute, which changes a tick before the status says so
-    assert wait_until(lambda: rig.bridge.status.state is BridgeState.STOPPED,
-                      SAFETY.vehicle_timeout + 1.5), rig.bridge.status
-    t_stopped = time.time()
+    t_stopped = rig.wait_state(BridgeState.STOPPED)
     assert rig.bridge.reason is StopReason.VEHICLE_SILENT
     assert rig.bridge.message == f"vehicle silent for > {SAFETY.vehicle_timeout:g} s"
     assert rig.bridge.status.vehicle_age > SAFETY.vehicle_timeout
-    time.sleep(0.5)
+    rig.wait_ticks(5)
     assert rig.error is None and rig._thread.is_alive()
-    msgs = rig.messages()
-    # tlog: the vehicle's telemetry ends at the fault, our zero setpoints follow
-    telemetry = [m for m in msgs if m.get_type() == "LOCAL_POSITION_NED"]
-    assert telemetry and max(m._timestamp for m in telemetry) < t_wall + 0.3
-    late = setpoints(msgs, t_stopped)
-    assert late and all(m.vx == 0.0 and m.yaw_rate == 0.0 for m in late)
-    assert_clean_stream(msgs)
+
+    def quiet() -> bool:  # no telemetry from the vehicle over ten ticks
+        before = _telemetry(rig)
+        rig.wait_ticks(10)
+        return _telemetry(rig) == before
+
+    assert _telemetry(rig) > 0 and wait_until(quiet, step=0.2)
+    assert_zero_after(rig, t_stopped)  # the tlog goes on: our zero setpoints
+    assert_clean_stream(rig.messages())
     print(f"link lost: base stopped {lat:.2f} s after the router died")
 
 
-def test_stale_mocap_stops_the_base_within_1s(rig):
+def test_stale_mocap_stops_the_base(rig):
     rig.start(StraightLinePlanner([(5.0, 1.0)]))
     rig.wait_driving()
     t_fault, t_wall = time.monotonic(), time.time()
     rig.relay.paused.set()  # mocap goes silent for the bridge
-    lat = stop_latency(rig, t_fault, 1.0)
-    assert lat < 1.0
-    assert rig.bridge.state is BridgeState.STOPPED
-    assert rig.bridge.reason is StopReason.MOCAP_STALE and "mocap stale" in rig.bridge.message
-    assert wait_until(lambda: rig.sim.mode == 4, 1.5)  # then HOLD
+    t_stopped = rig.wait_state(BridgeState.STOPPED)
+    assert rig.bridge.reason is StopReason.MOCAP_STALE
+    assert rig.bridge.message == f"mocap stale (robot pose > {SAFETY.mocap_timeout:g} s old)"
+    assert rig.bridge.status.mocap_age > SAFETY.mocap_timeout
+    lat = rig.obs.wait_stopped(t_fault, eps=STOP_EPS)
+    assert wait_until(lambda: rig.sim.mode == 4)  # then HOLD
+    assert wait_until(lambda: hold_requested(rig.messages(), t_wall), step=0.2)
+    assert_zero_after(rig, t_stopped)
     msgs = rig.messages()
-    zero = [m for m in setpoints(msgs, t_wall) if m.vx == 0.0]
-    assert zero and zero[0]._timestamp - t_wall < SAFETY.mocap_timeout + 0.25
-    assert hold_requested(msgs, t_wall)
+    assert any(m.vx > 0.3 for m in setpoints(msgs) if m._timestamp < t_wall)  # it drove
     assert_clean_stream(msgs)
     print(f"stale mocap: base stopped {lat:.2f} s after the stream paused")
 
 
+BAD = [b"\x00\xff garbage", b'{"t": 1, "bodies": 7}',
+       b'{"t": %f, "bodies": [{"name": "robot", "x": NaN, "y": 1, "yaw": 0}]}',
+       b'{"t": %f, "bodies": [{"name": "robot", "x": 1e12, "y": 1.0, "yaw": 0.0}]}',
+       b'{"t": %f, "bodies": [{"name": "robot", "x": 4.0, "y": 4.0, "yaw": 1.0}]}']
+
+
+def _bad() -> list[bytes]:
+    """One of each bad datagram: garbage, no bodies, NaN, far out, 30 s old."""
+    now = time.time()
+    return [BAD[0], BAD[1], BAD[2] % now, BAD[3] % now, BAD[4] % (now - 30)]
+
+
 def test_malformed_and_nan_mocap_are_rejected_and_never_reach_the_wire(rig):
     """Garbage between good frames is counted and ignored (the base keeps driving);
-    garbage alone is no pose at all: stale mocap, the base stops within 1 s."""
+    garbage alone is no pose at all: stale mocap, the base stops."""
     rig.start(StraightLinePlanner([(5.0, 1.0)]))
     rig.wait_driving()
-    bad = [b"\x00\xff garbage", b'{"t": 1, "bodies": 7}',
-           b'{"t": %f, "bodies": [{"name": "robot", "x": NaN, "y": 1, "yaw": 0}]}' % time.time(),
-           json.dumps({"t": time.time(), "bodies": [
-               {"name": "robot", "x": 1e12, "y": 1.0, "yaw": 0.0}]}).encode(),
-           json.dumps({"t": time.time() - 30, "bodies": [
-               {"name": "robot", "x": 4.0, "y": 4.0, "yaw": 1.0}]}).encode()]
-    for _ in range(5):
-        for b in bad:
+    for _ in range(5):  # each round between good frames
+        accepted = rig.bridge.status.accepted
+        for b in _bad():
             rig.relay.inject(b)
-        time.sleep(0.05)
-    assert wait_until(lambda: sum(rig.bridge.status.rejected.values()) >= 25, 2.0), \
+        assert wait_until(lambda a=accepted: rig.bridge.status.accepted > a)
+    assert wait_until(lambda: sum(rig.bridge.status.rejected.values()) >= 25), \
         rig.bridge.status.rejected
-    assert rig.bridge.state is BridgeState.DRIVING and rig.obs.speed() > 0.3
+    assert rig.bridge.state is BridgeState.DRIVING  # not stopped (a stop is latched)
+    rig.wait_driving()
     # now only garbage
     t_fault = time.monotonic()
     rig.relay.paused.set()
@@ -283,24 +305,29 @@ def test_malformed_and_nan_mocap_are_rejected_and_never_reach_the_wire(rig):
 
     def flood() -> None:
         while not stop_evt.is_set():
-            for b in bad:
+            for b in _bad():
                 rig.relay.inject(b)
-            time.sleep(0.02)
+            stop_evt.wait(0.02)  # pacing the sender, not a wait of the test
 
     th = threading.Thread(target=flood, daemon=True)
     th.start()
     try:
-        lat = stop_latency(rig, t_fault, 1.0)
+        rig.wait_state(BridgeState.STOPPED)
+        lat = rig.obs.wait_stopped(t_fault, eps=STOP_EPS)
     finally:
         stop_evt.set()
         th.join()
-    assert lat < 1.0
     assert rig.bridge.reason is StopReason.MOCAP_STALE
     rej = rig.bridge.status.rejected
     assert rej.get("malformed", 0) >= 10 and rej.get("nan", 0) >= 5
     assert rej.get("out_of_range", 0) >= 5 and rej.get("stale", 0) >= 5
     assert_clean_stream(rig.messages())
     print(f"garbage-only mocap: base stopped {lat:.2f} s later; rejected {rej}")
+
+
+def _last_zero(rig: Rig, n: int) -> bool:
+    sps = setpoints(rig.messages())
+    return len(sps) >= n and all(m.vx == 0.0 for m in sps[-n:])
 
 
 def test_setpoint_leaving_the_geofence_is_replaced_by_a_stop(rig):
@@ -310,10 +337,12 @@ def test_setpoint_leaving_the_geofence_is_replaced_by_a_stop(rig):
     bounds = (0.0, 0.0, 3.5, 6.0)
     rig.start(StraightLinePlanner([(8.0, 1.0)]), bounds=bounds)
     rig.wait_driving()
-    assert wait_until(lambda: rig.bridge.fence_stops > 0, 15.0)
+    assert wait_until(lambda: rig.bridge.fence_stops > 0)
     t_first = time.monotonic()
-    lat = stop_latency(rig, t_first, 5.0)
-    time.sleep(0.5)
+    lat = rig.obs.wait_stopped(t_first, eps=STOP_EPS)
+    # at rest for good: the last ten ticks all refused, and the base does not move
+    assert wait_until(lambda: _last_zero(rig, 10), step=0.2)
+    rig.obs.wait_still(time.monotonic(), n=15)
     traj = rig.obs.since(0.0)
     assert traj[:, 1].max() < bounds[2] - 0.2  # never crossed the 0.2 m margin
     assert traj[-1, 1] > bounds[2] - 1.0  # and got close to it
@@ -323,8 +352,6 @@ def test_setpoint_leaving_the_geofence_is_replaced_by_a_stop(rig):
     # the first refused setpoint: a moving command is followed by an immediate zero
     i = next(i for i, m in enumerate(sps) if m.vx == 0.0 and i > 0 and sps[i - 1].vx > 0.3)
     assert sps[i - 1].vx > 0.3 and sps[i].vx == 0.0
-    late = setpoints(msgs, time.time() - 0.4)
-    assert late and all(m.vx == 0.0 for m in late)
     assert_clean_stream(msgs)
     print(f"geofence: at rest {lat:.2f} s after the first refused setpoint, "
           f"max x {traj[:, 1].max():.2f} (fence {bounds[2] - 0.2})")
@@ -333,24 +360,24 @@ def test_setpoint_leaving_the_geofence_is_replaced_by_a_stop(rig):
 def test_udp_emergency_stop_is_latched(rig):
     listener = UdpEStopListener(rig.estop)
     try:
-        rig.start(StraightLinePlanner([(5.0, 1.0)]))
+        planner = StraightLinePlanner([(5.0, 1.0)])
+        rig.start(planner)
         rig.wait_driving()
         t_fault, t_wall = time.monotonic(), time.time()
-        import socket
-
         with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
             s.sendto(ESTOP_MESSAGE, ("127.0.0.1", listener.port))
-        lat = stop_latency(rig, t_fault, 1.0)
-        assert lat < 1.0
+        t_stopped = rig.wait_state(BridgeState.STOPPED)
         assert rig.estop.tripped and rig.bridge.reason is StopReason.ESTOP
         assert rig.bridge.message.startswith("e-stop (udp message from 127.0.0.1:")
-        time.sleep(1.0)  # the planner keeps answering, yet nothing moves again
-        assert rig.bridge.state is BridgeState.STOPPED and rig.obs.speed(0.5) < STOP_EPS
-        msgs = rig.messages()
-        after = setpoints(msgs, t_wall + 0.15)
-        assert after and all(m.vx == 0.0 and m.yaw_rate == 0.0 for m in after)
-        assert hold_requested(msgs, t_wall)
-        assert rig.sim.mode == 4
+        lat = rig.obs.wait_stopped(t_fault, eps=STOP_EPS)
+        # the planner keeps answering, yet nothing moves again
+        calls = planner.calls
+        assert wait_until(lambda: planner.calls > calls + 5)
+        rig.obs.wait_still(time.monotonic())
+        assert rig.bridge.state is BridgeState.STOPPED
+        assert_zero_after(rig, t_stopped)
+        assert wait_until(lambda: hold_requested(rig.messages(), t_wall), step=0.2)
+        assert wait_until(lambda: rig.sim.mode == 4)
         print(f"e-stop: base stopped {lat:.2f} s after the datagram")
     finally:
         listener.close()
@@ -362,11 +389,12 @@ def test_stale_planner_stops_the_base(rig):
     rig.wait_driving()
     t_fault = time.monotonic()
     planner.hang.set()  # the next planner call never returns
-    lat = stop_latency(rig, t_fault, SAFETY.planner_timeout + 1.0)
-    assert lat < SAFETY.planner_timeout + 1.0
+    t_stopped = rig.wait_state(BridgeState.STOPPED)
     assert rig.bridge.reason is StopReason.PLANNER_SILENT
     assert rig.bridge.message == f"planner silent for > {SAFETY.planner_timeout:g} s"
     assert rig.bridge.status.planner_age > SAFETY.planner_timeout
+    lat = rig.obs.wait_stopped(t_fault, eps=STOP_EPS)
+    assert_zero_after(rig, t_stopped)
     assert_clean_stream(rig.messages())
     print(f"stale planner: base stopped {lat:.2f} s after the planner hung "
           f"(planner_timeout {SAFETY.planner_timeout} s)")

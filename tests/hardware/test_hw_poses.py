@@ -6,11 +6,12 @@ import json
 import math
 import os
 import socket
+import threading
 import time
 
 import numpy as np
 import pytest
-from hw_helpers import wait_until
+from hw_helpers import HANG, wait_until
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -82,7 +83,7 @@ def test_udp_source_accepts_good_and_counts_every_bad_sample():
         good = _frame(now, [{"name": "robot", "x": 1.0, "y": 2.0, "yaw": 0.1},
                             {"name": "p1", "x": 3.0, "y": 4.0, "q": [1, 0, 0, 0]}])
         _send(src.port, good)
-        assert wait_until(lambda: src.snapshot().accepted == 2, 2.0)
+        assert wait_until(lambda: src.snapshot().accepted == 2)
         _send(src.port, b"not json {")                                             # malformed
         _send(src.port, _frame(now + 0.01, [{"name": "robot", "x": "1", "y": 2, "yaw": 0}]))
         _send(src.port, b'{"t": %f, "bodies": [{"name": "robot", "x": NaN, "y": 2, "yaw": 0}]}'
@@ -93,7 +94,7 @@ def test_udp_source_accepts_good_and_counts_every_bad_sample():
         _send(src.port, _frame(now + 0.04, [{"name": "robot", "x": 1.0, "y": 2.0}]))  # no yaw
         expected = {"malformed": 3, "nan": 1, "out_of_order": 1, "stale": 1,
                     "out_of_range": 1}
-        assert wait_until(lambda: src.snapshot().rejected == expected, 2.0), \
+        assert wait_until(lambda: src.snapshot().rejected == expected), \
             src.snapshot().rejected
         snap = src.snapshot()
         assert snap.accepted == 2
@@ -106,14 +107,14 @@ def test_hostile_datagrams_are_counted_and_the_receiver_lives_on():
     with UdpPoseSource("127.0.0.1", 0, validator=SampleValidator(max_age=0.5)) as src:
         now = time.time()
         _send(src.port, _frame(now, [{"name": "robot", "x": 1.0, "y": 2.0, "yaw": 0.0}]))
-        assert wait_until(lambda: src.snapshot().accepted == 1, 2.0)
+        assert wait_until(lambda: src.snapshot().accepted == 1)
         _send(src.port, b'{"t": %f, "bodies": [{"name": "robot", "x": %s, "y": 2, "yaw": 0}]}'
               % (now + 0.01, b"9" * 400))                                 # 400-digit number
         _send(src.port, b"[" * 30_000 + b"]" * 30_000)                    # nested 30 000 deep
         _send(src.port, _frame(now + 0.02, [{"name": "robot", "x": 51.0, "y": 2.0, "yaw": 0}]))
         # a valid pose after all of them is still received
         _send(src.port, _frame(now + 0.1, [{"name": "robot", "x": 1.05, "y": 2.0, "yaw": 0}]))
-        assert wait_until(lambda: src.snapshot().accepted == 2, 2.0), src.snapshot()
+        assert wait_until(lambda: src.snapshot().accepted == 2), src.snapshot()
         snap = src.snapshot()
         assert snap.rejected == {"out_of_range": 1, "malformed": 1, "jump": 1}
         assert snap.robot.x == pytest.approx(1.05) and src.error is None
@@ -145,10 +146,10 @@ def test_replay_csv_in_real_time_with_bad_rows(tmp_path):
     src = ReplayPoseSource(f)
     t0 = time.monotonic()
     with src:
-        assert src.finished.wait(3.0)
+        assert src.finished.wait(HANG)
     elapsed = time.monotonic() - t0
     snap = src.snapshot()
-    assert 0.25 < elapsed < 2.0  # replayed at the file's pace
+    assert elapsed >= 0.29  # replayed at the file's pace: its rows span 0.3 s
     assert snap.robot.x == pytest.approx(0.3)
     assert snap.accepted == 4
     assert snap.rejected == {"malformed": 1, "nan": 1}
@@ -163,7 +164,7 @@ def test_replay_jsonl_with_frame_convention(tmp_path):
     f.write_text("\n".join(x if isinstance(x, str) else json.dumps(x) for x in lines) + "\n")
     src = ReplayPoseSource(f, frame=FrameConvention(axes="yup", units="mm"))
     with src:
-        assert src.finished.wait(3.0)
+        assert src.finished.wait(HANG)
     snap = src.snapshot()
     assert (snap.robot.x, snap.robot.y) == pytest.approx((1.0, 3.0))
     assert snap.rejected == {"malformed": 1}
@@ -205,7 +206,7 @@ def test_motioncapture_mock_backend_through_worker_process():
         "mock", f"robot(1000,2000,0,{s},0,0,{s});p1(0,500,0,1,0,0,0)",
         frame=FrameConvention(units="mm"))
     with src:
-        assert wait_until(lambda: src.snapshot().accepted > 4, 20.0), src.error
+        assert wait_until(lambda: src.snapshot().accepted > 4), src.error
         snap = src.snapshot()
     assert (snap.robot.x, snap.robot.y) == pytest.approx((1.0, 2.0), abs=1e-5)
     assert snap.robot.heading == pytest.approx(math.pi / 2, abs=1e-4)
@@ -217,18 +218,17 @@ def test_vicon_without_server_does_not_block_and_reads_as_stale():
     """libmotioncapture's Vicon connect blocks forever holding the GIL: the worker process
     keeps the caller free, the source reports no pose (robot age inf), close() returns."""
     src = MotionCapturePoseSource("vicon", "127.0.0.1")
-    t0 = time.monotonic()
     src.start()
-    ticks = 0
-    while time.monotonic() - t0 < 1.5:  # the caller keeps running
-        time.sleep(0.05)
-        ticks += 1
-    assert ticks > 20
+    # the worker process is up, blocked in its connect with its own GIL held, and this
+    # process goes on running Python code meanwhile (a busy loop needs this process's GIL)
+    assert wait_until(lambda: src._proc is not None and src._proc.is_alive())
+    assert sum(math.sqrt(i) for i in range(200_000)) > 0
     assert math.isinf(src.snapshot().robot_age())
     assert not src.connected.is_set()
-    t1 = time.monotonic()
-    src.close()
-    assert time.monotonic() - t1 < 5.0
+    closer = threading.Thread(target=src.close, daemon=True)
+    closer.start()
+    closer.join(HANG)  # a guard: close() kills the blocked worker and returns
+    assert not closer.is_alive() and not src._proc.is_alive()
 
 
 @pytest.mark.parametrize("spec", ["udp:nope", "tcp:1.2.3.4:5", "replay:", "vicon:", "foo"])

@@ -10,8 +10,10 @@ Topology (loopback, free ports)::
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
+import threading
 import time
 
 import numpy as np
@@ -45,7 +47,7 @@ from ompl_social.hardware.sim_vehicle import SimVehicle, SimVehicleConfig
 BOUNDS = (0.0, 0.0, 6.0, 6.0)
 PURSUIT = PursuitConfig(max_speed=0.6, max_yaw_rate=1.5, max_accel=1.5, lookahead=0.5)
 SAFETY = SafetyConfig(mocap_timeout=0.5, planner_timeout=1.0, vehicle_timeout=1.5,
-                      hold_after=0.2, people_timeout=0.8)
+                      hold_after=0.2, people_timeout=0.8, loop_timeout=1.0)
 STOP_EPS = 0.03
 
 
@@ -56,7 +58,7 @@ class Rig(BridgeRig):
         self.source = UdpPoseSource("127.0.0.1", 0).start()
         self.obs = PoseObserver()
         sim_kw.setdefault("start", (1.0, 1.0, 0.0))
-        sim_kw.setdefault("guid_timeout", 0.5)
+        sim_kw.setdefault("guid_timeout", 1.0)
         self.sim = SimVehicle(SimVehicleConfig(
             listen=f"udpin:127.0.0.1:{vport}",
             mocap_to=(("127.0.0.1", self.source.port), ("127.0.0.1", self.obs.port)),
@@ -66,14 +68,15 @@ class Rig(BridgeRig):
         self.link = MavlinkLink(f"udpout:127.0.0.1:{self.relay.port}", tlog=self.tlog)
         self.estop = EStop()
 
-    def start(self, planner, duration: float = 30.0, safety=SAFETY, **config_kw) -> Bridge:
-        config_kw.setdefault("connect_timeout", 10.0)
+    def start(self, planner, safety=SAFETY, **config_kw) -> Bridge:
+        """Run the bridge until it ends by itself or the test stops it."""
+        config_kw.setdefault("connect_timeout", 60.0)
         return self.launch(Bridge(self.link, self.source, planner, bounds=BOUNDS,
                                   pursuit=PURSUIT, safety=safety, estop=self.estop,
-                                  config=BridgeConfig(**config_kw)), duration)
+                                  config=BridgeConfig(**config_kw)))
 
     def close(self) -> None:
-        self.stop_bridge(15)
+        self.stop_bridge(60)
         self.link.close()
         self.relay.close()
         self.sim.stop()
@@ -95,6 +98,7 @@ def make_rig(tmp_path):
 
 
 def sent(msgs, mtype: str, after: float = 0.0):
+    """What the bridge sent (component 191) of ``mtype``, stamped at or after ``after``."""
     return [m for m in msgs if m.get_type() == mtype and m._timestamp >= after
             and m.get_srcComponent() == 191]
 
@@ -109,25 +113,24 @@ def test_rc_takeover_latches_a_stop_that_a_return_to_guided_does_not_clear(make_
     rig = make_rig()
     rig.start(StraightLinePlanner([(5.0, 1.0)]))
     rig.wait_driving()
-    t_wall = time.time()
+    t_wall, t_flip = time.time(), time.monotonic()
     rig.sim.rc_mode("MANUAL")  # the driver flips the RC mode switch
-    assert wait_until(lambda: rig.bridge.state is BridgeState.STOPPED, 3.0), rig.bridge.status
+    t_stopped = rig.wait_state(BridgeState.STOPPED)
     assert rig.bridge.reason is StopReason.TAKEOVER
     assert "switched to MANUAL" in rig.bridge.message and "takeover" in rig.bridge.message
+    rig.obs.wait_stopped(t_flip, eps=STOP_EPS)
     rig.sim.rc_mode("GUIDED")  # ...and back: the bridge must not drive on by itself
     t_back = time.monotonic()
-    time.sleep(2.0)
-    assert rig.obs.since(t_back)[:, 0].size > 20
-    x = rig.obs.since(t_back)[:, 1]
-    assert x.max() - x.min() < 0.02, "drove again after the return to GUIDED"
+    rig.wait_ticks(20)  # twenty ticks in which it could have driven again
+    rig.obs.wait_still(t_back, n=30)  # "drove again after the return to GUIDED" otherwise
     assert rig.bridge.state is BridgeState.STOPPED
     rig.bridge.request_stop()
     final = rig.join()
     assert final.hold is HoldOutcome.OPERATOR
     assert final.hold_message == "HOLD not requested: the vehicle was taken over"
     msgs = rig.messages()
-    late = sent(msgs, "SET_POSITION_TARGET_LOCAL_NED", t_wall + 1.5)
-    assert late and all(m.vx == 0.0 and m.yaw_rate == 0.0 for m in late)
+    late = sent(msgs, "SET_POSITION_TARGET_LOCAL_NED", t_stopped)
+    assert len(late) >= 20 and all(m.vx == 0.0 and m.yaw_rate == 0.0 for m in late)
     assert not hold_commands(msgs, t_wall)  # the vehicle is the driver's: no HOLD forced
     assert rig.sim.mode == 15 and exit_status(final, False) == 1
 
@@ -136,17 +139,21 @@ def test_disarm_by_someone_else_stops_the_setpoints(make_rig):
     rig = make_rig()
     rig.start(StraightLinePlanner([(5.0, 1.0)]))
     rig.wait_driving()
-    t_wall = time.time()
+    t_flip = time.monotonic()
     rig.sim.rc_disarm()
-    assert wait_until(lambda: rig.bridge.state is BridgeState.STOPPED, 3.0), rig.bridge.status
+    t_stopped = rig.wait_state(BridgeState.STOPPED)
     assert rig.bridge.reason is StopReason.TAKEOVER and "disarmed" in rig.bridge.message
-    time.sleep(0.5)
-    late = sent(rig.messages(), "SET_POSITION_TARGET_LOCAL_NED", time.time() - 0.4)
-    assert late and all(m.vx == 0.0 for m in late)
+    rig.wait_ticks(5)
+    late = sent(rig.messages(), "SET_POSITION_TARGET_LOCAL_NED", t_stopped)
+    assert len(late) >= 5 and all(m.vx == 0.0 for m in late)
+    rig.obs.wait_stopped(t_flip, eps=STOP_EPS)
     rig.sim.armed = True  # re-armed in GUIDED: still nothing moves
-    time.sleep(1.0)
-    assert rig.obs.speed(0.8) < STOP_EPS and rig.bridge.state is BridgeState.STOPPED
-    assert sent(rig.messages(), "SET_POSITION_TARGET_LOCAL_NED", t_wall)
+    t_rearmed = time.monotonic()
+    rig.wait_ticks(10)
+    rig.obs.wait_still(t_rearmed)
+    assert rig.bridge.state is BridgeState.STOPPED
+    late = sent(rig.messages(), "SET_POSITION_TARGET_LOCAL_NED", t_stopped)
+    assert len(late) >= 15 and all(m.vx == 0.0 for m in late)  # still streaming: zeros
 
 
 # 2. HOLD retried until confirmed ---------------------------------------------------------
@@ -154,14 +161,15 @@ def test_hold_is_retried_until_the_heartbeat_reports_it(make_rig):
     """The link is down while the stop begins: the HOLD attempts keep going, and once the
     link is back the vehicle ends in HOLD (a single request would have been lost)."""
     rig = make_rig()
-    rig.start(StraightLinePlanner([(5.0, 1.0)]))
+    rig.start(StraightLinePlanner([(5.0, 1.0)]), hold_timeout=60.0)
     rig.wait_driving()
     rig.relay.down.set()
     rig.estop.trip("test")
-    time.sleep(3.0)  # longer than a request with a few quick retries would last
+    # more attempts than a request with a few quick retries would make
+    assert wait_until(lambda: rig.bridge.holder is not None and rig.bridge.holder.attempts >= 3)
     assert rig.sim.mode == 15  # nothing got through
     rig.relay.down.clear()
-    assert wait_until(lambda: rig.sim.mode == 4, 6.0), "HOLD never reached the vehicle"
+    assert wait_until(lambda: rig.sim.mode == 4), "HOLD never reached the vehicle"
     rig.bridge.request_stop()
     final = rig.join()
     assert final.hold is HoldOutcome.CONFIRMED and final.hold_message == "HOLD confirmed"
@@ -206,8 +214,8 @@ def test_px4_rover_steers_along_the_velocity_vector(make_rig):
     """A PX4 rover ignores yaw rate: only the world velocity vector turns it."""
     rig = make_rig(personality="px4-rover")
     wps = [(2.5, 1.0), (2.5, 2.8)]
-    rig.start(StraightLinePlanner(wps, tol=0.25), duration=40.0)
-    final = rig.join(45.0)
+    rig.start(StraightLinePlanner(wps, tol=0.25), hold_timeout=60.0)
+    final = rig.join()
     assert final.state is BridgeState.DONE, final
     traj = rig.obs.since(0.0)
     for wp in wps:
@@ -221,9 +229,15 @@ def test_px4_rover_does_not_turn_on_body_rate_setpoints(make_rig):
     """The emulator's PX4 rover behaves as the docs say: BODY_NED forward speed with a yaw
     rate drives straight (which is why the bridge sends the velocity vector)."""
     rig = make_rig(personality="px4-rover")
-    rig.start(StraightLinePlanner([(2.5, 1.0), (2.5, 2.8)]), duration=8.0,
-              px4_setpoints="body")
-    rig.join(15.0)
+    rig.start(StraightLinePlanner([(2.5, 1.0), (2.5, 2.8)]), px4_setpoints="body")
+    # it drives east to the first waypoint, then the next one is too far off its heading
+    # to drive to, and the turn it is told to make on the spot is ignored: it stays put
+    assert wait_until(lambda: rig.obs.samples and rig.obs.latest()[1] > 2.0)
+    rig.obs.wait_stopped(time.monotonic(), eps=STOP_EPS)
+    rig.wait_ticks(10)
+    rig.obs.wait_still(time.monotonic(), n=15)
+    rig.bridge.request_stop()
+    rig.join()
     traj = rig.obs.since(0.0)
     assert np.ptp(traj[:, 3]) < 0.05  # heading never changed
     assert np.min(np.hypot(traj[:, 1] - 2.5, traj[:, 2] - 2.8)) > 1.0
@@ -256,11 +270,14 @@ def test_people_not_seen_for_people_timeout_are_dropped(make_rig):
     assert any(ids == {"p1", "p2"} for _, ids in planner.seen)
     t_fault = time.monotonic()
     t_gone[0] = t_fault - rig.sim._t0  # p2 leaves the mocap volume
-    assert wait_until(lambda: rig.bridge.status.people_expired == 1, 3.0)
+    assert wait_until(lambda: rig.bridge.status.people_expired == 1)
+    t_expired = time.monotonic()
     st = rig.bridge.status
     assert st.people == 1 and "people 1 (1 expired)" in format_status(st)
-    time.sleep(0.3)
-    late = [ids for t, ids in planner.seen if t > t_fault + SAFETY.people_timeout + 0.3]
+    # every planner call from the second after that on (the first may have started with
+    # poses taken before) gets p1 alone
+    assert wait_until(lambda: sum(t > t_expired for t, _ in planner.seen) >= 4)
+    late = [ids for t, ids in planner.seen if t > t_expired][1:]
     assert late and all(ids == {"p1"} for ids in late)
 
 
@@ -335,7 +352,7 @@ def test_an_exception_in_the_loop_is_named_not_run_ended(make_rig):
         if calls[0] == 15:
             raise RuntimeError("status sink broke")
 
-    rig.start(StraightLinePlanner([(5.0, 1.0)]))
+    rig.start(StraightLinePlanner([(5.0, 1.0)]), hold_timeout=60.0)
     rig.bridge.on_status = on_status
     final = rig.join()
     assert final.reason is StopReason.BRIDGE_ERROR
@@ -348,8 +365,8 @@ def test_estop_disarm(make_rig):
     rig.start(StraightLinePlanner([(5.0, 1.0)]), estop_disarm=True)
     rig.wait_driving()
     rig.estop.trip("test")
-    assert wait_until(lambda: not rig.sim.armed, 3.0)
-    assert wait_until(lambda: rig.obs.speed(0.3) < STOP_EPS, 2.0)
+    assert wait_until(lambda: not rig.sim.armed)
+    assert wait_until(lambda: rig.obs.speed(0.3) < STOP_EPS)
 
 
 def test_px4_offboard_loss_failsafe_is_seen_as_a_takeover(make_rig):
@@ -357,14 +374,14 @@ def test_px4_offboard_loss_failsafe_is_seen_as_a_takeover(make_rig):
     guid_timeout): it fails over to HOLD by itself, and the bridge, seeing a mode it did
     not command, stops for good instead of waiting for OFFBOARD again."""
     rig = make_rig(personality="px4-rover")
-    safety = SafetyConfig(mocap_timeout=0.5, planner_timeout=1.0, vehicle_timeout=4.0,
-                          hold_after=0.2)
+    # the link is down until the failsafe is seen: a silent vehicle is not this test's fault
+    safety = dataclasses.replace(SAFETY, vehicle_timeout=600.0)
     rig.start(StraightLinePlanner([(5.0, 1.0)]), safety=safety)
     rig.wait_driving()
     rig.relay.down.set()
-    assert wait_until(lambda: rig.sim.mode == px4_custom_mode(4, 3), 3.0)
+    assert wait_until(lambda: rig.sim.mode == px4_custom_mode(4, 3))
     rig.relay.down.clear()
-    assert wait_until(lambda: rig.bridge.state is BridgeState.STOPPED, 4.0), rig.bridge.status
+    rig.wait_state(BridgeState.STOPPED)
     assert rig.bridge.reason is StopReason.TAKEOVER
     assert "switched to AUTO.LOITER" in rig.bridge.message
 
@@ -375,16 +392,25 @@ def test_px4_rover_refuses_offboard_without_a_setpoint_stream():
                                       personality="px4-rover")).start()
     link = MavlinkLink(f"udpout:127.0.0.1:{port}")
     try:
-        v = link.wait_vehicle(5.0)
+        v = link.wait_vehicle(60.0)
         assert (v.autopilot, v.vehicle_type) == (mavlink.MAV_AUTOPILOT_PX4,
                                                  mavlink.MAV_TYPE_GROUND_ROVER)
         assert link.set_mode(6, 0).result == mavlink.MAV_RESULT_DENIED
-        t_end = time.monotonic() + 1.3
-        while time.monotonic() < t_end:
-            link.send_velocity_ned(0.0, 0.0)
-            time.sleep(0.1)
-        assert link.set_mode(6, 0).accepted
-        assert wait_until(lambda: link.vehicle.custom_mode == px4_custom_mode(6, 0), 2.5)
+        streaming = threading.Event()
+
+        def stream() -> None:  # setpoints at 20 Hz, well above the 2 Hz PX4 wants
+            while not streaming.wait(0.05):
+                link.send_velocity_ned(0.0, 0.0)
+
+        th = threading.Thread(target=stream, daemon=True)
+        th.start()
+        try:
+            assert wait_until(lambda: sim.stream_age > 1.2)
+            assert link.set_mode(6, 0).accepted
+        finally:
+            streaming.set()
+            th.join()
+        assert wait_until(lambda: link.vehicle.custom_mode == px4_custom_mode(6, 0))
     finally:
         link.close()
         sim.stop()

@@ -4,7 +4,9 @@
 (geometry_msgs/PoseArray, map frame) at the scenario's time, integrates the node's
 ``cmd_vel`` into the robot's pose (the tracker's unicycle model) and publishes it on
 ``odom`` (nav_msgs/Odometry, odom frame = map frame), and keeps what the node publishes.
-It spins in its own thread; every wait of the tests is bounded.
+It spins in its own thread. Every wait of the tests polls a state (:func:`wait_for`) with
+one generous deadline, :data:`HANG`, a guard against a hang: a loaded machine makes a wait
+take longer, never fail; the tests assert states, counts and orders, not durations.
 """
 
 from __future__ import annotations
@@ -25,6 +27,8 @@ from typing import Any
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[2]
+#: Seconds any wait may take before it counts as a hang: a guard, never a measurement.
+HANG = 120.0
 
 
 def isolate_dds() -> dict[str, str]:
@@ -41,8 +45,8 @@ def isolate_dds() -> dict[str, str]:
     return env
 
 
-def wait_for(cond: Callable[[], Any], timeout: float, step: float = 0.05) -> Any:
-    """``cond()``'s first truthy value within ``timeout`` s, else None."""
+def wait_for(cond: Callable[[], Any], timeout: float = HANG, step: float = 0.05) -> Any:
+    """``cond()``'s first truthy value, or None once ``timeout`` s (a guard) have passed."""
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         v = cond()
@@ -99,6 +103,7 @@ class World:
         self.plans: list[tuple[float, Any, tuple[float, float]]] = []
         self.goals: list[tuple[float, Any]] = []
         self.people_sent: list[tuple[float, np.ndarray]] = []
+        self.odom_sent = 0
         n = self.node
         self.pub_people = n.create_publisher(PoseArray, "people", 10)
         self.pub_odom = n.create_publisher(Odometry, "odom", 10)
@@ -163,6 +168,8 @@ class World:
                 return
         msg = self._m.odometry(pose, "map", "base_link", self.now, cmd)
         self.pub_odom.publish(self._to_ros(self._Odometry, msg))
+        with self.lock:
+            self.odom_sent += 1
 
     def _send_people(self) -> None:
         if not self.publish_people:
