@@ -7,8 +7,9 @@ Three threads with one job each:
   sends exactly one setpoint per tick plus the companion heartbeat;
 * the **planner worker** calls the planner with the newest poses whenever it is free;
   the loop never waits for it, and its answer's age feeds the stale-planner watchdog;
-* the **commander** sends mode and arming commands (which wait for ACKs) so that the
-  setpoint stream never pauses, as PX4's OFFBOARD switch requires.
+* the **commander** (:class:`~ompl_social.hardware.supervision.Engager`) sends the mode
+  and arming commands (which wait for ACKs) so that the setpoint stream never pauses, as
+  PX4's OFFBOARD switch requires.
 
 The vehicle is supervised (:mod:`~ompl_social.hardware.supervision`): the bridge drives
 only once the heartbeat reports the mode it asked for and arming; a later mode or arming
@@ -47,12 +48,7 @@ from ompl_social.cruising.pursuit import (
 
 from .errors import BridgeError
 from .geofence import Geofence
-from .mavlink_link import (
-    PX4_OFFBOARD,
-    ROVER_MODES,
-    MavlinkLink,
-    mavlink,
-)
+from .mavlink_link import MavlinkLink, mavlink
 from .navigation import Navigator, NavigatorWorker
 from .pose_source import PoseSource
 from .safety import EStop, SafetyConfig
@@ -66,11 +62,11 @@ from .settings import (
     px4_velocity,
 )
 from .supervision import (
+    Engager,
     HoldRequester,
     VehicleSupervisor,
     check_vehicle_type,
-    preflight_report,
-    refusal_message,
+    disarm_soon,
 )
 
 __all__ = ["Bridge"]
@@ -133,17 +129,12 @@ class Bridge:
         self.stopped_at: float | None = None
         self._stop_requested = threading.Event()
         self._interrupt_requested = threading.Event()
-        self._commander: threading.Thread | None = None
-        self._command_error: str | None = None
-        self._engaged = threading.Event()
-        self._engaged_at: float | None = None
+        self.engager: Engager | None = None
         self.supervisor: VehicleSupervisor | None = None
         self.holder: HoldRequester | None = None
         self.takeover: str | None = None
         self._disarm_sent = False
         self._stop_reason: Stop | None = None
-        #: What the vehicle's pre-arm checks reported before GUIDED (ArduPilot).
-        self.preflight: list[str] = []
         self._people_expired = 0
         self._n_people = 0
         self._stream_started: float | None = None
@@ -188,42 +179,15 @@ class Bridge:
                 return False
         return True
 
-    def _command_sequence(self) -> None:
-        """Commander thread: mode change and arming, while the loop keeps streaming."""
-        assert self.link is not None
-        timeout = self.config.command_timeout
-        try:
-            if self.config.ekf_origin is not None:  # no GPS: the EKF needs an origin
-                for _ in range(3):
-                    self.link.set_gps_origin(*self.config.ekf_origin)
-            if self.autopilot == "px4":
-                # PX4 accepts OFFBOARD only after > 1 s of setpoints at > 2 Hz.
-                if not self._wait_streaming(self.config.px4_prestream):
-                    return
-                since = time.monotonic()
-                res = self.link.set_mode(*PX4_OFFBOARD, timeout=timeout)
-                what = "OFFBOARD mode"
-            else:
-                if self.config.forward_pose and not self._wait_streaming(0.5):
-                    return  # the EKF needs external navigation before GUIDED
-                self.preflight = preflight_report(self.link)
-                since = time.monotonic()
-                res = self.link.set_mode(ROVER_MODES["GUIDED"], timeout=timeout)
-                what = "GUIDED mode"
-            if res.accepted and self.config.arm:
-                if self.state is BridgeState.STOPPED:
-                    return
-                since = time.monotonic()
-                res, what = self.link.arm(True, timeout=timeout), "arming"
-            if not res.accepted:
-                time.sleep(0.2)  # STATUSTEXT reasons may trail the ACK
-                self._command_error = str(refusal_message(self.link, self.autopilot, what, res,
-                                                          since - 0.5))
-                return
-            self._engaged_at = time.monotonic()
-            self._engaged.set()
-        except BridgeError as exc:
-            self._command_error = str(exc)
+    @property
+    def _command_error(self) -> str | None:
+        """Why the mode change or arming failed (None: it did not, or is not over)."""
+        return None if self.engager is None else self.engager.error
+
+    @property
+    def preflight(self) -> list[str]:
+        """What the vehicle's pre-arm checks reported before GUIDED (ArduPilot)."""
+        return [] if self.engager is None else self.engager.preflight
 
     def _request_hold(self) -> None:
         """Start requesting HOLD (retried until the heartbeat reports it), unless the vehicle
@@ -262,9 +226,10 @@ class Bridge:
         sup = self.supervisor
         if sup is None:
             return None
-        if self.state is BridgeState.STARTING and self._engaged.is_set():
+        eng = self.engager
+        if self.state is BridgeState.STARTING and eng is not None and eng.engaged.is_set():
             if sup.engaged_at is None:
-                sup.engaged(self._engaged_at or now)
+                sup.engaged(eng.engaged_at or now)
             ok, fault = sup.confirm(now)
             if ok:
                 self.state = BridgeState.DRIVING
@@ -355,11 +320,10 @@ class Bridge:
         worker = self._worker = NavigatorWorker(self.planner)
         self._t_engage = time.monotonic()
         if self.link is not None:
-            self._commander = threading.Thread(target=self._command_sequence,
-                                               name="commander", daemon=True)
-            self._commander.start()
-        else:
-            self._engaged.set()
+            assert self.autopilot is not None
+            self.engager = Engager(self.link, self.autopilot, cfg, self._wait_streaming,
+                                   lambda: self.state is BridgeState.STOPPED)
+            self.engager.start()
         period = 1.0 / cfg.rate_hz
         t_end = None if duration is None else time.monotonic() + duration
         next_tick = time.monotonic()
@@ -418,16 +382,17 @@ class Bridge:
             fault = self._supervise(now)
         if fault is not None:
             self._enter_stop(fault, now)
-        if self.supervisor is None and self.state is BridgeState.STARTING \
-                and self._engaged.is_set():
-            self.state = BridgeState.DRIVING  # dry run: nothing to confirm
+        if self.supervisor is None and self.state is BridgeState.STARTING:
+            self.state = BridgeState.DRIVING  # dry run: nothing to engage or confirm
         sp = self._setpoint(worker, robot, dt) \
             if self.state is BridgeState.DRIVING and robot is not None else self.shaper.stop()
         stopped_for = now - (self.stopped_at or now)
         if self.state is BridgeState.STOPPED and stopped_for >= self.safety.hold_after:
             self._request_hold()
             if self.config.estop_disarm and self.estop.tripped and not self._disarm_sent:
-                self._disarm()
+                self._disarm_sent = True
+                if link is not None:
+                    disarm_soon(link)
         if self._stream_started is None:
             self._stream_started = now
         self._send(sp, None if robot is None else robot.heading)
@@ -437,22 +402,6 @@ class Bridge:
             else:
                 link.send_vision_pose(robot.x, robot.y, robot.heading)
         self._publish(now, snap, sp, worker)
-
-    def _disarm(self) -> None:
-        """E-stop with ``estop_disarm``: disarm (in a thread: the ACK wait must not block)."""
-        link = self.link
-        self._disarm_sent = True
-        if link is None:
-            return
-
-        def disarm() -> None:
-            try:
-                res = link.arm(False, timeout=0.5, retries=3)
-                log.warning("e-stop: disarm %s", "accepted" if res.accepted else res.result)
-            except BridgeError as exc:
-                log.warning("e-stop: disarm not sent: %s", exc)
-
-        threading.Thread(target=disarm, name="disarm", daemon=True).start()
 
     def _setpoint(self, worker: NavigatorWorker, robot: PoseSample, dt: float) -> Setpoint:
         """This tick's setpoint for the newest command: track, fence, or stop when done."""

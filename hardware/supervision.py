@@ -14,6 +14,7 @@ import logging
 import math
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from .errors import BridgeError
@@ -28,10 +29,11 @@ from .mavlink_link import (
     mode_name,
     px4_custom_mode,
 )
-from .settings import HoldOutcome
+from .settings import BridgeConfig, HoldOutcome
 
 __all__ = ["check_vehicle_type", "drive_mode", "hold_mode", "VehicleSupervisor",
-           "HoldRequester", "ROVER_TYPES", "refusal_message", "preflight_report"]
+           "HoldRequester", "Engager", "disarm_soon", "ROVER_TYPES", "refusal_message",
+           "preflight_report"]
 
 log = logging.getLogger(__name__)
 
@@ -111,6 +113,87 @@ def preflight_report(link: MavlinkLink, timeout: float = 0.5, settle: float = 0.
     for line in lines:
         log.warning("pre-flight: vehicle reports %s", line)
     return lines
+
+
+class Engager:
+    """The mode change and arming, in a thread of their own: their ACK waits must not pause
+    the setpoint stream (PX4 switches to OFFBOARD only while setpoints stream).
+
+    ``streamed(seconds)`` waits until setpoints have streamed that long (False: the run
+    stopped meanwhile) and ``stopped()`` says whether the run has stopped. Once the vehicle
+    acknowledged the mode and arming, :attr:`engaged` is set (at :attr:`engaged_at`);
+    otherwise :attr:`error` says why not. :attr:`preflight` keeps what an ArduPilot
+    vehicle's pre-arm checks reported before GUIDED.
+    """
+
+    def __init__(self, link: MavlinkLink, autopilot: str, config: BridgeConfig,
+                 streamed: Callable[[float], bool], stopped: Callable[[], bool]) -> None:
+        self.link, self.autopilot, self.config = link, autopilot, config
+        self.streamed, self.stopped = streamed, stopped
+        self.engaged = threading.Event()
+        self.engaged_at: float | None = None
+        self.error: str | None = None
+        self.preflight: list[str] = []
+        self._thread = threading.Thread(target=self._run, name="commander", daemon=True)
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def _mode(self) -> tuple[CommandResult, str, float] | None:
+        """Ask for the drive mode once the vehicle has what it needs first: the result,
+        what was asked, since when (None: the run stopped before)."""
+        cfg, link = self.config, self.link
+        if self.autopilot == "px4":
+            # PX4 accepts OFFBOARD only after > 1 s of setpoints at > 2 Hz.
+            if not self.streamed(cfg.px4_prestream):
+                return None
+            since = time.monotonic()
+            return link.set_mode(*PX4_OFFBOARD, timeout=cfg.command_timeout), "OFFBOARD mode", \
+                since
+        if cfg.forward_pose and not self.streamed(0.5):
+            return None  # the EKF needs external navigation before GUIDED
+        self.preflight = preflight_report(link)
+        since = time.monotonic()
+        return link.set_mode(ROVER_MODES["GUIDED"], timeout=cfg.command_timeout), \
+            "GUIDED mode", since
+
+    def _run(self) -> None:
+        cfg, link = self.config, self.link
+        try:
+            if cfg.ekf_origin is not None:  # no GPS: the EKF needs an origin
+                for _ in range(3):
+                    link.set_gps_origin(*cfg.ekf_origin)
+            asked = self._mode()
+            if asked is None:
+                return
+            res, what, since = asked
+            if res.accepted and cfg.arm:
+                if self.stopped():
+                    return
+                since = time.monotonic()
+                res, what = link.arm(True, timeout=cfg.command_timeout), "arming"
+            if not res.accepted:
+                time.sleep(0.2)  # STATUSTEXT reasons may trail the ACK
+                self.error = refusal_message(link, self.autopilot, what, res, since - 0.5)
+                return
+            self.engaged_at = time.monotonic()
+            self.engaged.set()
+        except BridgeError as exc:
+            self.error = str(exc)
+
+
+def disarm_soon(link: MavlinkLink) -> None:
+    """Disarm (an e-stop with ``estop_disarm``), in a thread: the ACK wait must not block
+    the caller's loop. The outcome is logged."""
+
+    def disarm() -> None:
+        try:
+            res = link.arm(False, timeout=0.5, retries=3)
+            log.warning("e-stop: disarm %s", "accepted" if res.accepted else res.result)
+        except BridgeError as exc:
+            log.warning("e-stop: disarm not sent: %s", exc)
+
+    threading.Thread(target=disarm, name="disarm", daemon=True).start()
 
 
 def drive_mode(autopilot: str) -> int:
