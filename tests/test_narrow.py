@@ -1,7 +1,8 @@
-"""Narrow and trapped places (the paper's "further work"): the built-in `corridor` and `doorway`, and a
-pair standing across the corridor (tests/data/corridor_blocked.yaml) whose space seals the
-only way on: no plan cuts through it, the cruise waits while the pair stands there, goes on
-when it has left, and ends with a stated reason when nobody will move."""
+"""Narrow and trapped places (the paper's "further work"): the built-in `corridor` and
+`doorway`, and a pair standing across the corridor (tests/data/corridor_blocked.yaml)
+whose space seals the only way on: no plan cuts through it, the cruise waits while the
+pair stands there, goes on when it has left, and ends with a stated reason when nobody
+will move."""
 
 from __future__ import annotations
 
