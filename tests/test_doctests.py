@@ -25,7 +25,7 @@ def _modules() -> list[str]:
         names.add(pkg.__name__)
         names.update(m.name for m in pkgutil.walk_packages(pkg.__path__,
                                                            prefix=pkg.__name__ + "."))
-    # ``python -m ompl_social`` / ``python -m ompl_social.hardware`` entry points run the CLI;
+    # ``python -m ompl_social`` runs the CLI;
     # the compiled core (``_native``) is private: it is loaded through
     # ``objectives.backend.native_module``, which loads OMPL's libompl.so first
     return sorted(n for n in names
