@@ -161,8 +161,8 @@ def add_bridge_parser(subparsers: Any) -> argparse.ArgumentParser:
                    choices=("vision", "odometry"),
                    help="send the mocap pose to the vehicle as VISION_POSITION_ESTIMATE "
                    "(default when given) or ODOMETRY")
-    p.add_argument("--planner", metavar="FILE.py:FACTORY", default=None,
-                   help="planner plug-in: FACTORY(scenario) returns planner(robot, people); "
+    p.add_argument("--navigator", metavar="FILE.py:FACTORY", default=None,
+                   help="navigator plug-in: FACTORY(scenario) returns navigator(robot, people); "
                    "default: the online cruise (ompl_social.cruising)")
     p.add_argument("--connect-timeout", type=_seconds(), default=10.0,
                    help="s to wait for the vehicle's heartbeat (default 10)")

@@ -50,22 +50,22 @@ class _Closeable(Protocol):
     def close(self) -> None: ...
 
 
-def _load_planner(spec: str | None, scenario: Scenario) -> Navigator:
+def _load_navigator(spec: str | None, scenario: Scenario) -> Navigator:
     if spec is None:
         return CruiseNavigator(scenario)
     path, _, factory = spec.rpartition(":")
     if not path or not factory or not Path(path).is_file():
-        raise BridgeError(f"--planner {spec!r}: expected FILE.py:FACTORY with an existing file")
-    mod_spec = importlib.util.spec_from_file_location(f"_planner_{Path(path).stem}", path)
+        raise BridgeError(f"--navigator {spec!r}: expected FILE.py:FACTORY with an existing file")
+    mod_spec = importlib.util.spec_from_file_location(f"_navigator_{Path(path).stem}", path)
     if mod_spec is None or mod_spec.loader is None:
-        raise BridgeError(f"--planner {spec!r}: cannot import {path}")
+        raise BridgeError(f"--navigator {spec!r}: cannot import {path}")
     module = importlib.util.module_from_spec(mod_spec)
     try:
         mod_spec.loader.exec_module(module)
-        planner: Navigator = getattr(module, factory)(scenario)
-        return planner
+        navigator: Navigator = getattr(module, factory)(scenario)
+        return navigator
     except (AttributeError, ImportError, SyntaxError) as exc:
-        raise BridgeError(f"--planner {spec!r}: {exc}") from exc
+        raise BridgeError(f"--navigator {spec!r}: {exc}") from exc
 
 
 def _open_source(args: argparse.Namespace, frame: FrameConvention) -> PoseSource:
@@ -275,7 +275,7 @@ def run_bridge(args: argparse.Namespace) -> int:
     outputs, tlog, mcap_path = _check_outputs(args)
     scenario = load_scenario(args.scenario)
     outputs.add_inputs(scenario.inputs)
-    planner = _load_planner(args.planner, scenario)
+    planner = _load_navigator(args.navigator, scenario)
     pursuit, safety, config, frame = _configs(args)
     estop = EStop()
     signals = _StopSignals(estop)

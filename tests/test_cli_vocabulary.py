@@ -76,10 +76,13 @@ def test_speed_is_max_speed_and_planners_are_a_list():
     assert not _options("--speed")
     for cmd, a in _options("--planners"):
         assert a.nargs == "+", cmd
-    # bridge's --planner takes a plug-in (FILE.py:FACTORY); everywhere else one planner name
-    for cmd, a in _options("--planner"):
-        assert a.nargs is None and a.metavar == ("FILE.py:FACTORY" if cmd == "bridge"
-                                                  else "NAME"), cmd
+    # --planner is always one planner name; the bridge's plug-in is a --navigator
+    planners = _options("--planner")
+    assert {"plan", "cruise", "ros2"} <= {cmd for cmd, _ in planners}
+    for cmd, a in planners:
+        assert a.nargs is None and a.metavar == "NAME", cmd
+    assert [(cmd, a.metavar) for cmd, a in _options("--navigator")] == [("bridge",
+                                                                           "FILE.py:FACTORY")]
 
 
 def test_workers_and_iterations_share_their_range():

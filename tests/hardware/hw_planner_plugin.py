@@ -1,4 +1,4 @@
-"""TEST STAND-IN planner plug-in for ``bridge --planner FILE.py:make_planner``.
+"""TEST STAND-IN planner plug-in for ``bridge --navigator FILE.py:make_planner``.
 
 Straight lines through the waypoints in $HW_TEST_WAYPOINTS ("x,y;x,y;..."), since the
 online cruise is not wired to the bridge in these tests.

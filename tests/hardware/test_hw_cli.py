@@ -72,7 +72,7 @@ class Rehearsal:
                       "--mocap-to", f"127.0.0.1:{self.obs.port}", *sim_extra)
         env = {**os.environ, "HW_TEST_WAYPOINTS": waypoints}
         self.bridge = hw("bridge", "--connect", f"udpout:127.0.0.1:{vport}", "--mocap",
-                         f"udp:127.0.0.1:{mport}", "--scenario", "default", "--planner",
+                         f"udp:127.0.0.1:{mport}", "--scenario", "default", "--navigator",
                          PLUGIN, "--tlog", str(self.tlog), "--max-speed", "0.6",
                          "--max-accel", "1.5", "--connect-timeout", "60", "--hold-timeout",
                          "60", *extra, env=env)
@@ -167,7 +167,7 @@ def test_vehicle_refusing_to_arm_is_a_fault_not_bad_input(tmp_path):
              "--mocap-to", f"127.0.0.1:{(mport := free_udp_port())}")
     try:
         res = hw_run("bridge", "--connect", f"udpout:127.0.0.1:{port}", "--mocap",
-                     f"udp:127.0.0.1:{mport}", "--scenario", "default", "--planner", PLUGIN,
+                     f"udp:127.0.0.1:{mport}", "--scenario", "default", "--navigator", PLUGIN,
                      "--tlog", str(tmp_path / "x.tlog"), "--quiet", "--connect-timeout", "60")
     finally:
         sim.terminate()
@@ -262,7 +262,7 @@ def test_dry_run_on_replayed_poses_sends_nothing(tmp_path):
     f.write_text("\n".join(rows) + "\n")
     env_wp = {**os.environ, "HW_TEST_WAYPOINTS": "3,1"}
     res = subprocess.run([sys.executable, "-m", "ompl_social", "bridge", "--dry-run",
-                          "--mocap", f"replay:{f}", "--scenario", "default", "--planner",
+                          "--mocap", f"replay:{f}", "--scenario", "default", "--navigator",
                           PLUGIN, "--duration", "5"], capture_output=True, text=True,
                          timeout=HANG, env=env_wp, cwd=tmp_path, stdin=subprocess.DEVNULL)
     assert res.returncode == 0, res.stderr
@@ -277,7 +277,7 @@ def test_frame_offset_and_yaw_offset_from_the_cli(tmp_path):
     rows = ["t,name,x,y,yaw"] + [f"{0.05 * i:.2f},robot,1.0,1.0,0.0" for i in range(200)]
     f.write_text("\n".join(rows) + "\n")
     res = subprocess.run([sys.executable, "-m", "ompl_social", "bridge", "--dry-run",
-                          "--mocap", f"replay:{f}", "--scenario", "default", "--planner",
+                          "--mocap", f"replay:{f}", "--scenario", "default", "--navigator",
                           PLUGIN, "--duration", "1.5", "--frame-offset", "0.5,0.25",
                           "--yaw-offset", "0.1"], capture_output=True, text=True,
                          timeout=HANG, cwd=tmp_path, stdin=subprocess.DEVNULL,
@@ -288,17 +288,17 @@ def test_frame_offset_and_yaw_offset_from_the_cli(tmp_path):
 
 @pytest.mark.parametrize(("args", "needle"), [
     (["--connect", "udp//1.2.3.4", "--mocap", "udp:127.0.0.1:0", "--scenario", "default",
-      "--planner", PLUGIN], "connection 'udp//1.2.3.4'"),
+      "--navigator", PLUGIN], "connection 'udp//1.2.3.4'"),
     (["--connect", "udpout:127.0.0.1:9", "--mocap", "kinect:1", "--scenario", "default",
-      "--planner", PLUGIN], "mocap source 'kinect:1'"),
+      "--navigator", PLUGIN], "mocap source 'kinect:1'"),
     (["--connect", "udpout:127.0.0.1:9", "--mocap", "udp:127.0.0.1:0", "--scenario",
-      "nosuch", "--planner", PLUGIN], "not a built-in scenario"),
-    (["--mocap", "udp:127.0.0.1:0", "--scenario", "default", "--planner", PLUGIN],
+      "nosuch", "--navigator", PLUGIN], "not a built-in scenario"),
+    (["--mocap", "udp:127.0.0.1:0", "--scenario", "default", "--navigator", PLUGIN],
      "--connect URL is required"),
     (["--connect", "udpout:127.0.0.1:9", "--mocap", "udp:127.0.0.1:0", "--scenario",
-      "default", "--planner", "missing.py:f"], "--planner"),
+      "default", "--navigator", "missing.py:f"], "--navigator"),
     (["--connect", "udpout:127.0.0.1:9", "--mocap", "udp:127.0.0.1:0", "--scenario",
-      "default", "--planner", PLUGIN, "--estop-port", "5099", "--estop-host", "10.255.255.1"],
+      "default", "--navigator", PLUGIN, "--estop-port", "5099", "--estop-host", "10.255.255.1"],
      "cannot listen for e-stop on udp 10.255.255.1:5099"),
 ])
 def test_bad_input_is_one_line(args, needle):
@@ -307,7 +307,7 @@ def test_bad_input_is_one_line(args, needle):
 
 def test_no_vehicle_is_one_line(tmp_path):
     res = hw_run("bridge", "--connect", f"udpout:127.0.0.1:{free_udp_port()}", "--mocap",
-                 "udp:127.0.0.1:0", "--scenario", "default", "--planner", PLUGIN,
+                 "udp:127.0.0.1:0", "--scenario", "default", "--navigator", PLUGIN,
                  "--connect-timeout", "0.5", "--tlog", str(tmp_path / "x.tlog"))
     assert_one_line_error(res, "no vehicle heartbeat")
 
@@ -318,7 +318,7 @@ def test_no_robot_pose_is_one_line(tmp_path):
              f"127.0.0.1:{free_udp_port()}")
     try:
         res = hw_run("bridge", "--connect", f"udpout:127.0.0.1:{port}", "--mocap",
-                     "udp:127.0.0.1:0", "--scenario", "default", "--planner", PLUGIN,
+                     "udp:127.0.0.1:0", "--scenario", "default", "--navigator", PLUGIN,
                      "--tlog", str(tmp_path / "x.tlog"), "--pose-timeout", "1",
                      "--connect-timeout", "60")
         assert_one_line_error(res, "no pose of the robot body 'robot' within 1 s")
@@ -341,7 +341,7 @@ def test_sim_vehicle_bad_rc_events():
 def test_ompl_social_cli_has_both_commands_with_one_line_errors():
     """The ``ompl-social`` entry point wires in bridge and sim-vehicle."""
     res = subprocess.run([sys.executable, "-m", "ompl_social", "bridge", "--connect", "bogus",
-                          "--mocap", "udp:127.0.0.1:0", "--scenario", "default", "--planner",
+                          "--mocap", "udp:127.0.0.1:0", "--scenario", "default", "--navigator",
                           PLUGIN], capture_output=True, text=True, timeout=HANG,
                          stdin=subprocess.DEVNULL)
     assert res.returncode == 2
@@ -381,7 +381,7 @@ def test_dry_run_records_mcap_and_checks_outputs_first(tmp_path):
     rows = ["t,name,x,y,yaw"] + [f"{0.05 * i:.2f},robot,1.0,1.0,0.0" for i in range(200)]
     f.write_text("\n".join(rows) + "\n")
     base = [sys.executable, "-m", "ompl_social", "bridge", "--mocap", f"replay:{f}",
-            "--scenario", "default", "--planner", PLUGIN, "--duration", "3"]
+            "--scenario", "default", "--navigator", PLUGIN, "--duration", "3"]
     env = {**os.environ, "HW_TEST_WAYPOINTS": "3,1"}
     res = subprocess.run([*base, "--dry-run", "--mcap", str(tmp_path / "run.mcap")],
                          capture_output=True, text=True, timeout=HANG, env=env, cwd=tmp_path,
@@ -413,7 +413,7 @@ def test_a_bad_replay_file_is_exactly_one_line(tmp_path, content, needle):
     else:
         f.write_text(content)
     res = hw_run("bridge", "--dry-run", "--mocap", f"replay:{f}", "--scenario", "default",
-                 "--planner", PLUGIN, "--duration", "1")
+                 "--navigator", PLUGIN, "--duration", "1")
     assert res.returncode == 2 and res.stderr.count("\n") == 1, res.stderr
     assert needle in res.stderr and "Traceback" not in res.stderr
 
@@ -439,7 +439,7 @@ def test_a_recording_that_cannot_be_written_is_one_error(tmp_path):
     f.write_text("t,name,x,y,yaw\n" + "".join(f"{0.05 * i:.2f},robot,1.0,1.0,0.0\n"
                                             for i in range(20)))
     res = hw_run("bridge", "--dry-run", "--mocap", f"replay:{f}", "--scenario", "default",
-                 "--planner", PLUGIN, "--duration", "0.5", "--quiet", "--mcap", "/dev/full")
+                 "--navigator", PLUGIN, "--duration", "0.5", "--quiet", "--mcap", "/dev/full")
     assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
     assert res.stderr.strip().splitlines()[-1] == (
         "ompl-social bridge: error: --mcap /dev/full: cannot write (No space left on device)")
@@ -451,6 +451,6 @@ def test_a_fifo_log_is_refused_before_anything_runs(tmp_path, option):
     fifo = tmp_path / "log.fifo"
     os.mkfifo(fifo)  # opening it to write would wait for a reader forever
     res = hw_run("bridge", "--connect", "udpout:127.0.0.1:9", "--mocap", "udp:127.0.0.1:0",
-                 "--scenario", "default", "--planner", PLUGIN, option, str(fifo))
+                 "--scenario", "default", "--navigator", PLUGIN, option, str(fifo))
     assert res.returncode == 2 and res.stderr.count("\n") == 1, res.stderr
     assert f"{option} {fifo}: is a named pipe (FIFO)" in res.stderr
