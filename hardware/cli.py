@@ -15,14 +15,14 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from ompl_social.ranges import integer, real
+from ompl_social.ranges import DURATION_MAX, integer, real
 
 from .commands import run_bridge, run_sim_vehicle
 
 __all__ = ["add_bridge_parser", "add_sim_vehicle_parser"]
 
-#: Longest timeout (s) and run (s) the options accept: an hour, a year.
-MAX_TIMEOUT, MAX_DURATION = 3600.0, 3.2e7
+#: Longest timeout (s) an option accepts: an hour (a run: ranges.DURATION_MAX, a year).
+MAX_TIMEOUT = 3600.0
 
 
 def _positive(hi: float, unit: str) -> Callable[[str], float]:
@@ -169,7 +169,7 @@ def add_bridge_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--pose-timeout", type=_seconds(), default=5.0,
                    help="s to wait for the first robot pose (default 5)")
     p.add_argument("--no-arm", action="store_true", help="do not arm (vehicle armed by hand)")
-    p.add_argument("--duration", type=_seconds(MAX_DURATION), default=None,
+    p.add_argument("--duration", type=_seconds(DURATION_MAX), default=None,
                    help="stop after this many s")
     p.add_argument("--quiet", action="store_true", help="no live status line")
     p.set_defaults(func=run_bridge)
@@ -207,7 +207,7 @@ def add_sim_vehicle_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--needs-position", action="store_true",
                    help="refuse GUIDED and arming without an EKF origin and external "
                    "navigation, as ArduPilot does indoors without GPS")
-    p.add_argument("--duration", type=_seconds(MAX_DURATION), default=None,
+    p.add_argument("--duration", type=_seconds(DURATION_MAX), default=None,
                    help="exit after this many s")
     p.set_defaults(func=run_sim_vehicle)
     return p
