@@ -32,10 +32,12 @@ __all__ = ["PoseSource", "MAX_BODIES", "MAX_NAME", "FORGET_AFTER"]
 
 log = logging.getLogger(__name__)
 
-#: Most bodies a source keeps (the robot and the people; perception accepts 5000 people),
-#: the longest body name accepted, and after how many seconds unheard a body is forgotten
-#: when a new one needs room.
-MAX_BODIES, MAX_NAME, FORGET_AFTER = 1000, 256, 10.0
+#: Most bodies a source keeps (the robot and the people; perception accepts 5000 people).
+MAX_BODIES = 1000
+#: Longest body name accepted (characters).
+MAX_NAME = 256
+#: Seconds unheard after which a body is forgotten when a new one needs room.
+FORGET_AFTER = 10.0
 
 
 class PoseSource:

@@ -21,6 +21,7 @@ from ompl_social.cruising import (
 )
 from ompl_social.cruising.tour import visit_order
 from ompl_social.errors import DataError, OmplSocialError, PlanningError, ScenarioError
+from ompl_social.lazy import lazy_names
 from ompl_social.model.fformation import FFormationParams
 from ompl_social.model.geometry import Circle, Polygon
 from ompl_social.model.group_tracking import GroupTracker, TrackingParams
@@ -49,33 +50,21 @@ __version__ = "0.1.0"
 #: Names served lazily (PEP 562) so that ``import ompl_social`` and the numerics stay free
 #: of OMPL until a planner is asked for.
 _LAZY = {
-    "plan": "planning",
-    "plan_path": "planning",
-    "PlanResult": "planning",
-    "PlanningScene": "planning",
-    "VMDRRTstar": "planning",
-    "SocialValidityChecker": "planning",
-    "SocialMotionValidator": "planning",
-    "PLANNERS": "planning",
-    "PlanStatus": "planning",
-    "PlanFailure": "planning",
-    "VMDObjective": "objectives.vmd",
+    "plan": "ompl_social.planning",
+    "plan_path": "ompl_social.planning",
+    "PlanResult": "ompl_social.planning",
+    "PlanningScene": "ompl_social.planning",
+    "VMDRRTstar": "ompl_social.planning",
+    "SocialValidityChecker": "ompl_social.planning",
+    "SocialMotionValidator": "ompl_social.planning",
+    "PLANNERS": "ompl_social.planning",
+    "PlanStatus": "ompl_social.planning",
+    "PlanFailure": "ompl_social.planning",
+    "VMDObjective": "ompl_social.objectives.vmd",
 }
 
 
-def __getattr__(name: str) -> object:
-    mod = _LAZY.get(name)
-    if mod is None:
-        raise AttributeError(f"module 'ompl_social' has no attribute {name!r}")
-    import importlib
-
-    value = getattr(importlib.import_module(f"{__name__}.{mod}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY))
+__getattr__, __dir__ = lazy_names(globals(), _LAZY)
 
 __all__ = [
     "PLANNERS",

@@ -29,8 +29,9 @@ Modules, in the order a query uses them:
 
 from __future__ import annotations
 
-import importlib
 from typing import TYPE_CHECKING
+
+from ompl_social.lazy import lazy_names
 
 if TYPE_CHECKING:
     from ompl_social.planning.cost import VMDCostModel
@@ -90,17 +91,7 @@ _HOMES = {
 }
 
 
-def __getattr__(name: str) -> object:
-    home = _HOMES.get(name)
-    if home is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(home), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_HOMES))
+__getattr__, __dir__ = lazy_names(globals(), _HOMES)
 
 
 __all__ = [

@@ -51,10 +51,12 @@ def parse_header(ctx: Ctx, top: dict[Any, Any]) -> str:
     return name
 
 
-#: Most obstacles, vertices of one polygon and waypoints of one person a file may give:
-#: every person is checked against every obstacle edge, and every pose query walks the
-#: waypoints.
-MAX_OBSTACLES, MAX_VERTICES, MAX_WAYPOINTS = 1000, 1000, 10_000
+#: Most obstacles a file may give (every person is checked against every obstacle edge).
+MAX_OBSTACLES = 1000
+#: Most vertices of one polygon.
+MAX_VERTICES = 1000
+#: Most waypoints of one person (every pose query walks them).
+MAX_WAYPOINTS = 10_000
 
 
 def check_count(ctx: Ctx, items: list[Any], most: int, what: str, path: str,
