@@ -217,9 +217,25 @@ def test_costmap_gaze_cells_lethal_and_field_elsewhere(episode):
                            m.yaw_of(heads[k].pose.orientation.x, heads[k].pose.orientation.y,
                                     heads[k].pose.orientation.z, heads[k].pose.orientation.w)]
                           for k in sorted(people)])
-        want = m.cost_values(ProxemicsField(poses, params), pts[~inside], params)
-        np.testing.assert_array_equal(data[~inside], want)
+        vfield = ProxemicsField(poses, params)
+        want = m.cost_values(vfield, pts[~inside], params).astype(int)
+        # the headings come back through quaternions (a rounding of ~1e-16 rad): a cell whose
+        # unrounded cost sits on a half-integer may round either way, every other is exact
+        edge = _on_rounding_edge(vfield, pts[~inside], params)
+        assert edge.mean() < 1e-3
+        np.testing.assert_array_equal(data[~inside][~edge], want[~edge])
+        assert np.all(np.abs(data[~inside][edge] - want[edge]) <= 1)
         assert data[~inside].min() == 0 and data[~inside].max() < 100
+
+
+def _on_rounding_edge(vfield, pts, params, tol=1e-6):
+    """Cells whose unscaled cost (:func:`messages.cost_values` before ``rint``) is within
+    ``tol`` of a half-integer."""
+    lone = ProxemicsField(np.zeros((1, 3)), params)
+    top = float(lone.magnitude(np.array([[params.personal_radius, 0.0]]))[0])
+    raw = 99.0 * np.log1p(vfield.magnitude(pts) / params.field_ref) / math.log1p(
+        top / params.field_ref)
+    return np.abs(raw - np.floor(raw) - 0.5) < tol
 
 
 def test_plans_are_valid_paths(episode):
